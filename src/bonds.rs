@@ -1,30 +1,103 @@
 //! `Bonds`: the parallel bonds of a specimen, their creation by the MAXGAP rule, and the
 //! `Crack` log of broken bonds.
 
-use crate::config::BondLength;
+use crate::config::{BondDamping, BondLength};
 use crate::grid::Grid;
-use crate::laws::bond::{Mode, Section, State};
+use crate::laws::bond::{Core, Mode, Section, State};
 use crate::math::{Real, Vec3};
 use crate::model::Model;
 use crate::particles::Particles;
 use serde::Serialize;
 use std::f64::consts::PI;
 
-/// One intact bond between particles `i < j`.
+/// What the step does not read of one bond (the cold part).
 #[derive(Clone, Debug)]
-pub struct Bond {
-    /// First particle.
-    pub i: u32,
-    /// Second particle.
-    pub j: u32,
+pub struct Info {
     /// Centre distance at creation [m].
     pub l0: Real,
     /// The bond crosses a weak layer plane.
     pub layer: bool,
     /// Derived constants.
     pub section: Section,
-    /// Carried forces.
-    pub state: State,
+}
+
+/// The intact bonds of a specimen as parallel arrays, in (i, j) order: `core[k]`,
+/// `state[k]` and `info[k]` describe bond `k`.
+#[derive(Clone, Debug, Default)]
+pub struct Bonds {
+    /// Hot constants.
+    pub core: Vec<Core>,
+    /// Carried shear force, bending and twisting moments.
+    pub state: Vec<State>,
+    /// Cold constants.
+    pub info: Vec<Info>,
+}
+
+impl Bonds {
+    /// Intact bonds.
+    pub fn len(&self) -> usize {
+        self.core.len()
+    }
+
+    /// True when no bond is left.
+    pub fn is_empty(&self) -> bool {
+        self.core.is_empty()
+    }
+
+    /// The bonded pairs (i, j), in bond order.
+    pub fn pairs(&self) -> impl Iterator<Item = (u32, u32)> + '_ {
+        self.core.iter().map(|c| (c.i, c.j))
+    }
+
+    /// Drops the bonds at the increasing indices `gone`, keeping the order of the rest.
+    pub fn remove(&mut self, gone: &[usize]) {
+        fn drop<T>(v: &mut Vec<T>, gone: &[usize]) {
+            let mut next = gone.iter().peekable();
+            let mut k = 0;
+            v.retain(|_| {
+                let keep = next.next_if_eq(&&k).is_none();
+                k += 1;
+                keep
+            });
+        }
+        drop(&mut self.core, gone);
+        drop(&mut self.state, gone);
+        drop(&mut self.info, gone);
+    }
+
+    fn push(
+        &mut self,
+        model: &Model,
+        p: &Particles,
+        (i, j, l0): (usize, usize, Real),
+        layer: bool,
+        factor: Real,
+    ) {
+        let section = section(model, p.radius[i], p.radius[j], l0, factor);
+        let (cn, cs) = if model.bond.damping == BondDamping::Dashpot && model.bond.alpha > 0.0 {
+            let m = crate::math::series(p.mass[i], p.mass[j]);
+            let c = 2.0 * model.bond.alpha;
+            (c * (m * section.kn).sqrt(), c * (m * section.ks).sqrt())
+        } else {
+            (0.0, 0.0)
+        };
+        self.core.push(Core {
+            i: i as u32,
+            j: j as u32,
+            offset: 0.5 * (p.radius[i] - p.radius[j]),
+            l0,
+            k: [section.kn, section.ks, section.kb, section.kt],
+            c: [cn, cs],
+            fail: [
+                section.tension_ratio[0],
+                section.tension_ratio[1],
+                section.shear_ratio[0],
+                section.shear_ratio[1],
+            ],
+        });
+        self.state.push(State::default());
+        self.info.push(Info { l0, layer, section });
+    }
 }
 
 /// A broken bond, as `*DATABASE_DEBOND` would report it.
@@ -80,7 +153,7 @@ pub fn section(model: &Model, ra: Real, rb: Real, l0: Real, strength_factor: Rea
 }
 
 /// Bonds every pair whose surface gap is at most the MAXGAP limit, stress-free, in pair order.
-pub fn create(model: &Model, p: &mut Particles) -> Vec<Bond> {
+pub fn create(model: &Model, p: &mut Particles) -> Bonds {
     let reach = model
         .bond
         .gap_limit(model.r_max, model.r_max)
@@ -95,28 +168,20 @@ pub fn create(model: &Model, p: &mut Particles) -> Vec<Bond> {
         }
     });
     pairs.sort_by_key(|&(i, j, _)| (i, j));
-    pairs
-        .into_iter()
-        .map(|(i, j, l0)| {
-            let layer = model.layers.as_ref().is_some_and(|l| {
-                let m = Vec3::new(l.angle.cos(), -l.angle.sin(), 0.0);
-                (p.pos[i].dot(&m) / l.spacing).floor() != (p.pos[j].dot(&m) / l.spacing).floor()
-            });
-            let factor = if layer {
-                model.layers.as_ref().map_or(1.0, |l| l.strength_factor)
-            } else {
-                1.0
-            };
-            p.bonds[i] += 1;
-            p.bonds[j] += 1;
-            Bond {
-                i: i as u32,
-                j: j as u32,
-                l0,
-                layer,
-                section: section(model, p.radius[i], p.radius[j], l0, factor),
-                state: State::default(),
-            }
-        })
-        .collect()
+    let mut bonds = Bonds::default();
+    for (i, j, l0) in pairs {
+        let layer = model.layers.as_ref().is_some_and(|l| {
+            let m = Vec3::new(l.angle.cos(), -l.angle.sin(), 0.0);
+            (p.pos[i].dot(&m) / l.spacing).floor() != (p.pos[j].dot(&m) / l.spacing).floor()
+        });
+        let factor = if layer {
+            model.layers.as_ref().map_or(1.0, |l| l.strength_factor)
+        } else {
+            1.0
+        };
+        p.bonds[i] += 1;
+        p.bonds[j] += 1;
+        bonds.push(model, p, (i, j, l0), layer, factor);
+    }
+    bonds
 }

@@ -121,9 +121,21 @@ const SPLIT_CHECK: usize = 10;
 const SPLIT_TRAVEL: Real = 0.1e-3;
 
 /// Runs the Brazilian test of `model`, reporting progress at every sample.
-pub fn run(model: &Model, mut progress: impl FnMut(Progress)) -> Result<(Measurements, World)> {
+pub fn run(model: &Model, progress: impl FnMut(Progress)) -> Result<(Measurements, World)> {
     let start = Instant::now();
-    let (mut w, packing) = World::brazilian(model)?;
+    let (w, packing) = World::brazilian(model)?;
+    run_on(model, w, packing, start, progress)
+}
+
+/// Runs the Brazilian test on a specimen `w` already built from `model` (`World::brazilian`);
+/// `wall_s` counts from `start`.
+pub fn run_on(
+    model: &Model,
+    mut w: World,
+    packing: PackingStats,
+    start: Instant,
+    mut progress: impl FnMut(Progress),
+) -> Result<(Measurements, World)> {
     let l = &model.loading;
     let per_sample = ((l.sample / (l.velocity * w.dt)).round() as u64).max(1);
     let t_ramp = if l.ramp > 0.0 {
@@ -151,7 +163,7 @@ pub fn run(model: &Model, mut progress: impl FnMut(Progress)) -> Result<(Measure
         };
         w.platens[1].velocity = -v;
         w.step(model)?;
-        if w.step % per_sample != 0 {
+        if !w.step.is_multiple_of(per_sample) {
             continue;
         }
         let s = Sample {

@@ -251,7 +251,7 @@ pub struct LoadingConfig {
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct NumericsConfig {
-    /// Safety factor on the critical step sqrt(m / sum k), 0-1 (default: 0.5).
+    /// Time step as a fraction of the Verlet stability limit 2 / ω_max, 0-1 (default: 0.8).
     #[serde(default = "d_dt_safety")]
     pub dt_safety: f64,
     /// Verlet-list skin as a fraction of r_min (default: 0.2).
@@ -350,7 +350,7 @@ fn d_sample() -> f64 {
     0.002
 }
 fn d_dt_safety() -> f64 {
-    0.5
+    0.8
 }
 fn d_skin() -> f64 {
     0.2

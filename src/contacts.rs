@@ -31,7 +31,8 @@ pub struct Contacts {
     pub pairs: Vec<Pair>,
     /// For each particle, the partners it is bonded to (excluded from contact).
     excluded: Vec<Vec<u32>>,
-    reference: Vec<Vec3>,
+    /// Positions at the last build.
+    pub reference: Vec<Vec3>,
     grid: Grid,
     skin: Real,
     /// Number of rebuilds so far.
@@ -74,13 +75,10 @@ impl Contacts {
         c
     }
 
-    /// True when a particle has moved more than half the skin since the last build.
-    pub fn stale(&self, p: &Particles) -> bool {
-        let lim = 0.25 * self.skin * self.skin;
-        p.pos
-            .iter()
-            .zip(&self.reference)
-            .any(|(a, b)| (a - b).norm_squared() > lim)
+    /// Square of half the skin: a particle that has moved farther since the last build
+    /// makes the list stale.
+    pub fn half_skin_sq(&self) -> Real {
+        0.25 * self.skin * self.skin
     }
 
     /// Rebuilds the candidate list from the current positions, keeping histories.

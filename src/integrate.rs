@@ -1,51 +1,66 @@
-//! Explicit velocity Verlet for translations and rotations, Cundall's local damping, the
-//! critical time step, and the check that the state is still finite and bounded.
+//! Explicit velocity Verlet for translations and rotations, Cundall's local damping, and the
+//! check that the state is still finite and bounded (the critical step is in `stability`).
 
-use crate::bonds::Bond;
 use crate::error::{Error, Result};
-use crate::math::Real;
+use crate::math::{Real, Vec3};
 use crate::particles::Particles;
 
-/// v += dt/2 F/m and ω += dt/2 T/I (rotations only when `rotation`).
-pub fn half_kick(p: &mut Particles, dt: Real, rotation: bool) {
+/// Start of a step, one pass: v += dt/2 F/m and ω += dt/2 T/I (rotations only when
+/// `rotation`), x += dt v, forces and torques zeroed. Returns the largest squared distance
+/// of a particle from its position in `reference`.
+pub fn kick_drift(p: &mut Particles, dt: Real, rotation: bool, reference: &[Vec3]) -> Real {
     let h = 0.5 * dt;
-    for i in 0..p.len() {
+    let mut moved: Real = 0.0;
+    debug_assert_eq!(reference.len(), p.len());
+    for (i, r) in reference.iter().enumerate() {
         p.vel[i] += p.force[i] * (h * p.inv_mass[i]);
-    }
-    if rotation {
-        for i in 0..p.len() {
+        if rotation {
             p.ang_vel[i] += p.torque[i] * (h * p.inv_inertia[i]);
         }
-    }
-}
-
-/// x += dt v.
-pub fn drift(p: &mut Particles, dt: Real) {
-    for i in 0..p.len() {
         p.pos[i] += p.vel[i] * dt;
+        p.force[i] = Vec3::zeros();
+        p.torque[i] = Vec3::zeros();
+        moved = moved.max((p.pos[i] - r).norm_squared());
     }
+    moved
 }
 
-/// Zeroes forces and torques.
-pub fn clear(p: &mut Particles) {
-    p.force.iter_mut().for_each(|f| *f = Default::default());
-    p.torque.iter_mut().for_each(|t| *t = Default::default());
-}
-
-/// Cundall local damping on every degree of freedom of bonded particles:
-/// F_k -= α |F_k| sign(v_k) (Potyondy & Cundall 2004; LS-DYNA ALPHA, model.md 1.3.6 a).
-pub fn local_damping(p: &mut Particles, alpha: Real) {
-    if alpha == 0.0 {
-        return;
-    }
+/// End of a step, one pass: Cundall local damping on every degree of freedom of bonded
+/// particles, F_k -= α |F_k| sign(v_k) (Potyondy & Cundall 2004; LS-DYNA ALPHA, model.md
+/// 1.3.6 a), then v += dt/2 F/m and ω += dt/2 T/I, then the stability check of [`check`].
+pub fn damp_kick(
+    p: &mut Particles,
+    dt: Real,
+    rotation: bool,
+    alpha: Real,
+    step: u64,
+    r_min: Real,
+) -> Result<()> {
+    let h = 0.5 * dt;
+    let vmax = 0.1 * r_min / dt;
+    let v2max = vmax * vmax;
+    let mut bad = None;
     for i in 0..p.len() {
-        if p.bonds[i] == 0 {
-            continue;
+        if alpha > 0.0 && p.bonds[i] > 0 {
+            for k in 0..3 {
+                p.force[i][k] -= alpha * p.force[i][k].abs() * sign(p.vel[i][k]);
+                p.torque[i][k] -= alpha * p.torque[i][k].abs() * sign(p.ang_vel[i][k]);
+            }
         }
-        for k in 0..3 {
-            p.force[i][k] -= alpha * p.force[i][k].abs() * sign(p.vel[i][k]);
-            p.torque[i][k] -= alpha * p.torque[i][k].abs() * sign(p.ang_vel[i][k]);
+        p.vel[i] += p.force[i] * (h * p.inv_mass[i]);
+        if rotation {
+            p.ang_vel[i] += p.torque[i] * (h * p.inv_inertia[i]);
         }
+        let v2 = p.vel[i].norm_squared();
+        let w2 = p.ang_vel[i].norm_squared() * p.radius[i] * p.radius[i];
+        // NaN fails every comparison, so this passes only for a finite, bounded state.
+        if bad.is_none() && !(v2 <= v2max && w2 <= v2max && p.pos[i].norm_squared().is_finite()) {
+            bad = Some(i);
+        }
+    }
+    match bad {
+        None => Ok(()),
+        Some(_) => check(p, step, dt, r_min),
     }
 }
 
@@ -57,32 +72,6 @@ fn sign(x: Real) -> Real {
     } else {
         0.0
     }
-}
-
-/// Critical step of the bonded specimen: min over particles of sqrt(m / Σ(K_n + K_s)) and
-/// sqrt(I / Σ(K_b + K_t + K_s ℓ²)), ℓ the lever arm, with `extra` [N/m] added to every
-/// translational sum (platen and contact springs). Multiply by the safety factor.
-pub fn critical_step(p: &Particles, bonds: &[Bond], extra: Real) -> Real {
-    let n = p.len();
-    let mut trans = vec![extra; n];
-    let mut rot = vec![0.0; n];
-    for b in bonds {
-        let s = &b.section;
-        let (i, j) = (b.i as usize, b.j as usize);
-        let gap = b.l0 - p.radius[i] - p.radius[j];
-        for (k, arm) in [(i, p.radius[i] + 0.5 * gap), (j, p.radius[j] + 0.5 * gap)] {
-            trans[k] += s.kn + s.ks;
-            rot[k] += s.kb + s.kt + s.ks * arm * arm;
-        }
-    }
-    (0..n)
-        .map(|i| {
-            let r = p.radius[i];
-            let t = (p.mass[i] / trans[i]).sqrt();
-            let w = (p.inertia(i) / (rot[i] + extra * r * r)).sqrt();
-            t.min(w)
-        })
-        .fold(Real::INFINITY, Real::min)
 }
 
 /// Fails with `Error::Unstable` on a non-finite state or a particle that moves more than a

@@ -4,7 +4,7 @@
 //!
 //! Data flows one way:
 //! `config` (TOML) → `model` (validated, SI) → `packing` + `bonds` (specimen) → `world`
-//! (time stepping with `laws`, `contacts`, `platens`, `integrate`) → `brazil` (test
+//! (time stepping with `laws`, `contacts`, `platens`, `integrate`, `stability`) → `brazil` (test
 //! protocol, `Measurements`) → `failure` (mode) → `output` (files, plots).
 //!
 //! Calibration: `lab` (dataset, targets) + `campaign` (free parameters, seeds, budget) →
@@ -17,6 +17,7 @@ pub mod bonds;
 pub mod brazil;
 pub mod calibration;
 pub mod campaign;
+pub mod checks;
 pub mod config;
 pub mod contacts;
 pub mod error;
@@ -35,6 +36,7 @@ pub mod particles;
 pub mod platens;
 pub mod report;
 pub mod rng;
+pub mod stability;
 pub mod world;
 
 pub use config::Config;

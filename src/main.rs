@@ -1,7 +1,7 @@
 //! The `bpmcal` command line.
 
 use bpmcal::brazil::{self, Measurements};
-use bpmcal::{output, Config, Error, Model, Result};
+use bpmcal::{output, Config, Model, Result};
 use clap::{Parser, Subcommand};
 use indicatif::{ProgressBar, ProgressStyle};
 use std::path::{Path, PathBuf};
@@ -41,6 +41,9 @@ enum Command {
         /// Seeds per case (1..=N); the peak of one brittle run is chaotic, compare means.
         #[arg(long, default_value_t = 3)]
         seeds: u64,
+        /// Print one JSON object on stdout.
+        #[arg(long)]
+        json: bool,
     },
     /// Calibrate PBN, PBN_S, PBS_S, SFA, MAXGAP against a lab dataset (Nelder-Mead, noise-aware).
     Calibrate {
@@ -99,7 +102,11 @@ fn main() -> ExitCode {
             out,
             json,
         } => simulate(&config, seed, out, json),
-        Command::Check { config, seeds } => check(&config, seeds),
+        Command::Check {
+            config,
+            seeds,
+            json,
+        } => check(&config, seeds, json),
         Command::Bench { config, runs } => bench(&config, runs),
         Command::Calibrate {
             lab_dir,
@@ -197,89 +204,61 @@ fn simulate(path: &Path, seed: Option<u64>, out: Option<PathBuf>, json: bool) ->
     Ok(())
 }
 
-fn check(path: &Path, seeds: u64) -> Result<()> {
-    use bpmcal::calibration::mean_sd;
+fn check(path: &Path, seeds: u64, json: bool) -> Result<()> {
+    use bpmcal::checks;
     let (c, _) = load(path, None)?;
-    let mut half_v = c.clone();
-    half_v.loading.velocity_m_s *= 0.5;
-    let mut half_dt = c.clone();
-    half_dt.numerics.dt_safety *= 0.5;
-    let cases = [
-        ("as configured", c),
-        ("half platen speed", half_v),
-        ("half time step", half_dt),
-    ];
-    let jobs: Vec<(usize, Config)> = (0..cases.len())
-        .flat_map(|k| (1..=seeds.max(1)).map(move |s| (k, s)))
-        .map(|(k, s)| {
-            let mut cfg = cases[k].1.clone();
-            cfg.seed = s;
-            (k, cfg)
-        })
-        .collect();
+    let cases = checks::cases(&c);
+    let jobs = checks::jobs(&cases, seeds);
     let results = run_all(jobs.iter().map(|(_, c)| c), "check: simulations");
-    let mut rows = Vec::new();
-    for (k, (name, _)) in cases.iter().enumerate() {
-        let mut mine = Vec::new();
-        for ((j, _), r) in jobs.iter().zip(&results) {
-            if *j == k {
-                mine.push(
-                    r.as_ref()
-                        .map_err(|e| Error::invalid(*name, e.to_string()))?,
-                );
-            }
-        }
-        rows.push(mine);
-    }
-    let stat = |rs: &[&Measurements], f: &dyn Fn(&Measurements) -> f64| {
-        mean_sd(&rs.iter().map(|m| f(m)).collect::<Vec<_>>())
-    };
-    let base = stat(&rows[0], &|m| m.peak_force_kn()).0;
-    println!(
-        "{} seeds per case (mean ± sd over seeds; change = change of the mean peak).\n",
-        seeds.max(1)
-    );
-    println!("| case | speed (m/s) | dt (s) | peak force (kN) | change | disp. at peak (mm) | imbalance at peak | KE/strain at peak | modes |");
-    println!("|---|---|---|---|---|---|---|---|---|");
-    for ((name, cfg), rs) in cases.iter().zip(&rows) {
-        let (f, fs) = stat(rs, &|m| m.peak_force_kn());
-        let (d, ds) = stat(rs, &|m| m.peak_displacement_mm());
-        let (im, _) = stat(rs, &|m| 100.0 * m.force_imbalance_at_peak);
-        let (ke, _) = stat(rs, &|m| m.kinetic_ratio_at_peak);
-        let modes: Vec<&str> = rs.iter().map(|m| m.failure.mode.label()).collect();
-        println!(
-            "| {name} | {} | {:.3e} | {f:.3} ± {fs:.3} | {:+.2} % | {d:.3} ± {ds:.3} | {im:.2} % | {ke:.2e} | {} |",
-            cfg.loading.velocity_m_s,
-            rs[0].dt,
-            100.0 * (f / base - 1.0),
-            modes.join(", ")
-        );
+    let rows = checks::rows(&cases, seeds, &results)?;
+    if json {
+        println!("{}", serde_json::json!({ "seeds": seeds, "cases": rows }));
+    } else {
+        print!("{}", checks::table(&rows, seeds));
     }
     Ok(())
 }
 
 fn bench(path: &Path, runs: u64) -> Result<()> {
     let (c, _) = load(path, None)?;
-    println!("| seed | particles | bonds | steps | packing (s) | stepping (s) | total (s) | particle-steps/s | strength (MPa) |");
-    println!("|---|---|---|---|---|---|---|---|---|");
+    let names: Vec<&str> = bpmcal::world::STAGES.iter().map(|s| s.1).collect();
+    println!("| seed | particles | bonds | steps | dt (s) | packing (s) | dt setup (s) | stepping (s) | total (s) | particle-steps/s | {} | strength (MPa) |", names.join(" | "));
+    println!(
+        "|---|---|---|---|---|---|---|---|---|---|{}---|",
+        "---|".repeat(names.len())
+    );
     for seed in 1..=runs {
         let mut cfg = c.clone();
         cfg.seed = seed;
         let m = Model::from_config(&cfg)?;
         let t0 = std::time::Instant::now();
-        let _ = bpmcal::packing::pack(&m)?;
+        let (_, _) = bpmcal::packing::pack(&m)?;
         let pack_s = t0.elapsed().as_secs_f64();
-        let (r, _) = brazil::run(&m, |_| {})?;
-        let step_s = r.wall_s - pack_s;
+        let t1 = std::time::Instant::now();
+        let (mut w, stats) = bpmcal::world::World::brazilian(&m)?;
+        let setup_s = t1.elapsed().as_secs_f64() - pack_s;
+        w.stage_times = Some(Default::default());
+        let t2 = std::time::Instant::now();
+        let (r, w) = brazil::run_on(&m, w, stats, t2, |_| {})?;
+        let step_s = r.wall_s;
+        let times = w.stage_times.unwrap_or_default();
+        let total: f64 = times.iter().sum();
+        let shares: Vec<String> = times
+            .iter()
+            .map(|t| format!("{:.1} %", 100.0 * t / total))
+            .collect();
         println!(
-            "| {seed} | {} | {} | {} | {:.3} | {:.3} | {:.3} | {:.3e} | {:.3} |",
+            "| {seed} | {} | {} | {} | {:.3e} | {:.3} | {:.3} | {:.3} | {:.3} | {:.3e} | {} | {:.3} |",
             r.packing.particles,
             r.bonds,
             r.steps,
+            r.dt,
             pack_s,
+            setup_s,
             step_s,
-            r.wall_s,
+            pack_s + setup_s + step_s,
             (r.packing.particles as f64 * r.steps as f64) / step_s,
+            shares.join(" | "),
             r.tensile_strength_mpa()
         );
     }

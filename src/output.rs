@@ -389,8 +389,8 @@ pub fn vtk(w: &World) -> String {
     }
     let lines = w.bonds.len() + w.cracks.len();
     let _ = writeln!(s, "LINES {lines} {}", 3 * lines);
-    for b in &w.bonds {
-        let _ = writeln!(s, "2 {} {}", b.i, b.j);
+    for (i, j) in w.bonds.pairs() {
+        let _ = writeln!(s, "2 {i} {j}");
     }
     for c in &w.cracks {
         let _ = writeln!(s, "2 {} {}", c.i, c.j);
@@ -414,7 +414,7 @@ pub fn vtk(w: &World) -> String {
     for _ in 0..n {
         s.push_str("0\n");
     }
-    for _ in &w.bonds {
+    for _ in w.bonds.pairs() {
         s.push_str("1\n");
     }
     for c in &w.cracks {

@@ -28,6 +28,11 @@ pub struct Platen {
     pub span: (Real, Real),
     params: Vec<Params>,
     states: Vec<State>,
+    /// Particles within the skin of the face at the last gather, in index order.
+    candidates: Vec<u32>,
+    /// Face position at the last gather [m], and half the skin [m].
+    gathered_at: Real,
+    half_skin: Real,
 }
 
 impl Platen {
@@ -58,7 +63,30 @@ impl Platen {
             span: (0.0, 0.0),
             params,
             states: vec![State::default(); p.len()],
+            candidates: (0..p.len() as u32).collect(),
+            gathered_at: y,
+            half_skin: 0.0,
         }
+    }
+
+    /// Keeps as candidates the particles within `skin` of touching the face. Valid until
+    /// the face or a particle has moved half the skin (see [`Platen::stale`]).
+    pub fn gather(&mut self, p: &Particles, skin: Real) {
+        self.candidates.clear();
+        for i in 0..p.len() {
+            if p.radius[i] - self.side * (p.pos[i].y - self.y) > -skin {
+                self.candidates.push(i as u32);
+            } else {
+                self.states[i] = State::default();
+            }
+        }
+        self.gathered_at = self.y;
+        self.half_skin = 0.5 * skin;
+    }
+
+    /// True when the face has moved half the skin since the last gather.
+    pub fn stale(&self) -> bool {
+        (self.y - self.gathered_at).abs() > self.half_skin
     }
 
     /// Adds the platen contact forces to the particles and totals the reaction.
@@ -68,7 +96,8 @@ impl Platen {
         self.force = 0.0;
         self.touching = 0;
         let (mut lo, mut hi) = (Real::INFINITY, Real::NEG_INFINITY);
-        for i in 0..p.len() {
+        for &i in &self.candidates {
+            let i = i as usize;
             let delta = p.radius[i] - self.side * (p.pos[i].y - self.y);
             if delta <= 0.0 {
                 self.states[i] = State::default();
@@ -79,7 +108,7 @@ impl Platen {
                 n,
                 v: wall_v - (p.vel[i] + p.ang_vel[i].cross(&arm)),
                 w: -p.ang_vel[i],
-                w_mean: 0.5 * p.ang_vel[i],
+                spin: 0.5 * p.ang_vel[i].dot(&n) * dt,
                 dt,
             };
             let r = contact::update(&self.params[i], &mut self.states[i], delta, &k);
@@ -97,8 +126,10 @@ impl Platen {
         };
     }
 
-    /// Largest normal plus tangential stiffness over particles [N/m].
-    pub fn max_kn(&self) -> Real {
-        self.params.iter().map(|q| q.kn + q.kt).fold(0.0, Real::max)
+    /// Largest normal and largest tangential stiffness over particles [N/m].
+    pub fn max_k(&self) -> (Real, Real) {
+        self.params
+            .iter()
+            .fold((0.0, 0.0), |a, q| (a.0.max(q.kn), a.1.max(q.kt)))
     }
 }

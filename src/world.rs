@@ -1,19 +1,20 @@
 //! `World` and `World::step`: one explicit time step of the bonded-particle specimen.
 //!
 //! The stages of [`World::step`], in order:
-//! 1. half-kick (v, ω by dt/2 with last step's forces);
-//! 2. drift (positions, platens);
-//! 3. rebuild the contact list if some particle has moved half the skin;
-//! 4. clear forces;
-//! 5. bond forces and moments; bonds past their strength break, are logged as `Crack`s and
+//! 1. platens move;
+//! 2. one pass over the particles: half-kick (v, ω by dt/2 with last step's forces), drift,
+//!    clear forces, largest move since the contact list was built;
+//! 3. rebuild the contact list and the platens' candidate lists if some particle or platen
+//!    has moved half the skin;
+//! 4. bond forces and moments; bonds past their strength break, are logged as `Crack`s and
 //!    their pairs become contact candidates;
-//! 6. contact forces between unbonded pairs;
-//! 7. platen forces;
-//! 8. local (Cundall) damping on bonded particles;
-//! 9. half-kick with the new forces;
-//! 10. check the state is finite and bounded, else `Error::Unstable`.
+//! 5. contact forces between unbonded pairs;
+//! 6. platen forces;
+//! 7. one pass over the particles: local (Cundall) damping on bonded particles, half-kick
+//!    with the new forces, and the check that the state is finite and bounded, else
+//!    `Error::Unstable`.
 
-use crate::bonds::{self, Bond, Crack};
+use crate::bonds::{self, Bonds, Crack};
 use crate::config::BondDamping;
 use crate::contacts::Contacts;
 use crate::error::Result;
@@ -24,6 +25,8 @@ use crate::model::Model;
 use crate::packing::{self, PackingStats};
 use crate::particles::Particles;
 use crate::platens::Platen;
+use crate::stability;
+use std::time::Instant;
 
 /// The whole simulated state.
 #[derive(Clone, Debug)]
@@ -31,7 +34,7 @@ pub struct World {
     /// The spheres.
     pub particles: Particles,
     /// Intact bonds.
-    pub bonds: Vec<Bond>,
+    pub bonds: Bonds,
     /// Bonds at the start.
     pub bonds_created: usize,
     /// Candidate contacts.
@@ -46,9 +49,36 @@ pub struct World {
     pub step: u64,
     /// Travel of the top platen [m].
     pub travel: Real,
+    /// Wall time spent in each [`Stage`] [s], when timing is on (`Some`).
+    pub stage_times: Option<[Real; STAGES.len()]>,
 }
 
+/// The stages of a step, as timed by `stage_times`.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Stage {
+    /// Kicks, drift, damping and the stability check.
+    Integrate,
+    /// Contact-list and platen-candidate rebuilds.
+    Neighbours,
+    /// Bond forces and breaks.
+    Bonds,
+    /// Particle-particle contact forces.
+    Contacts,
+    /// Platen contact forces.
+    Platens,
+}
+
+/// Every stage, in the order of `stage_times`.
+pub const STAGES: [(Stage, &str); 5] = [
+    (Stage::Integrate, "integrate"),
+    (Stage::Neighbours, "neighbours"),
+    (Stage::Bonds, "bonds"),
+    (Stage::Contacts, "contacts"),
+    (Stage::Platens, "platens"),
+];
+
 /// Relative motion of `j` over `i` at the point `pos[i] + arm_i` (= `pos[j] + arm_j`).
+#[inline(always)]
 fn kinematics(
     p: &Particles,
     i: usize,
@@ -62,32 +92,16 @@ fn kinematics(
         n,
         v: (p.vel[j] + p.ang_vel[j].cross(&arm_j)) - (p.vel[i] + p.ang_vel[i].cross(&arm_i)),
         w: p.ang_vel[j] - p.ang_vel[i],
-        w_mean: 0.5 * (p.ang_vel[i] + p.ang_vel[j]),
+        spin: 0.5 * (p.ang_vel[i] + p.ang_vel[j]).dot(&n) * dt,
         dt,
     }
-}
-
-/// Applies `force` and `moment` to `i` at its lever arm and their opposites to `j`.
-fn exchange(
-    p: &mut Particles,
-    i: usize,
-    j: usize,
-    arm_i: Vec3,
-    arm_j: Vec3,
-    force: Vec3,
-    moment: Vec3,
-) {
-    p.force[i] += force;
-    p.force[j] -= force;
-    p.torque[i] += arm_i.cross(&force) + moment;
-    p.torque[j] -= arm_j.cross(&force) + moment;
 }
 
 impl World {
     /// Packs and bonds the disc of `model` between two platens touching it.
     pub fn brazilian(model: &Model) -> Result<(World, PackingStats)> {
         let (particles, stats) = packing::pack(model)?;
-        let mut w = World::free(model, particles);
+        let mut w = World::bonded(model, particles);
         let p = &w.particles;
         let bottom = (0..p.len())
             .map(|i| p.pos[i].y - p.radius[i])
@@ -99,15 +113,24 @@ impl World {
             Platen::new(model, p, bottom, 1.0),
             Platen::new(model, p, top, -1.0),
         ];
+        for pl in &mut w.platens {
+            pl.gather(&w.particles, model.skin);
+        }
         w.dt = World::time_step(model, &w.particles, &w.bonds, &w.platens);
         Ok((w, stats))
     }
 
     /// Bonds `particles` by the MAXGAP rule, with no platens.
-    pub fn free(model: &Model, mut particles: Particles) -> World {
+    pub fn free(model: &Model, particles: Particles) -> World {
+        let mut w = World::bonded(model, particles);
+        w.dt = World::time_step(model, &w.particles, &w.bonds, &[]);
+        w
+    }
+
+    /// Bonds `particles` by the MAXGAP rule; no platens, no time step yet.
+    fn bonded(model: &Model, mut particles: Particles) -> World {
         let bonds = bonds::create(model, &mut particles);
-        let contacts = Contacts::new(model, &particles, bonds.iter().map(|b| (b.i, b.j)));
-        let dt = World::time_step(model, &particles, &bonds, &[]);
+        let contacts = Contacts::new(model, &particles, bonds.pairs());
         World {
             bonds_created: bonds.len(),
             particles,
@@ -115,98 +138,143 @@ impl World {
             contacts,
             platens: Vec::new(),
             cracks: Vec::new(),
-            dt,
+            dt: 0.0,
             step: 0,
             travel: 0.0,
+            stage_times: None,
         }
     }
 
-    /// Safety factor times the critical step, with the platen and twelve contact springs
-    /// added to every particle's stiffness sum.
-    pub fn time_step(model: &Model, p: &Particles, bonds: &[Bond], platens: &[Platen]) -> Real {
-        let k_contact = (1.0 + model.contact.sheark) * model.contact_kn(model.r_max, model.r_max);
-        let k_platen = platens.iter().map(Platen::max_kn).fold(0.0, Real::max);
-        model.dt_safety * integrate::critical_step(p, bonds, 12.0 * k_contact + k_platen)
+    /// Safety factor times the Verlet limit (`stability`), the platen spring, twelve
+    /// contacts and the dashpots included.
+    pub fn time_step(model: &Model, p: &Particles, bonds: &Bonds, platens: &[Platen]) -> Real {
+        let kn = model
+            .contact_kn(model.r_min, model.r_min)
+            .max(model.contact_kn(model.r_max, model.r_max));
+        let extra = stability::Extra {
+            platen: platens
+                .iter()
+                .map(Platen::max_k)
+                .fold((0.0, 0.0), |a, b| (a.0.max(b.0), a.1.max(b.1))),
+            contact: (kn, model.contact.sheark * kn),
+            contacts: 12.0,
+            bond_damping: if model.bond.damping == BondDamping::Dashpot {
+                model.bond.alpha
+            } else {
+                0.0
+            },
+            soft_damping: model.contact.ndamp.max(if platens.is_empty() {
+                0.0
+            } else {
+                model.platen.damp
+            }),
+        };
+        let limit = stability::limit(p, bonds, extra, model.contact.rotation);
+        model.dt_safety * limit.critical_step()
     }
 
     /// Advances one step (see the module doc for the stages).
     pub fn step(&mut self, model: &Model) -> Result<()> {
         let dt = self.dt;
         let rotation = model.contact.rotation;
-        integrate::half_kick(&mut self.particles, dt, rotation);
-        integrate::drift(&mut self.particles, dt);
+        let mut clock = self.stage_times.is_some().then(Instant::now);
         for pl in &mut self.platens {
             pl.y += pl.velocity * dt;
         }
         if let Some(top) = self.platens.get(1) {
             self.travel -= top.velocity * dt;
         }
-        if self.contacts.stale(&self.particles) {
+        let moved =
+            integrate::kick_drift(&mut self.particles, dt, rotation, &self.contacts.reference);
+        self.lap(&mut clock, Stage::Integrate);
+        if moved > self.contacts.half_skin_sq() || self.platens.iter().any(Platen::stale) {
             self.contacts.rebuild(model, &self.particles);
+            for pl in &mut self.platens {
+                pl.gather(&self.particles, model.skin);
+            }
         }
-        integrate::clear(&mut self.particles);
+        self.lap(&mut clock, Stage::Neighbours);
         self.apply_bond_forces(model);
+        self.lap(&mut clock, Stage::Bonds);
         self.apply_contact_forces();
+        self.lap(&mut clock, Stage::Contacts);
         for pl in &mut self.platens {
             pl.apply(&mut self.particles, dt);
         }
-        if model.bond.damping == BondDamping::Local {
-            integrate::local_damping(&mut self.particles, model.bond.alpha);
-        }
-        integrate::half_kick(&mut self.particles, dt, rotation);
+        self.lap(&mut clock, Stage::Platens);
         self.step += 1;
-        integrate::check(&self.particles, self.step, dt, model.r_min)
+        let alpha = if model.bond.damping == BondDamping::Local {
+            model.bond.alpha
+        } else {
+            0.0
+        };
+        let r = integrate::damp_kick(
+            &mut self.particles,
+            dt,
+            rotation,
+            alpha,
+            self.step,
+            model.r_min,
+        );
+        self.lap(&mut clock, Stage::Integrate);
+        r
+    }
+
+    /// Adds the time since `clock` to `stage` and restarts the clock (when timing).
+    fn lap(&mut self, clock: &mut Option<Instant>, stage: Stage) {
+        if let (Some(t), Some(times)) = (clock.as_mut(), self.stage_times.as_mut()) {
+            let now = Instant::now();
+            times[stage as usize] += (now - *t).as_secs_f64();
+            *t = now;
+        }
     }
 
     fn apply_bond_forces(&mut self, model: &Model) {
         let dt = self.dt;
         let p = &mut self.particles;
-        let dashpot = model.bond.damping == BondDamping::Dashpot && model.bond.alpha > 0.0;
-        let first_new = self.cracks.len();
-        for b in self.bonds.iter_mut() {
-            let (i, j) = (b.i as usize, b.j as usize);
-            let d = p.pos[j] - p.pos[i];
-            let len = d.norm();
-            let n = d * (1.0 / len);
-            let gap = len - p.radius[i] - p.radius[j];
-            let arm_i = n * (p.radius[i] + 0.5 * gap);
-            let arm_j = -n * (p.radius[j] + 0.5 * gap);
-            let k = kinematics(p, i, j, n, arm_i, arm_j, dt);
-            let damping = if dashpot {
-                let m = crate::math::series(p.mass[i], p.mass[j]);
-                let c = 2.0 * model.bond.alpha;
-                (c * (m * b.section.kn).sqrt(), c * (m * b.section.ks).sqrt())
-            } else {
-                (0.0, 0.0)
+        let mut gone = Vec::new();
+        for (k, (c, s)) in self
+            .bonds
+            .core
+            .iter()
+            .zip(self.bonds.state.iter_mut())
+            .enumerate()
+        {
+            let (i, j) = (c.i as usize, c.j as usize);
+            let e = bond::Ends {
+                x: [p.pos[i], p.pos[j]],
+                v: [p.vel[i], p.vel[j]],
+                w: [p.ang_vel[i], p.ang_vel[j]],
             };
-            let r = bond::update(&b.section, &mut b.state, len - b.l0, &k, damping);
+            let r = bond::update(c, s, &e, dt);
             if let Some(mode) = r.broken {
-                let c = p.pos[i] + arm_i;
+                let at = p.pos[i] + r.arm_i;
                 self.cracks.push(Crack {
                     step: self.step,
                     time: self.step as Real * dt,
                     displacement: self.travel,
-                    position: [c.x, c.y, c.z],
+                    position: [at.x, at.y, at.z],
                     mode,
-                    layer: b.layer,
-                    i: b.i,
-                    j: b.j,
+                    layer: self.bonds.info[k].layer,
+                    i: c.i,
+                    j: c.j,
                 });
+                gone.push(k);
                 continue;
             }
-            exchange(p, i, j, arm_i, arm_j, r.force, r.moment);
+            p.force[i] += r.force;
+            p.force[j] -= r.force;
+            p.torque[i] += r.torque[0];
+            p.torque[j] -= r.torque[1];
         }
-        if self.cracks.len() > first_new {
-            for c in &self.cracks[first_new..] {
+        if !gone.is_empty() {
+            for &k in &gone {
+                let c = self.bonds.core[k];
                 p.bonds[c.i as usize] -= 1;
                 p.bonds[c.j as usize] -= 1;
                 self.contacts.release(model, p, c.i, c.j);
             }
-            let broken: Vec<(u32, u32)> = self.cracks[first_new..]
-                .iter()
-                .map(|c| (c.i, c.j))
-                .collect();
-            self.bonds.retain(|b| !broken.contains(&(b.i, b.j)));
+            self.bonds.remove(&gone);
         }
     }
 
@@ -229,22 +297,25 @@ impl World {
             let arm_j = -n * (p.radius[j] - 0.5 * delta);
             let k = kinematics(p, i, j, n, arm_i, arm_j, dt);
             let r = contact::update(&c.params, &mut c.state, delta, &k);
-            exchange(p, i, j, arm_i, arm_j, r.force, r.moment);
+            p.force[i] += r.force;
+            p.force[j] -= r.force;
+            p.torque[i] += arm_i.cross(&r.force) + r.moment;
+            p.torque[j] -= arm_j.cross(&r.force) + r.moment;
         }
     }
 
     /// Elastic energy stored in the intact bonds [J].
     pub fn bond_energy(&self) -> Real {
         let p = &self.particles;
-        self.bonds
-            .iter()
-            .map(|b| {
-                let len = (p.pos[b.j as usize] - p.pos[b.i as usize]).norm();
-                b.section.energy(b.section.kn * (len - b.l0), &b.state)
+        let b = &self.bonds;
+        (0..b.len())
+            .map(|k| {
+                let (c, s) = (&b.core[k], &b.state[k]);
+                let len = (p.pos[c.j as usize] - p.pos[c.i as usize]).norm();
+                b.info[k].section.energy(c.k[0] * (len - c.l0), s)
             })
             .sum()
     }
-
     /// Net force on the whole specimen from bonds and contacts alone (zero by action = reaction).
     pub fn internal_force_sum(&self) -> Vec3 {
         self.particles.force.iter().sum()

@@ -24,7 +24,7 @@ fn small() -> Config {
 fn affine_first_break(w: &World, m: &Model) -> Real {
     let volume = PI * m.disc_radius * m.disc_radius * m.thickness;
     let (mut c0, mut kl) = (0.0, 0.0);
-    for b in &w.bonds {
+    for b in &w.bonds.info {
         let l = b.l0;
         c0 += b.section.kn * l * l;
         kl += b.section.kn / b.section.area * l;

@@ -7,6 +7,7 @@ use bpmcal::laws::bond::Mode;
 use bpmcal::math::{Real, Vec3, GPA, MM, MPA};
 use bpmcal::particles::Particles;
 use bpmcal::rng::Rng;
+use bpmcal::stability::{self, Extra};
 use bpmcal::world::World;
 use bpmcal::Config;
 use std::f64::consts::PI;
@@ -51,11 +52,11 @@ fn pull(w: &mut World, m: &bpmcal::Model, v: Vec3, spin: Vec3) -> Peak {
             peak.mode = Some(c.mode);
             return peak;
         }
-        let b = &w.bonds[0];
+        let (c, s) = (&w.bonds.core[0], &w.bonds.state[0]);
         let len = (w.particles.pos[1] - w.particles.pos[0]).norm();
-        peak.fn_ = peak.fn_.max(b.section.kn * (len - b.l0));
-        peak.fs = peak.fs.max(b.state.fs.norm());
-        peak.mb = peak.mb.max(b.state.mb.norm());
+        peak.fn_ = peak.fn_.max(c.k[0] * (len - c.l0));
+        peak.fs = peak.fs.max(s.fs.norm());
+        peak.mb = peak.mb.max(s.mb.norm());
     }
     peak
 }
@@ -69,7 +70,7 @@ fn a_bond_pulled_apart_breaks_at_strength_times_area() {
     let kn = 20.76 * GPA / (2.0 * R) * area;
     // By hand: 20.76e9 Pa / 3.75e-3 m x pi (2.53125e-3 m)^2 = 1.1143e8 N/m.
     assert_rel(
-        w.bonds[0].section.kn,
+        w.bonds.info[0].section.kn,
         1.1143e8,
         1e-4,
         "K_n = PBN / (2 r) x pi (SFA r)^2",
@@ -201,10 +202,10 @@ fn an_undamped_bonded_pair_oscillates_at_its_frequency_and_keeps_its_energy() {
     let mut w = pair(&m, R, 1.2 * R, 0.0);
     let p = &w.particles;
     let mstar = p.mass[0] * p.mass[1] / (p.mass[0] + p.mass[1]);
-    let kn = w.bonds[0].section.kn;
+    let kn = w.bonds.info[0].section.kn;
     w.particles.vel[1] = Vec3::new(0.01, 0.0, 0.0);
     let e0 = w.particles.kinetic_energy();
-    let l0 = w.bonds[0].l0;
+    let l0 = w.bonds.info[0].l0;
     let period = 2.0 * PI * (mstar / kn).sqrt();
     // 200 steps a period: Verlet's energy then wobbles by about (ω dt)²/8 = 1.2e-4, without drift.
     w.dt = period / 200.0;
@@ -495,7 +496,7 @@ fn a_bond_across_a_weak_layer_breaks_at_the_reduced_strength() {
         m.density,
     );
     let mut w = World::free(&m, p);
-    assert!(w.bonds[0].layer);
+    assert!(w.bonds.info[0].layer);
     let peak = pull(&mut w, &m, Vec3::new(1e-3, 0.0, 0.0), Vec3::zeros());
     let limit = 0.5 * 30.0 * MPA * PI * (1.35 * R).powi(2);
     assert_eq!(peak.mode, Some(Mode::Tension));
@@ -505,4 +506,52 @@ fn a_bond_across_a_weak_layer_breaks_at_the_reduced_strength() {
         peak.fn_
     );
     assert!(w.cracks[0].layer);
+}
+
+#[test]
+fn the_stability_limit_of_a_bonded_pair_is_its_axial_frequency() {
+    // Rotations off (FRIC = 0): the pair has an axial mode ω² = K_n / m* = 2 K_n / m and two
+    // shear modes 2 K_s / m with K_s = PBS K_n; the largest is the axial one.
+    let m = model(&config(unbreakable));
+    let w = pair(&m, R, R, 0.0);
+    let kn = w.bonds.info[0].section.kn;
+    let by_hand = 2.0 * kn / w.particles.mass[0];
+    let found = stability::max_frequency_sq(&w.particles, &w.bonds, Extra::default(), false);
+    assert_rel(found, by_hand, 1e-9, "ω_max² of a bonded pair");
+    // The world's step adds the platen-free contact bound, so it is a little shorter.
+    assert!(w.dt < m.dt_safety * 2.0 / by_hand.sqrt());
+}
+
+/// Largest kinetic energy over `steps` of `w` at time step `dt`, or the error that stopped it.
+fn run_at(w: &mut World, m: &bpmcal::Model, dt: Real, steps: usize) -> Result<Real, String> {
+    w.dt = dt;
+    let mut most: Real = 0.0;
+    for _ in 0..steps {
+        w.step(m).map_err(|e| e.to_string())?;
+        most = most.max(w.particles.kinetic_energy());
+    }
+    Ok(most)
+}
+
+#[test]
+fn verlet_is_stable_just_below_the_limit_found_and_diverges_just_above_it() {
+    let m = model(&config(|c| {
+        unbreakable(c);
+        c.contact.fric = 0.5;
+    }));
+    let w0 = World::free(&m, cluster(7, 40));
+    assert!(w0.bonds.len() > 20);
+    let w2 = stability::max_frequency_sq(&w0.particles, &w0.bonds, Extra::default(), true);
+    let limit = 2.0 / w2.sqrt();
+    let e0 = w0.particles.kinetic_energy();
+    let below = run_at(&mut w0.clone(), &m, 0.97 * limit, 3000).expect("stable below the limit");
+    assert!(
+        below < 10.0 * e0,
+        "energy grew from {e0} to {below} below the limit"
+    );
+    let above = run_at(&mut w0.clone(), &m, 1.05 * limit, 3000);
+    assert!(
+        above.as_ref().map_or(true, |e| *e > 1e3 * e0),
+        "no divergence 5 % above the limit: {above:?} (E0 {e0})"
+    );
 }

@@ -14,7 +14,7 @@
 //! τ = |F_s| / Ā + β |M_t| R̄ / J̄ ≥ PBS_S (shear); β = BENDSF (0 when BENDSF = -1).
 //! A broken bond is gone for good (model.md 1.3.4-1.3.5).
 
-use super::{follow_plane, Kinematics};
+use super::follow_plane;
 use crate::math::{Real, Vec3};
 use serde::Serialize;
 
@@ -75,11 +75,13 @@ pub enum Mode {
 pub struct Response {
     /// Normal force, tension positive [N].
     pub fn_: Real,
-    /// Force on A [N] (B receives the opposite).
+    /// Force on i [N] (j receives the opposite).
     pub force: Vec3,
-    /// Moment on A [N m] (B receives the opposite).
-    pub moment: Vec3,
-    /// `Some(mode)` if the bond broke this step; force and moment are then zero.
+    /// Torque to add to i and torque to subtract from j [N m]: lever arm x force + moment.
+    pub torque: [Vec3; 2],
+    /// From the centre of i to the bond point [m].
+    pub arm_i: Vec3,
+    /// `Some(mode)` if the bond broke this step; forces and torques are then zero.
     pub broken: Option<Mode>,
 }
 
@@ -110,45 +112,88 @@ impl Section {
     }
 }
 
-/// Advances a bond by one step. `stretch` is L - L0; `damping` the dashpot coefficients
-/// (normal, shear) [N s/m], zero unless ALPHA is read as a bond dashpot.
-pub fn update(
-    sec: &Section,
-    s: &mut State,
-    stretch: Real,
-    k: &Kinematics,
-    damping: (Real, Real),
-) -> Response {
-    let vn = k.v.dot(&k.n);
-    let vs = k.v - k.n * vn;
-    let wn = k.w.dot(&k.n);
-    let ws = k.w - k.n * wn;
-    s.fs = follow_plane(s.fs, k) + vs * (sec.ks * k.dt);
-    s.mb = follow_plane(s.mb, k) + ws * (sec.kb * k.dt);
-    s.mt += sec.kt * wn * k.dt;
-    let fn_ = sec.kn * stretch;
-    let sigma_ratio = sec.tension_ratio[0] * fn_ + sec.tension_ratio[1] * s.mb.norm();
-    let tau_ratio = sec.shear_ratio[0] * s.fs.norm() + sec.shear_ratio[1] * s.mt.abs();
-    if sigma_ratio >= 1.0 || tau_ratio >= 1.0 {
-        let mode = if sigma_ratio >= tau_ratio {
-            Mode::Tension
-        } else {
-            Mode::Shear
-        };
+/// What the step reads of one bond, packed together (the hot part of a bond).
+#[derive(Clone, Copy, Debug)]
+pub struct Core {
+    /// First particle.
+    pub i: u32,
+    /// Second particle (`i < j`).
+    pub j: u32,
+    /// (r_i - r_j) / 2 [m]: the bond point sits at n (L/2 + offset) from the centre of i.
+    pub offset: Real,
+    /// Centre distance at creation [m].
+    pub l0: Real,
+    /// K_n [N/m], K_s [N/m], K_b [N m/rad], K_t [N m/rad].
+    pub k: [Real; 4],
+    /// Dashpot coefficients (normal, shear) [N s/m]; zero unless ALPHA is read as a dashpot.
+    pub c: [Real; 2],
+    /// Failure coefficients: σ/PBN_S = f0 F_n + f1 |M_b|, τ/PBS_S = f2 |F_s| + f3 |M_t|.
+    pub fail: [Real; 4],
+}
+
+/// Positions and velocities of the two bonded particles.
+#[derive(Clone, Copy, Debug)]
+pub struct Ends {
+    /// Centres of i and j [m].
+    pub x: [Vec3; 2],
+    /// Velocities of i and j [m/s].
+    pub v: [Vec3; 2],
+    /// Angular velocities of i and j [rad/s].
+    pub w: [Vec3; 2],
+}
+
+/// Advances bond `c` with state `s` by one step of `dt` (velocities at mid-step).
+#[inline(always)]
+pub fn update(c: &Core, s: &mut State, e: &Ends, dt: Real) -> Response {
+    let d = e.x[1] - e.x[0];
+    let len2 = d.norm_squared();
+    let inv = 1.0 / len2.sqrt();
+    let len = len2 * inv;
+    let n = d * inv;
+    // Lever arms along n: arm_i = a_i n, arm_j = a_j n.
+    let (a_i, a_j) = (0.5 * len + c.offset, c.offset - 0.5 * len);
+    let v = (e.v[1] - e.v[0]) + (e.w[1] * a_j - e.w[0] * a_i).cross(&n);
+    let w = e.w[1] - e.w[0];
+    let spin = 0.5 * (e.w[0] + e.w[1]).dot(&n) * dt;
+    let vn = v.dot(&n);
+    let vs = v - n * vn;
+    let wn = w.dot(&n);
+    let ws = w - n * wn;
+    s.fs = follow_plane(s.fs, n, spin) + vs * (c.k[1] * dt);
+    s.mb = follow_plane(s.mb, n, spin) + ws * (c.k[2] * dt);
+    s.mt += c.k[3] * wn * dt;
+    let fn_ = c.k[0] * (len - c.l0);
+    // σ/PBN_S = f0 F_n + f1 |M_b| >= 1, compared in squares: no square root while intact.
+    let rest_t = 1.0 - c.fail[0] * fn_;
+    let rest_s = 1.0 - c.fail[3] * s.mt.abs();
+    let mb2 = c.fail[1] * c.fail[1] * s.mb.norm_squared();
+    let fs2 = c.fail[2] * c.fail[2] * s.fs.norm_squared();
+    let tension = rest_t <= 0.0 || mb2 >= rest_t * rest_t;
+    let shear = rest_s <= 0.0 || fs2 >= rest_s * rest_s;
+    if tension || shear {
+        let sigma = c.fail[0] * fn_ + c.fail[1] * s.mb.norm();
+        let tau = c.fail[2] * s.fs.norm() + c.fail[3] * s.mt.abs();
         *s = State::default();
         return Response {
             fn_: 0.0,
             force: Vec3::zeros(),
-            moment: Vec3::zeros(),
-            broken: Some(mode),
+            torque: [Vec3::zeros(); 2],
+            arm_i: n * a_i,
+            broken: Some(if sigma >= tau {
+                Mode::Tension
+            } else {
+                Mode::Shear
+            }),
         };
     }
-    let force = k.n * (fn_ + damping.0 * vn) + s.fs + vs * damping.1;
-    let moment = s.mb + k.n * s.mt;
+    let force = n * (fn_ + c.c[0] * vn) + s.fs + vs * c.c[1];
+    let moment = s.mb + n * s.mt;
+    let nf = n.cross(&force);
     Response {
         fn_,
         force,
-        moment,
+        torque: [nf * a_i + moment, nf * a_j + moment],
+        arm_i: n * a_i,
         broken: None,
     }
 }

@@ -53,11 +53,12 @@ pub struct Response {
 }
 
 /// Advances a contact with overlap `delta` [m] (> 0) by one step.
+#[inline(always)]
 pub fn update(p: &Params, s: &mut State, delta: Real, k: &Kinematics) -> Response {
     let vn = k.v.dot(&k.n);
     let vt = k.v - k.n * vn;
     let fn_ = (p.kn * delta - p.cn * vn).max(0.0);
-    let mut ft = follow_plane(s.ft, k) + vt * (p.kt * k.dt);
+    let mut ft = follow_plane(s.ft, k.n, k.spin) + vt * (p.kt * k.dt);
     let cap = p.fric * fn_;
     let tangential = if ft.norm() > cap {
         ft = if ft.norm() > 0.0 {
@@ -73,7 +74,7 @@ pub fn update(p: &Params, s: &mut State, delta: Real, k: &Kinematics) -> Respons
     let mut moment = Vec3::zeros();
     if p.fricr > 0.0 {
         let w = k.w - k.n * k.w.dot(&k.n);
-        let mut mr = follow_plane(s.mr, k) + w * (p.kt * p.r_eff * p.r_eff * k.dt);
+        let mut mr = follow_plane(s.mr, k.n, k.spin) + w * (p.kt * p.r_eff * p.r_eff * k.dt);
         let mcap = p.fricr * fn_ * p.r_eff;
         if mr.norm() > mcap {
             mr *= mcap / mr.norm();

@@ -18,16 +18,16 @@ pub struct Kinematics {
     pub v: Vec3,
     /// Relative angular velocity ω_B - ω_A [rad/s].
     pub w: Vec3,
-    /// Mean spin of the pair, used to turn stored shear vectors with the pair [rad/s].
-    pub w_mean: Vec3,
+    /// Rigid rotation of the pair about `n` in this step [rad]: the mean spin times dt.
+    pub spin: f64,
     /// Time step [s].
     pub dt: f64,
 }
 
 /// Carries a stored in-plane vector (shear force, bending moment) along with the contact plane:
 /// projection onto the new plane, then the rigid spin of the pair about `n`.
-pub fn follow_plane(v: Vec3, k: &Kinematics) -> Vec3 {
-    let p = crate::math::into_plane(v, k.n);
-    let spin = k.w_mean.dot(&k.n) * k.dt;
-    p + k.n.cross(&p) * spin
+#[inline(always)]
+pub fn follow_plane(v: Vec3, n: Vec3, spin: f64) -> Vec3 {
+    let p = crate::math::into_plane(v, n);
+    p + n.cross(&p) * spin
 }

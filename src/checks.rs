@@ -1,0 +1,196 @@
+//! The numerical check (`bpmcal check`): is the answer independent of the loading speed and
+//! the time step?
+//!
+//! The config is rerun at half the platen speed and at half the time step on the same seeds.
+//! One brittle run is chaotic (the last bit of one force moves its peak by percents), so each
+//! change is measured *paired*: per seed, the relative change of the peak force and of the
+//! displacement at peak against the base case on that seed, then their mean and standard
+//! error over the seeds. A change is shown when its mean is outside about two standard
+//! errors; it is bounded by |mean| + 2 SE either way.
+
+use crate::brazil::Measurements;
+use crate::calibration::mean_sd;
+use crate::config::Config;
+use crate::error::{Error, Result};
+use std::fmt::Write;
+
+/// One case of the check: a name and its config (before seeding).
+#[derive(Clone, Debug)]
+pub struct Case {
+    /// What was changed.
+    pub name: &'static str,
+    /// The config.
+    pub config: Config,
+}
+
+/// The base config and the two halvings.
+pub fn cases(base: &Config) -> Vec<Case> {
+    let mut half_v = base.clone();
+    half_v.loading.velocity_m_s *= 0.5;
+    let mut half_dt = base.clone();
+    half_dt.numerics.dt_safety *= 0.5;
+    vec![
+        Case {
+            name: "as configured",
+            config: base.clone(),
+        },
+        Case {
+            name: "half platen speed",
+            config: half_v,
+        },
+        Case {
+            name: "half time step",
+            config: half_dt,
+        },
+    ]
+}
+
+/// Every (case, seed) job, case-major.
+pub fn jobs(cases: &[Case], seeds: u64) -> Vec<(usize, Config)> {
+    let mut out = Vec::new();
+    for (k, c) in cases.iter().enumerate() {
+        for s in 1..=seeds.max(1) {
+            let mut cfg = c.config.clone();
+            cfg.seed = s;
+            out.push((k, cfg));
+        }
+    }
+    out
+}
+
+/// Mean and standard error of a sample.
+pub fn mean_se(x: &[f64]) -> (f64, f64) {
+    let (m, sd) = mean_sd(x);
+    (m, sd / (x.len().max(1) as f64).sqrt())
+}
+
+/// What one case gave over the seeds, and its paired change against the base case.
+#[derive(Clone, Debug, serde::Serialize)]
+pub struct Row {
+    /// Case name.
+    pub name: String,
+    /// Platen speed [m/s].
+    pub velocity_m_s: f64,
+    /// Time step [s].
+    pub dt_s: f64,
+    /// Peak force, mean and sd over seeds [kN].
+    pub peak_force_kn: (f64, f64),
+    /// Displacement at peak, mean and sd [mm].
+    pub peak_displacement_mm: (f64, f64),
+    /// Paired relative change of the peak force, mean and standard error [%].
+    pub force_change_pct: (f64, f64),
+    /// Paired relative change of the displacement at peak, mean and standard error [%].
+    pub displacement_change_pct: (f64, f64),
+    /// Largest top/bottom platen force imbalance at the peak over seeds [%].
+    pub imbalance_max_pct: f64,
+    /// Mean kinetic / strain energy at the peak.
+    pub kinetic_ratio: f64,
+    /// Steps, mean over seeds.
+    pub steps: f64,
+    /// Failure modes of the seeds.
+    pub modes: Vec<String>,
+}
+
+/// Tabulates `results` (in the order of [`jobs`]) for `cases` with `seeds` seeds each.
+pub fn rows(cases: &[Case], seeds: u64, results: &[Result<Measurements>]) -> Result<Vec<Row>> {
+    let n = seeds.max(1) as usize;
+    let mut per: Vec<Vec<&Measurements>> = Vec::new();
+    for (k, c) in cases.iter().enumerate() {
+        let mut mine = Vec::new();
+        for r in &results[k * n..(k + 1) * n] {
+            mine.push(
+                r.as_ref()
+                    .map_err(|e| Error::invalid(c.name, e.to_string()))?,
+            );
+        }
+        per.push(mine);
+    }
+    let stat = |rs: &[&Measurements], f: &dyn Fn(&Measurements) -> f64| {
+        mean_sd(&rs.iter().map(|m| f(m)).collect::<Vec<_>>())
+    };
+    let paired = |rs: &[&Measurements], f: &dyn Fn(&Measurements) -> f64| {
+        let d: Vec<f64> = rs
+            .iter()
+            .zip(&per[0])
+            .map(|(a, b)| 100.0 * (f(a) / f(b) - 1.0))
+            .collect();
+        mean_se(&d)
+    };
+    Ok(cases
+        .iter()
+        .zip(&per)
+        .map(|(c, rs)| Row {
+            name: c.name.to_string(),
+            velocity_m_s: c.config.loading.velocity_m_s,
+            dt_s: rs[0].dt,
+            peak_force_kn: stat(rs, &|m| m.peak_force_kn()),
+            peak_displacement_mm: stat(rs, &|m| m.peak_displacement_mm()),
+            force_change_pct: paired(rs, &|m| m.peak_force_kn()),
+            displacement_change_pct: paired(rs, &|m| m.peak_displacement_mm()),
+            imbalance_max_pct: rs
+                .iter()
+                .map(|m| 100.0 * m.force_imbalance_at_peak)
+                .fold(0.0, f64::max),
+            kinetic_ratio: stat(rs, &|m| m.kinetic_ratio_at_peak).0,
+            steps: stat(rs, &|m| m.steps as f64).0,
+            modes: rs
+                .iter()
+                .map(|m| m.failure.mode.label().to_string())
+                .collect(),
+        })
+        .collect())
+}
+
+/// The rows as a markdown table.
+pub fn table(rows: &[Row], seeds: u64) -> String {
+    let mut s = format!(
+        "{} seeds per case; values mean ± sd over seeds; changes paired per seed against the \
+         first case, mean ± standard error.\n\n",
+        seeds.max(1)
+    );
+    s.push_str("| case | speed (m/s) | dt (s) | steps | peak force (kN) | change | disp. at peak (mm) | change | max imbalance at peak | KE/strain at peak | modes |\n");
+    s.push_str("|---|---|---|---|---|---|---|---|---|---|---|\n");
+    for r in rows {
+        let mut modes: Vec<(String, usize)> = Vec::new();
+        for m in &r.modes {
+            match modes.iter_mut().find(|(k, _)| k == m) {
+                Some(e) => e.1 += 1,
+                None => modes.push((m.clone(), 1)),
+            }
+        }
+        let modes: Vec<String> = modes.iter().map(|(k, n)| format!("{n} {k}")).collect();
+        let _ = writeln!(
+            s,
+            "| {} | {} | {:.3e} | {:.0} | {:.3} ± {:.3} | {:+.2} ± {:.2} % | {:.3} ± {:.3} | {:+.2} ± {:.2} % | {:.2} % | {:.2e} | {} |",
+            r.name,
+            r.velocity_m_s,
+            r.dt_s,
+            r.steps,
+            r.peak_force_kn.0,
+            r.peak_force_kn.1,
+            r.force_change_pct.0,
+            r.force_change_pct.1,
+            r.peak_displacement_mm.0,
+            r.peak_displacement_mm.1,
+            r.displacement_change_pct.0,
+            r.displacement_change_pct.1,
+            r.imbalance_max_pct,
+            r.kinetic_ratio,
+            modes.join(", ")
+        );
+    }
+    s
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_standard_error_is_the_sd_over_root_n() {
+        let (m, se) = mean_se(&[1.0, 2.0, 3.0, 4.0]);
+        assert_eq!(m, 2.5);
+        // sd = sqrt(5/3), n = 4.
+        assert!((se - (5.0f64 / 3.0).sqrt() / 2.0).abs() < 1e-12);
+    }
+}
