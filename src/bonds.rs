@@ -100,6 +100,43 @@ impl Bonds {
     }
 }
 
+/// The bonds of each particle, for gathering bond forces in a fixed order: particle `p`'s
+/// entries are `2k` (p is bond k's `i`) or `2k + 1` (its `j`), k increasing, which is the
+/// order in which a sequential pass over the bonds adds them.
+#[derive(Clone, Debug, Default)]
+pub struct Incidence {
+    start: Vec<u32>,
+    entries: Vec<u32>,
+}
+
+impl Incidence {
+    /// The incidence of `bonds` over `n` particles.
+    pub fn new(n: usize, bonds: &Bonds) -> Incidence {
+        let mut start = vec![0u32; n + 1];
+        for c in &bonds.core {
+            start[c.i as usize + 1] += 1;
+            start[c.j as usize + 1] += 1;
+        }
+        for p in 0..n {
+            start[p + 1] += start[p];
+        }
+        let mut fill = start[..n].to_vec();
+        let mut entries = vec![0u32; 2 * bonds.len()];
+        for (k, c) in bonds.core.iter().enumerate() {
+            for (end, side) in [(c.i, 0), (c.j, 1)] {
+                entries[fill[end as usize] as usize] = 2 * k as u32 + side;
+                fill[end as usize] += 1;
+            }
+        }
+        Incidence { start, entries }
+    }
+
+    /// The entries of particle `p`.
+    pub fn of(&self, p: usize) -> &[u32] {
+        &self.entries[self.start[p] as usize..self.start[p + 1] as usize]
+    }
+}
+
 /// A broken bond, as `*DATABASE_DEBOND` would report it.
 #[derive(Clone, Debug, Serialize)]
 pub struct Crack {

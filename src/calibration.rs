@@ -30,9 +30,23 @@ use std::sync::{Arc, Mutex};
 /// The simulator the objective calls: config in, summary out. Tests swap in a stand-in.
 pub type Simulator = Arc<dyn Fn(&Config) -> RunSummary + Send + Sync>;
 
+/// Travel of the simulations in flight, for a progress display: `watch(id, Some(mm))` as a
+/// run advances, `watch(id, None)` when it ends; ids are distinct per run.
+pub type Watch = Arc<dyn Fn(u64, Option<f64>) + Send + Sync>;
+
 /// The real simulator: one Brazilian test; an error becomes a summary with its reason.
 pub fn brazil_simulator() -> Simulator {
-    Arc::new(|c: &Config| {
+    watched_simulator(Arc::new(|_, _| {}))
+}
+
+/// [`brazil_simulator`], reporting the platen travel of each run to `watch`.
+pub fn watched_simulator(watch: Watch) -> Simulator {
+    let next = Arc::new(std::sync::atomic::AtomicU64::new(0));
+    Arc::new(move |c: &Config| {
+        let id = next.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
+        let run = |m: &crate::model::Model| {
+            crate::brazil::run(m, |p| watch(id, Some(p.displacement / crate::math::MM)))
+        };
         let t = std::time::Instant::now();
         let failed = |e: Error| RunSummary {
             tensile_strength_mpa: 0.0,
@@ -43,7 +57,9 @@ pub fn brazil_simulator() -> Simulator {
             error: Some(e.to_string()),
             wall_s: t.elapsed().as_secs_f64(),
         };
-        match crate::model::Model::from_config(c).and_then(|m| crate::brazil::run(&m, |_| {})) {
+        let result = crate::model::Model::from_config(c).and_then(|m| run(&m));
+        watch(id, None);
+        match result {
             Ok((r, _)) => RunSummary {
                 tensile_strength_mpa: r.tensile_strength_mpa(),
                 peak_displacement_mm: r.peak_displacement_mm(),
@@ -196,51 +212,66 @@ impl Objective {
 
     /// Runs (or replays) `config` on `seeds`, in parallel, recording new runs in the ledger.
     pub fn runs(&self, config: &Config, seeds: &[u64]) -> Result<Vec<RunSummary>> {
-        let params: Vec<(String, f64)> = self
-            .free
-            .iter()
-            .map(|f| (f.key.name().to_string(), f.key.get(config)))
-            .collect();
-        let jobs: Vec<(u64, Config, String)> = seeds
-            .iter()
-            .map(|&s| {
+        Ok(self.batch(std::slice::from_ref(config), seeds)?.remove(0))
+    }
+
+    /// Runs (or replays) every config on every seed in one parallel batch, recording new
+    /// runs in the ledger; one list of summaries per config, in seed order.
+    pub fn batch(&self, configs: &[Config], seeds: &[u64]) -> Result<Vec<Vec<RunSummary>>> {
+        // (seed, seeded config, ledger key, free parameter values)
+        type Job = (u64, Config, String, Vec<(String, f64)>);
+        let mut jobs: Vec<Job> = Vec::new();
+        for config in configs {
+            let params: Vec<(String, f64)> = self
+                .free
+                .iter()
+                .map(|f| (f.key.name().to_string(), f.key.get(config)))
+                .collect();
+            for &s in seeds {
                 let mut c = config.clone();
                 c.seed = s;
                 let k = ledger::key(&c.to_toml());
-                (s, c, k)
-            })
-            .collect();
+                jobs.push((s, c, k, params.clone()));
+            }
+        }
         let cached: Vec<Option<RunSummary>> = {
             let mut book = self.book.lock().expect("book");
-            let new = jobs
+            let mut new: Vec<&String> = jobs
                 .iter()
-                .filter(|(_, _, k)| !book.used.contains(k))
-                .count();
-            if book.budget.is_some_and(|b| book.used.len() + new > b) {
+                .map(|j| &j.2)
+                .filter(|k| !book.used.contains(*k))
+                .collect();
+            new.sort();
+            new.dedup();
+            if book.budget.is_some_and(|b| book.used.len() + new.len() > b) {
                 return Err(Error::BudgetSpent);
             }
             if book.budget.is_some() {
-                book.used.extend(jobs.iter().map(|(_, _, k)| k.clone()));
+                book.used.extend(jobs.iter().map(|j| j.2.clone()));
             }
             jobs.iter()
-                .map(|(_, _, k)| book.ledger.get(k).cloned())
+                .map(|j| book.ledger.get(&j.2).cloned())
                 .collect()
         };
         let results: Vec<Result<RunSummary>> = jobs
             .par_iter()
             .zip(cached)
-            .map(|((seed, c, k), hit)| match hit {
+            .map(|((seed, c, k, params), hit)| match hit {
                 Some(r) => Ok(r),
                 None => {
                     let r = (self.simulator)(c);
                     let mut book = self.book.lock().expect("book");
-                    book.ledger.record(k, *seed, &params, &r)?;
+                    book.ledger.record(k, *seed, params, &r)?;
                     book.fresh += 1;
                     Ok(r)
                 }
             })
             .collect();
-        results.into_iter().collect()
+        let mut all = results.into_iter();
+        configs
+            .iter()
+            .map(|_| all.by_ref().take(seeds.len()).collect())
+            .collect()
     }
 
     /// Evaluates normalised point `u`: runs, score, history entry.
@@ -356,6 +387,13 @@ pub fn search(obj: Objective, campaign: &Campaign) -> Result<Search> {
         let mut v = u0.clone();
         v[k] = if v[k] + h <= 1.0 { v[k] + h } else { v[k] - h };
         simplex.push(v);
+    }
+    // The vertices are independent: run all their seeds in one batch so every core is busy;
+    // Nelder-Mead then reads them back from the ledger. Past the budget, it stops as usual.
+    let vertices: Vec<Config> = simplex.iter().map(|u| obj.config_at(u)).collect();
+    match obj.batch(&vertices, &obj.seeds) {
+        Ok(_) | Err(Error::BudgetSpent) => {}
+        Err(e) => return Err(e),
     }
     let mut solver = NelderMead::new(simplex)
         .with_sd_tolerance(0.0)

@@ -4,60 +4,105 @@
 use crate::error::{Error, Result};
 use crate::math::{Real, Vec3};
 use crate::particles::Particles;
+use rayon::prelude::*;
+
+/// Particles per work item of a pass: `chunk(n, false)` is one item, run on the calling
+/// thread; the result is the same to the bit either way.
+pub fn chunk(n: usize, parallel: bool) -> usize {
+    if parallel {
+        1024
+    } else {
+        n.max(1)
+    }
+}
 
 /// Start of a step, one pass: v += dt/2 F/m and ω += dt/2 T/I (rotations only when
 /// `rotation`), x += dt v, forces and torques zeroed. Returns the largest squared distance
-/// of a particle from its position in `reference`.
-pub fn kick_drift(p: &mut Particles, dt: Real, rotation: bool, reference: &[Vec3]) -> Real {
+/// of a particle from its position in `reference`. Runs in work items of `c` particles.
+pub fn kick_drift(
+    p: &mut Particles,
+    dt: Real,
+    rotation: bool,
+    reference: &[Vec3],
+    c: usize,
+) -> Real {
+    assert_eq!(reference.len(), p.len());
     let h = 0.5 * dt;
-    let mut moved: Real = 0.0;
-    debug_assert_eq!(reference.len(), p.len());
-    for (i, r) in reference.iter().enumerate() {
-        p.vel[i] += p.force[i] * (h * p.inv_mass[i]);
-        if rotation {
-            p.ang_vel[i] += p.torque[i] * (h * p.inv_inertia[i]);
-        }
-        p.pos[i] += p.vel[i] * dt;
-        p.force[i] = Vec3::zeros();
-        p.torque[i] = Vec3::zeros();
-        moved = moved.max((p.pos[i] - r).norm_squared());
-    }
-    moved
+    let (im, ii) = (&p.inv_mass, &p.inv_inertia);
+    p.pos
+        .par_chunks_mut(c)
+        .zip(p.vel.par_chunks_mut(c))
+        .zip(p.ang_vel.par_chunks_mut(c))
+        .zip(p.force.par_chunks_mut(c))
+        .zip(p.torque.par_chunks_mut(c))
+        .enumerate()
+        .map(|(k, ((((x, v), w), f), t))| {
+            let mut moved: Real = 0.0;
+            for q in 0..x.len() {
+                let i = k * c + q;
+                v[q] += f[q] * (h * im[i]);
+                if rotation {
+                    w[q] += t[q] * (h * ii[i]);
+                }
+                x[q] += v[q] * dt;
+                f[q] = Vec3::zeros();
+                t[q] = Vec3::zeros();
+                moved = moved.max((x[q] - reference[i]).norm_squared());
+            }
+            moved
+        })
+        .reduce(|| 0.0, Real::max)
 }
 
 /// End of a step, one pass: Cundall local damping on every degree of freedom of bonded
 /// particles, F_k -= α |F_k| sign(v_k) (Potyondy & Cundall 2004; LS-DYNA ALPHA, model.md
 /// 1.3.6 a), then v += dt/2 F/m and ω += dt/2 T/I, then the stability check of [`check`].
+/// Runs in work items of `c` particles.
 pub fn damp_kick(
     p: &mut Particles,
     dt: Real,
     rotation: bool,
     alpha: Real,
-    step: u64,
-    r_min: Real,
+    (step, r_min): (u64, Real),
+    c: usize,
 ) -> Result<()> {
     let h = 0.5 * dt;
     let vmax = 0.1 * r_min / dt;
     let v2max = vmax * vmax;
-    let mut bad = None;
-    for i in 0..p.len() {
-        if alpha > 0.0 && p.bonds[i] > 0 {
-            for k in 0..3 {
-                p.force[i][k] -= alpha * p.force[i][k].abs() * sign(p.vel[i][k]);
-                p.torque[i][k] -= alpha * p.torque[i][k].abs() * sign(p.ang_vel[i][k]);
+    let (im, ii, radius, bonds, pos) = (&p.inv_mass, &p.inv_inertia, &p.radius, &p.bonds, &p.pos);
+    let bad = p
+        .vel
+        .par_chunks_mut(c)
+        .zip(p.ang_vel.par_chunks_mut(c))
+        .zip(p.force.par_chunks_mut(c))
+        .zip(p.torque.par_chunks_mut(c))
+        .enumerate()
+        .map(|(k, (((v, w), f), t))| {
+            let mut bad = None;
+            for q in 0..v.len() {
+                let i = k * c + q;
+                if alpha > 0.0 && bonds[i] > 0 {
+                    for d in 0..3 {
+                        f[q][d] -= alpha * f[q][d].abs() * sign(v[q][d]);
+                        t[q][d] -= alpha * t[q][d].abs() * sign(w[q][d]);
+                    }
+                }
+                v[q] += f[q] * (h * im[i]);
+                if rotation {
+                    w[q] += t[q] * (h * ii[i]);
+                }
+                let v2 = v[q].norm_squared();
+                let w2 = w[q].norm_squared() * radius[i] * radius[i];
+                // NaN fails every comparison, so this passes only for a finite, bounded state.
+                if bad.is_none()
+                    && !(v2 <= v2max && w2 <= v2max && pos[i].norm_squared().is_finite())
+                {
+                    bad = Some(i);
+                }
             }
-        }
-        p.vel[i] += p.force[i] * (h * p.inv_mass[i]);
-        if rotation {
-            p.ang_vel[i] += p.torque[i] * (h * p.inv_inertia[i]);
-        }
-        let v2 = p.vel[i].norm_squared();
-        let w2 = p.ang_vel[i].norm_squared() * p.radius[i] * p.radius[i];
-        // NaN fails every comparison, so this passes only for a finite, bounded state.
-        if bad.is_none() && !(v2 <= v2max && w2 <= v2max && p.pos[i].norm_squared().is_finite()) {
-            bad = Some(i);
-        }
-    }
+            bad
+        })
+        .reduce(|| None, |a, b| a.or(b));
     match bad {
         None => Ok(()),
         Some(_) => check(p, step, dt, r_min),

@@ -6,6 +6,7 @@ use clap::{Parser, Subcommand};
 use indicatif::{ProgressBar, ProgressStyle};
 use std::path::{Path, PathBuf};
 use std::process::ExitCode;
+use std::sync::{Arc, Mutex};
 
 #[derive(Parser)]
 #[command(
@@ -74,6 +75,17 @@ enum Command {
         #[arg(long, default_value_t = 3)]
         seeds: u64,
     },
+    /// Write the packed, bonded specimen as text for other DEM codes (packing.txt, bonds.txt).
+    Export {
+        /// Simulation config (TOML).
+        config: PathBuf,
+        /// Packing seed (overrides the config's).
+        #[arg(long)]
+        seed: Option<u64>,
+        /// Output folder.
+        #[arg(long)]
+        out: PathBuf,
+    },
     /// Read *DEFINE_DE_BOND and *CONTROL_DISCRETE_ELEMENT from an LS-DYNA deck into a config.
     ImportK {
         /// The deck (.k).
@@ -84,12 +96,22 @@ enum Command {
     },
     /// Speed benchmark: particle-steps per second and wall time of one full test.
     Bench {
-        /// Simulation config (default: calibration/trials/trial3.toml).
-        #[arg(default_value = "calibration/trials/trial3.toml")]
-        config: PathBuf,
+        /// Simulation configs (default: the splitting configuration and trial 3).
+        #[arg(default_values = ["calibration/bench/split10.toml", "calibration/trials/trial3.toml"])]
+        configs: Vec<PathBuf>,
         /// Repetitions (seeds 1..=N).
         #[arg(long, default_value_t = 1)]
         runs: u64,
+        /// Scale the particles: largest radius [mm], the smallest and an absolute MAXGAP in
+        /// the config's ratio.
+        #[arg(long)]
+        r_max_mm: Option<f64>,
+        /// Take this many loading steps instead of the whole test (throughput only).
+        #[arg(long)]
+        steps: Option<u64>,
+        /// Print one JSON object on stdout.
+        #[arg(long)]
+        json: bool,
     },
 }
 
@@ -107,7 +129,13 @@ fn main() -> ExitCode {
             seeds,
             json,
         } => check(&config, seeds, json),
-        Command::Bench { config, runs } => bench(&config, runs),
+        Command::Bench {
+            configs,
+            runs,
+            r_max_mm,
+            steps,
+            json,
+        } => bench(&configs, runs, r_max_mm, steps, json),
         Command::Calibrate {
             lab_dir,
             config,
@@ -117,6 +145,7 @@ fn main() -> ExitCode {
         } => calibrate(&lab_dir, config, out, json, resume),
         Command::Paper { out, json, seeds } => paper(out, json, seeds),
         Command::ImportK { deck, base } => import_k(&deck, base),
+        Command::Export { config, seed, out } => export(&config, seed, &out),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,
@@ -219,48 +248,44 @@ fn check(path: &Path, seeds: u64, json: bool) -> Result<()> {
     Ok(())
 }
 
-fn bench(path: &Path, runs: u64) -> Result<()> {
-    let (c, _) = load(path, None)?;
-    let names: Vec<&str> = bpmcal::world::STAGES.iter().map(|s| s.1).collect();
-    println!("| seed | particles | bonds | steps | dt (s) | packing (s) | dt setup (s) | stepping (s) | total (s) | particle-steps/s | {} | strength (MPa) |", names.join(" | "));
-    println!(
-        "|---|---|---|---|---|---|---|---|---|---|{}---|",
-        "---|".repeat(names.len())
-    );
-    for seed in 1..=runs {
-        let mut cfg = c.clone();
-        cfg.seed = seed;
-        let m = Model::from_config(&cfg)?;
-        let t0 = std::time::Instant::now();
-        let (_, _) = bpmcal::packing::pack(&m)?;
-        let pack_s = t0.elapsed().as_secs_f64();
-        let t1 = std::time::Instant::now();
-        let (mut w, stats) = bpmcal::world::World::brazilian(&m)?;
-        let setup_s = t1.elapsed().as_secs_f64() - pack_s;
-        w.stage_times = Some(Default::default());
-        let t2 = std::time::Instant::now();
-        let (r, w) = brazil::run_on(&m, w, stats, t2, |_| {})?;
-        let step_s = r.wall_s;
-        let times = w.stage_times.unwrap_or_default();
-        let total: f64 = times.iter().sum();
-        let shares: Vec<String> = times
-            .iter()
-            .map(|t| format!("{:.1} %", 100.0 * t / total))
-            .collect();
-        println!(
-            "| {seed} | {} | {} | {} | {:.3e} | {:.3} | {:.3} | {:.3} | {:.3} | {:.3e} | {} | {:.3} |",
-            r.packing.particles,
-            r.bonds,
-            r.steps,
-            r.dt,
-            pack_s,
-            setup_s,
-            step_s,
-            pack_s + setup_s + step_s,
-            (r.packing.particles as f64 * r.steps as f64) / step_s,
-            shares.join(" | "),
-            r.tensile_strength_mpa()
-        );
+fn bench(
+    paths: &[PathBuf],
+    runs: u64,
+    r_max_mm: Option<f64>,
+    steps: Option<u64>,
+    json: bool,
+) -> Result<()> {
+    let mut out = Vec::new();
+    for path in paths {
+        let (mut c, _) = load(path, None)?;
+        if let Some(r) = r_max_mm {
+            // Scale the particles and an absolute MAXGAP alike, so the bond network keeps its
+            // coordination.
+            let f = r / c.specimen.r_max_mm;
+            c.specimen.r_min_mm *= f;
+            c.specimen.r_max_mm = r;
+            if c.bond.maxgap < 0.0 {
+                c.bond.maxgap *= f;
+            }
+        }
+        let name = path
+            .file_stem()
+            .map_or("config".into(), |s| s.to_string_lossy().into_owned());
+        for seed in 1..=runs.max(1) {
+            let r = bpmcal::bench::run(&name, &c, seed, steps).map_err(|e| e.in_file(path))?;
+            if !json {
+                eprintln!(
+                    "{name} seed {seed}: {:.2} s, {:.3e} particle-steps/s",
+                    r.total_s, r.particle_steps_per_s
+                );
+            }
+            out.push(r);
+        }
+    }
+    if json {
+        println!("{}", serde_json::json!({ "runs": out }));
+    } else {
+        print!("{}", bpmcal::bench::table(&out));
     }
     Ok(())
 }
@@ -322,30 +347,55 @@ fn calibrate(
             dir.join("ledger.jsonl").display()
         );
     }
-    let pb = bar(campaign.max_simulations as u64, "calibrate: simulations");
+    let pb = ProgressBar::new(campaign.max_simulations as u64);
+    pb.set_style(
+        ProgressStyle::with_template("{elapsed:>4} {bar:20} {pos}/{len} runs {msg}")
+            .expect("template")
+            .progress_chars("=> "),
+    );
+    pb.enable_steady_tick(std::time::Duration::from_millis(250));
     let seeds = campaign.seeds.len() as u64;
-    let pb2 = pb.clone();
-    let best = std::sync::Mutex::new((f64::INFINITY, 0usize));
-    let on_eval = std::sync::Arc::new(move |e: &calibration::Evaluation| {
-        let mut b = best.lock().expect("progress");
-        b.0 = b.0.min(e.cost);
-        b.1 += e.meets as usize;
-        pb2.inc(seeds);
-        pb2.set_message(format!(
-            "candidate {}: {:.2} MPa, {:.3} mm, {}; best cost {:.3}; {} candidates meet the targets",
+    let state = Arc::new(Mutex::new(Live {
+        best: f64::INFINITY,
+        meet: 0,
+        travel: std::collections::BTreeMap::new(),
+    }));
+    let (pb_run, state_run) = (pb.clone(), state.clone());
+    let watch: calibration::Watch = Arc::new(move |id, travel| {
+        let mut s = state_run.lock().expect("progress");
+        match travel {
+            Some(mm) => s.travel.insert(id, mm),
+            None => s.travel.remove(&id),
+        };
+        pb_run.set_message(s.line());
+    });
+    let (pb_eval, state_eval) = (pb.clone(), state.clone());
+    let on_eval = Arc::new(move |e: &calibration::Evaluation| {
+        let mut s = state_eval.lock().expect("progress");
+        s.best = s.best.min(e.cost);
+        s.meet += e.meets as usize;
+        pb_eval.inc(seeds);
+        let line = format!(
+            "candidate {:>3}: {:5.2} MPa, {:.3} mm, {:<16} cost {:.3}",
             e.index,
             e.strength.0,
             e.displacement.0,
             e.mode.label(),
-            b.0,
-            b.1
-        ));
+            e.cost
+        );
+        // Without a terminal the bar is hidden; the candidate lines still go to the log.
+        if pb_eval.is_hidden() {
+            eprintln!("{line}");
+        } else {
+            pb_eval.println(line);
+        }
+        pb_eval.set_message(s.line());
     });
     let outcome = calibration::calibrate(
         &dataset,
         &campaign,
         &template,
-        calibration::brazil_simulator(),
+        calibration::watched_simulator(watch),
         ledger,
         on_eval,
     )?;
@@ -359,6 +409,35 @@ fn calibrate(
         println!("outputs in {}", dir.display());
     }
     Ok(())
+}
+
+/// What the calibration's progress line shows.
+struct Live {
+    best: f64,
+    meet: usize,
+    /// Platen travel of each simulation in flight [mm].
+    travel: std::collections::BTreeMap<u64, f64>,
+}
+
+impl Live {
+    /// At most about 50 columns: best cost, sets meeting the targets, runs in flight.
+    fn line(&self) -> String {
+        let mut s = if self.best.is_finite() {
+            format!("best {:.3}, {} meet", self.best, self.meet)
+        } else {
+            "first candidate".to_string()
+        };
+        if !self.travel.is_empty() {
+            let t: Vec<String> = self
+                .travel
+                .values()
+                .take(4)
+                .map(|x| format!("{x:.2}"))
+                .collect();
+            s.push_str(&format!("; running at {} mm", t.join(", ")));
+        }
+        s
+    }
 }
 
 fn paper(out: Option<PathBuf>, json: bool, seeds: u64) -> Result<()> {
@@ -446,6 +525,20 @@ fn paper(out: Option<PathBuf>, json: bool, seeds: u64) -> Result<()> {
             dir.display()
         );
     }
+    Ok(())
+}
+
+fn export(path: &Path, seed: Option<u64>, out: &Path) -> Result<()> {
+    let (_, m) = load(path, seed)?;
+    let (w, _) = bpmcal::world::World::brazilian(&m)?;
+    output::write_specimen_text(out, &w)?;
+    println!(
+        "{} particles, {} bonds, dt {:.4e} s: {}/packing.txt, bonds.txt",
+        w.particles.len(),
+        w.bonds.len(),
+        w.dt,
+        out.display()
+    );
     Ok(())
 }
 

@@ -28,6 +28,23 @@ pub fn write_atomic(path: &Path, bytes: &[u8]) -> Result<()> {
     std::fs::rename(&tmp, path).map_err(|e| Error::io(path, e))
 }
 
+/// The specimen as plain text for other DEM codes: `packing.txt` (one sphere a line,
+/// `x y z r` in m, the loading axis y, the disc axis z) and `bonds.txt` (`i j`, 0-based, one
+/// bond a line).
+pub fn write_specimen_text(dir: &Path, w: &World) -> Result<()> {
+    let p = &w.particles;
+    let mut pack = String::new();
+    for (x, r) in p.pos.iter().zip(&p.radius) {
+        let _ = writeln!(pack, "{:.9e} {:.9e} {:.9e} {:.9e}", x.x, x.y, x.z, r);
+    }
+    let mut bonds = String::new();
+    for (i, j) in w.bonds.pairs() {
+        let _ = writeln!(bonds, "{i} {j}");
+    }
+    write_atomic(&dir.join("packing.txt"), pack.as_bytes())?;
+    write_atomic(&dir.join("bonds.txt"), bonds.as_bytes())
+}
+
 /// The public one-line JSON summary of a run (`simulate --json`).
 pub fn summary_json(m: &Measurements) -> serde_json::Value {
     json!({

@@ -34,6 +34,8 @@ pub struct PackingStats {
     pub mean_overlap: Real,
     /// Relaxation sweeps used.
     pub sweeps: usize,
+    /// Wall time of the packing [s].
+    pub seconds: Real,
 }
 
 const START_FRACTION: Real = 0.35;
@@ -45,6 +47,7 @@ const STALL_SWEEPS: usize = 100;
 
 /// Builds the disc packing of `model` from `model.seed`.
 pub fn pack(model: &Model) -> Result<(Particles, PackingStats)> {
+    let start = std::time::Instant::now();
     let (rd, t) = (model.disc_radius, model.thickness);
     let target = model.packing_density * PI * rd * rd * t;
     let mut rng = Rng::new(model.seed);
@@ -120,7 +123,8 @@ pub fn pack(model: &Model) -> Result<(Particles, PackingStats)> {
         }
     }
     sweeps += final_sweeps;
-    let stats = measure(&pos, &radius, model, sweeps);
+    let mut stats = measure(&pos, &radius, model, sweeps);
+    stats.seconds = start.elapsed().as_secs_f64();
     Ok((Particles::new(pos, radius, model.density), stats))
 }
 
@@ -223,5 +227,6 @@ fn measure(pos: &[Vec3], radius: &[Real], model: &Model, sweeps: usize) -> Packi
             0.0
         },
         sweeps,
+        seconds: 0.0,
     }
 }

@@ -14,7 +14,7 @@
 //!    with the new forces, and the check that the state is finite and bounded, else
 //!    `Error::Unstable`.
 
-use crate::bonds::{self, Bonds, Crack};
+use crate::bonds::{self, Bonds, Crack, Incidence};
 use crate::config::BondDamping;
 use crate::contacts::Contacts;
 use crate::error::Result;
@@ -51,6 +51,13 @@ pub struct World {
     pub travel: Real,
     /// Wall time spent in each [`Stage`] [s], when timing is on (`Some`).
     pub stage_times: Option<[Real; STAGES.len()]>,
+    /// Particles from which a step runs on all threads (default [`PARALLEL_PARTICLES`]);
+    /// the result is the same to the bit either way.
+    pub parallel_particles: usize,
+    /// Per-bond results of the parallel pass.
+    responses: Vec<bond::Response>,
+    /// Bonds of each particle for the parallel gather; rebuilt after breaks.
+    incidence: Option<Incidence>,
 }
 
 /// The stages of a step, as timed by `stage_times`.
@@ -76,6 +83,19 @@ pub const STAGES: [(Stage, &str); 5] = [
     (Stage::Contacts, "contacts"),
     (Stage::Platens, "platens"),
 ];
+
+/// Particles from which a step runs on all threads (see `World::parallel_particles`).
+pub const PARALLEL_PARTICLES: usize = 4096;
+
+/// Positions and velocities of the bonded pair `i`, `j`.
+#[inline(always)]
+fn ends(p: &Particles, i: usize, j: usize) -> bond::Ends {
+    bond::Ends {
+        x: [p.pos[i], p.pos[j]],
+        v: [p.vel[i], p.vel[j]],
+        w: [p.ang_vel[i], p.ang_vel[j]],
+    }
+}
 
 /// Relative motion of `j` over `i` at the point `pos[i] + arm_i` (= `pos[j] + arm_j`).
 #[inline(always)]
@@ -142,6 +162,9 @@ impl World {
             step: 0,
             travel: 0.0,
             stage_times: None,
+            parallel_particles: PARALLEL_PARTICLES,
+            responses: Vec::new(),
+            incidence: None,
         }
     }
 
@@ -184,8 +207,15 @@ impl World {
         if let Some(top) = self.platens.get(1) {
             self.travel -= top.velocity * dt;
         }
-        let moved =
-            integrate::kick_drift(&mut self.particles, dt, rotation, &self.contacts.reference);
+        let parallel = self.parallel();
+        let chunk = integrate::chunk(self.particles.len(), parallel);
+        let moved = integrate::kick_drift(
+            &mut self.particles,
+            dt,
+            rotation,
+            &self.contacts.reference,
+            chunk,
+        );
         self.lap(&mut clock, Stage::Integrate);
         if moved > self.contacts.half_skin_sq() || self.platens.iter().any(Platen::stale) {
             self.contacts.rebuild(model, &self.particles);
@@ -213,8 +243,8 @@ impl World {
             dt,
             rotation,
             alpha,
-            self.step,
-            model.r_min,
+            (self.step, model.r_min),
+            chunk,
         );
         self.lap(&mut clock, Stage::Integrate);
         r
@@ -229,7 +259,48 @@ impl World {
         }
     }
 
+    /// True when the passes run on several threads: there are several, and at least
+    /// `parallel_particles` particles.
+    fn parallel(&self) -> bool {
+        self.particles.len() >= self.parallel_particles && rayon::current_num_threads() > 1
+    }
+
+    /// Bond forces: sequentially, a pass that adds each bond's force to its two particles;
+    /// in parallel, the bonds in parallel and then a gather per particle in the same order,
+    /// so the sums are the same to the bit.
     fn apply_bond_forces(&mut self, model: &Model) {
+        let gone = if self.parallel() {
+            self.bond_forces_gathered()
+        } else {
+            self.bond_forces_scattered()
+        };
+        if gone.is_empty() {
+            return;
+        }
+        let p = &mut self.particles;
+        for &(k, mode, at) in &gone {
+            let c = self.bonds.core[k];
+            self.cracks.push(Crack {
+                step: self.step,
+                time: self.step as Real * self.dt,
+                displacement: self.travel,
+                position: [at.x, at.y, at.z],
+                mode,
+                layer: self.bonds.info[k].layer,
+                i: c.i,
+                j: c.j,
+            });
+            p.bonds[c.i as usize] -= 1;
+            p.bonds[c.j as usize] -= 1;
+            self.contacts.release(model, p, c.i, c.j);
+        }
+        let ks: Vec<usize> = gone.iter().map(|g| g.0).collect();
+        self.bonds.remove(&ks);
+        self.incidence = None;
+    }
+
+    /// One pass over the bonds; returns the broken ones (index, mode, bond point).
+    fn bond_forces_scattered(&mut self) -> Vec<(usize, bond::Mode, Vec3)> {
         let dt = self.dt;
         let p = &mut self.particles;
         let mut gone = Vec::new();
@@ -241,25 +312,9 @@ impl World {
             .enumerate()
         {
             let (i, j) = (c.i as usize, c.j as usize);
-            let e = bond::Ends {
-                x: [p.pos[i], p.pos[j]],
-                v: [p.vel[i], p.vel[j]],
-                w: [p.ang_vel[i], p.ang_vel[j]],
-            };
-            let r = bond::update(c, s, &e, dt);
+            let r = bond::update(c, s, &ends(p, i, j), dt);
             if let Some(mode) = r.broken {
-                let at = p.pos[i] + r.arm_i;
-                self.cracks.push(Crack {
-                    step: self.step,
-                    time: self.step as Real * dt,
-                    displacement: self.travel,
-                    position: [at.x, at.y, at.z],
-                    mode,
-                    layer: self.bonds.info[k].layer,
-                    i: c.i,
-                    j: c.j,
-                });
-                gone.push(k);
+                gone.push((k, mode, p.pos[i] + r.arm_i));
                 continue;
             }
             p.force[i] += r.force;
@@ -267,15 +322,64 @@ impl World {
             p.torque[i] += r.torque[0];
             p.torque[j] -= r.torque[1];
         }
-        if !gone.is_empty() {
-            for &k in &gone {
-                let c = self.bonds.core[k];
-                p.bonds[c.i as usize] -= 1;
-                p.bonds[c.j as usize] -= 1;
-                self.contacts.release(model, p, c.i, c.j);
-            }
-            self.bonds.remove(&gone);
+        gone
+    }
+
+    /// The bonds in parallel into `responses`, then a gather per particle.
+    fn bond_forces_gathered(&mut self) -> Vec<(usize, bond::Mode, Vec3)> {
+        use rayon::prelude::*;
+        let dt = self.dt;
+        let n = self.particles.len();
+        if self.incidence.is_none() {
+            self.incidence = Some(Incidence::new(n, &self.bonds));
         }
+        let p = &self.particles;
+        self.responses
+            .resize(self.bonds.len(), bond::Response::default());
+        self.responses.truncate(self.bonds.len());
+        self.bonds
+            .core
+            .par_iter()
+            .zip(self.bonds.state.par_iter_mut())
+            .zip(self.responses.par_iter_mut())
+            .with_min_len(1024)
+            .for_each(|((c, s), out)| {
+                *out = bond::update(c, s, &ends(p, c.i as usize, c.j as usize), dt);
+            });
+        let (inc, responses) = (
+            self.incidence.as_ref().expect("built above"),
+            &self.responses,
+        );
+        let p = &mut self.particles;
+        p.force
+            .par_iter_mut()
+            .zip(p.torque.par_iter_mut())
+            .enumerate()
+            .with_min_len(256)
+            .for_each(|(q, (f, t))| {
+                for &e in inc.of(q) {
+                    let r = &responses[(e >> 1) as usize];
+                    if r.broken.is_some() {
+                        continue;
+                    }
+                    if e & 1 == 0 {
+                        *f += r.force;
+                        *t += r.torque[0];
+                    } else {
+                        *f -= r.force;
+                        *t -= r.torque[1];
+                    }
+                }
+            });
+        let pos = &self.particles.pos;
+        responses
+            .iter()
+            .enumerate()
+            .filter_map(|(k, r)| {
+                r.broken
+                    .map(|m| (k, m, pos[self.bonds.core[k].i as usize] + r.arm_i))
+            })
+            .collect()
     }
 
     fn apply_contact_forces(&mut self) {

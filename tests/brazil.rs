@@ -123,3 +123,59 @@ fn the_same_seed_gives_bit_identical_curves_on_one_and_two_threads() {
     assert_eq!(a, b);
     assert_ne!(a[0], a[1], "different seeds give different packings");
 }
+
+/// Curve bits, crack pairs and final position bits of seed 1 on `threads` threads, the step
+/// split over the threads from `parallel_particles` particles.
+type Bits = (Vec<[u64; 3]>, Vec<(u32, u32)>, Vec<u64>);
+
+fn one_run(threads: usize, parallel_particles: usize) -> Bits {
+    let pool = rayon::ThreadPoolBuilder::new()
+        .num_threads(threads)
+        .build()
+        .unwrap();
+    let mut c = small();
+    c.seed = 1;
+    c.loading.max_displacement_mm = 1.2;
+    let m = Model::from_config(&c).unwrap();
+    pool.install(|| {
+        let (mut w, packing) = World::brazilian(&m).unwrap();
+        w.parallel_particles = parallel_particles;
+        let (r, w) = brazil::run_on(&m, w, packing, std::time::Instant::now(), |_| {}).unwrap();
+        let curve = r
+            .curve
+            .iter()
+            .map(|s| {
+                [
+                    s.displacement.to_bits(),
+                    s.force_top.to_bits(),
+                    s.force_bottom.to_bits(),
+                ]
+            })
+            .collect();
+        let cracks = w.cracks.iter().map(|k| (k.i, k.j)).collect();
+        let pos = w
+            .particles
+            .pos
+            .iter()
+            .flat_map(|x| x.iter().map(|v| v.to_bits()))
+            .collect();
+        (curve, cracks, pos)
+    })
+}
+
+#[test]
+fn a_step_split_over_two_threads_gives_the_bits_of_one_thread() {
+    let sequential = one_run(1, usize::MAX);
+    let parallel = one_run(2, 0);
+    assert!(
+        sequential.1.len() > 10,
+        "the run must break bonds to test the gather after breaks ({} broke)",
+        sequential.1.len()
+    );
+    assert_eq!(
+        sequential.1, parallel.1,
+        "same bonds broken in the same order"
+    );
+    assert_eq!(sequential.0, parallel.0, "same curve to the bit");
+    assert_eq!(sequential.2, parallel.2, "same final positions to the bit");
+}

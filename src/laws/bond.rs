@@ -71,7 +71,7 @@ pub enum Mode {
 }
 
 /// Result of one update.
-#[derive(Clone, Copy, Debug)]
+#[derive(Clone, Copy, Debug, Default)]
 pub struct Response {
     /// Normal force, tension positive [N].
     pub fn_: Real,

@@ -1,0 +1,159 @@
+//! The speed benchmark (`bpmcal bench`): wall time of one whole test, particle-steps per
+//! second, the share of each stage of the step, and the peak memory of the process.
+//!
+//! Throughput is measured on the calling thread's rayon pool (`RAYON_NUM_THREADS`); a step
+//! runs on several threads only from `World::parallel_particles` particles.
+
+use crate::brazil;
+use crate::config::Config;
+use crate::error::Result;
+use crate::math::Real;
+use crate::model::Model;
+use crate::world::{World, STAGES};
+use serde::Serialize;
+use std::fmt::Write;
+use std::time::Instant;
+
+/// What one benchmark run measured.
+#[derive(Clone, Debug, Serialize)]
+pub struct BenchRun {
+    /// Config label.
+    pub name: String,
+    /// Packing seed.
+    pub seed: u64,
+    /// Threads of the pool.
+    pub threads: usize,
+    /// Largest particle radius [mm].
+    pub r_max_mm: Real,
+    /// Particles.
+    pub particles: usize,
+    /// Bonds at the start.
+    pub bonds: usize,
+    /// Steps taken.
+    pub steps: u64,
+    /// Time step [s].
+    pub dt_s: Real,
+    /// Packing [s].
+    pub packing_s: Real,
+    /// Bonding, contact list and time step [s].
+    pub setup_s: Real,
+    /// Stepping [s].
+    pub stepping_s: Real,
+    /// Packing, setup and stepping [s].
+    pub total_s: Real,
+    /// Particles × steps / stepping time.
+    pub particle_steps_per_s: Real,
+    /// Stepping time per particle-step [ns].
+    pub ns_per_particle_step: Real,
+    /// Share of the stepping time in each stage, as in `world::STAGES` [%].
+    pub stage_share_pct: Vec<(String, Real)>,
+    /// Tensile strength (0 for step-limited runs) [MPa].
+    pub tensile_strength_mpa: Real,
+    /// Peak resident memory of the process so far [MiB] (Linux; 0 elsewhere).
+    pub peak_rss_mib: Real,
+}
+
+/// Runs `config` on `seed`: the whole test, or `steps` steps of loading when given (for
+/// throughput on large discs).
+pub fn run(name: &str, config: &Config, seed: u64, steps: Option<u64>) -> Result<BenchRun> {
+    let mut cfg = config.clone();
+    cfg.seed = seed;
+    let m = Model::from_config(&cfg)?;
+    let t0 = Instant::now();
+    let (mut w, packing) = World::brazilian(&m)?;
+    let built = t0.elapsed().as_secs_f64();
+    let packing_s = packing.seconds;
+    w.stage_times = Some(Default::default());
+    let t1 = Instant::now();
+    let (w, strength) = match steps {
+        None => {
+            let (r, w) = brazil::run_on(&m, w, packing, t1, |_| {})?;
+            (w, r.tensile_strength_mpa())
+        }
+        Some(n) => {
+            w.platens[1].velocity = -m.loading.velocity;
+            for _ in 0..n {
+                w.step(&m)?;
+            }
+            (w, 0.0)
+        }
+    };
+    let stepping_s = t1.elapsed().as_secs_f64();
+    let times = w.stage_times.unwrap_or_default();
+    let total: Real = times.iter().sum::<Real>().max(1e-12);
+    let ps = w.particles.len() as Real * w.step as Real;
+    Ok(BenchRun {
+        name: name.to_string(),
+        seed,
+        threads: rayon::current_num_threads(),
+        r_max_mm: cfg.specimen.r_max_mm,
+        particles: w.particles.len(),
+        bonds: w.bonds_created,
+        steps: w.step,
+        dt_s: w.dt,
+        packing_s,
+        setup_s: built - packing_s,
+        stepping_s,
+        total_s: built + stepping_s,
+        particle_steps_per_s: ps / stepping_s,
+        ns_per_particle_step: 1e9 * stepping_s / ps,
+        stage_share_pct: STAGES
+            .iter()
+            .zip(times)
+            .map(|((_, n), t)| (n.to_string(), 100.0 * t / total))
+            .collect(),
+        tensile_strength_mpa: strength,
+        peak_rss_mib: peak_rss_mib(),
+    })
+}
+
+/// The runs as a markdown table.
+pub fn table(runs: &[BenchRun]) -> String {
+    let stages: Vec<&str> = STAGES.iter().map(|s| s.1).collect();
+    let mut s = format!(
+        "| config | seed | threads | particles | bonds | steps | dt (s) | packing + setup (s) | stepping (s) | total (s) | particle-steps/s | ns per particle-step | {} | strength (MPa) | peak RSS (MiB) |\n",
+        stages.join(" | ")
+    );
+    s.push_str(&"|---".repeat(15 + stages.len()));
+    s.push_str("|\n");
+    for r in runs {
+        let shares: Vec<String> = r
+            .stage_share_pct
+            .iter()
+            .map(|(_, p)| format!("{p:.1} %"))
+            .collect();
+        let _ = writeln!(
+            s,
+            "| {} | {} | {} | {} | {} | {} | {:.3e} | {:.3} | {:.3} | {:.3} | {:.3e} | {:.0} | {} | {:.3} | {:.0} |",
+            r.name,
+            r.seed,
+            r.threads,
+            r.particles,
+            r.bonds,
+            r.steps,
+            r.dt_s,
+            r.packing_s + r.setup_s,
+            r.stepping_s,
+            r.total_s,
+            r.particle_steps_per_s,
+            r.ns_per_particle_step,
+            shares.join(" | "),
+            r.tensile_strength_mpa,
+            r.peak_rss_mib
+        );
+    }
+    s
+}
+
+/// Peak resident set size of this process [MiB], from /proc/self/status (0 if unknown).
+pub fn peak_rss_mib() -> Real {
+    std::fs::read_to_string("/proc/self/status")
+        .ok()
+        .and_then(|s| {
+            s.lines()
+                .find(|l| l.starts_with("VmHWM:"))
+                .and_then(|l| l.split_whitespace().nth(1))
+                .and_then(|kb| kb.parse::<Real>().ok())
+        })
+        .map_or(0.0, |kb| kb / 1024.0)
+}
