@@ -3,7 +3,7 @@
 
 use crate::config::{BondDamping, BondLength};
 use crate::grid::Grid;
-use crate::laws::bond::{Core, Mode, Section, State};
+use crate::laws::bond::{Core, CoreGroup, Mode, Section, State, StateGroup, LANES};
 use crate::math::{Real, Vec3};
 use crate::model::Model;
 use crate::particles::Particles;
@@ -21,48 +21,78 @@ pub struct Info {
     pub section: Section,
 }
 
-/// The intact bonds of a specimen as parallel arrays, in (i, j) order: `core[k]`,
-/// `state[k]` and `info[k]` describe bond `k`.
+/// The intact bonds of a specimen, in (i, j) order. What the step reads is stored in groups
+/// of `LANES` bonds, one per SIMD lane (bond `k` is lane `k % LANES` of group `k / LANES`;
+/// the lanes past the last bond repeat the group's first one); `info[k]` holds the rest.
 #[derive(Clone, Debug, Default)]
 pub struct Bonds {
-    /// Hot constants.
-    pub core: Vec<Core>,
-    /// Carried shear force, bending and twisting moments.
-    pub state: Vec<State>,
-    /// Cold constants.
+    /// Hot constants, by group.
+    pub groups: Vec<CoreGroup>,
+    /// Carried shear force, bending and twisting moments, by group.
+    pub states: Vec<StateGroup>,
+    /// Cold constants, by bond.
     pub info: Vec<Info>,
 }
 
 impl Bonds {
     /// Intact bonds.
     pub fn len(&self) -> usize {
-        self.core.len()
+        self.info.len()
     }
 
     /// True when no bond is left.
     pub fn is_empty(&self) -> bool {
-        self.core.is_empty()
+        self.info.is_empty()
+    }
+
+    /// Bonds in group `g`.
+    pub fn in_group(&self, g: usize) -> usize {
+        (self.len() - g * LANES).min(LANES)
+    }
+
+    /// The constants of bond `k`.
+    pub fn core(&self, k: usize) -> Core {
+        self.groups[k / LANES].get(k % LANES)
+    }
+
+    /// The state of bond `k`.
+    pub fn state(&self, k: usize) -> State {
+        self.states[k / LANES].get(k % LANES)
     }
 
     /// The bonded pairs (i, j), in bond order.
     pub fn pairs(&self) -> impl Iterator<Item = (u32, u32)> + '_ {
-        self.core.iter().map(|c| (c.i, c.j))
+        (0..self.len()).map(|k| {
+            let g = &self.groups[k / LANES];
+            (g.i[k % LANES], g.j[k % LANES])
+        })
     }
 
     /// Drops the bonds at the increasing indices `gone`, keeping the order of the rest.
     pub fn remove(&mut self, gone: &[usize]) {
-        fn drop<T>(v: &mut Vec<T>, gone: &[usize]) {
-            let mut next = gone.iter().peekable();
-            let mut k = 0;
-            v.retain(|_| {
-                let keep = next.next_if_eq(&&k).is_none();
-                k += 1;
-                keep
-            });
+        let mut next = gone.iter().peekable();
+        let kept: Vec<(Core, State, Info)> = (0..self.len())
+            .filter(|k| next.next_if_eq(&k).is_none())
+            .map(|k| (self.core(k), self.state(k), self.info[k].clone()))
+            .collect();
+        *self = Bonds::default();
+        for (c, s, i) in kept {
+            self.append(c, s, i);
         }
-        drop(&mut self.core, gone);
-        drop(&mut self.state, gone);
-        drop(&mut self.info, gone);
+    }
+
+    /// Adds a bond at the end.
+    fn append(&mut self, c: Core, s: State, info: Info) {
+        let l = self.len() % LANES;
+        if l == 0 {
+            self.groups.push(CoreGroup::filled(&c));
+            self.states.push(StateGroup::filled(&s));
+        } else {
+            let g = self.groups.len() - 1;
+            self.groups[g].set(l, &c);
+            self.states[g].set(l, &s);
+        }
+        self.info.push(info);
     }
 
     fn push(
@@ -81,7 +111,7 @@ impl Bonds {
         } else {
             (0.0, 0.0)
         };
-        self.core.push(Core {
+        let core = Core {
             i: i as u32,
             j: j as u32,
             offset: 0.5 * (p.radius[i] - p.radius[j]),
@@ -94,9 +124,8 @@ impl Bonds {
                 section.shear_ratio[0],
                 section.shear_ratio[1],
             ],
-        });
-        self.state.push(State::default());
-        self.info.push(Info { l0, layer, section });
+        };
+        self.append(core, State::default(), Info { l0, layer, section });
     }
 }
 
@@ -113,17 +142,17 @@ impl Incidence {
     /// The incidence of `bonds` over `n` particles.
     pub fn new(n: usize, bonds: &Bonds) -> Incidence {
         let mut start = vec![0u32; n + 1];
-        for c in &bonds.core {
-            start[c.i as usize + 1] += 1;
-            start[c.j as usize + 1] += 1;
+        for (i, j) in bonds.pairs() {
+            start[i as usize + 1] += 1;
+            start[j as usize + 1] += 1;
         }
         for p in 0..n {
             start[p + 1] += start[p];
         }
         let mut fill = start[..n].to_vec();
         let mut entries = vec![0u32; 2 * bonds.len()];
-        for (k, c) in bonds.core.iter().enumerate() {
-            for (end, side) in [(c.i, 0), (c.j, 1)] {
+        for (k, (i, j)) in bonds.pairs().enumerate() {
+            for (end, side) in [(i, 0), (j, 1)] {
                 entries[fill[end as usize] as usize] = 2 * k as u32 + side;
                 fill[end as usize] += 1;
             }

@@ -109,14 +109,10 @@ pub fn damp_kick(
     }
 }
 
+/// +1, -1 or 0 (also for NaN), without a branch.
+#[inline(always)]
 fn sign(x: Real) -> Real {
-    if x > 0.0 {
-        1.0
-    } else if x < 0.0 {
-        -1.0
-    } else {
-        0.0
-    }
+    (x > 0.0) as u8 as Real - (x < 0.0) as u8 as Real
 }
 
 /// Fails with `Error::Unstable` on a non-finite state or a particle that moves more than a

@@ -155,7 +155,7 @@ fn apply(
         let ft = Vec3::new(f.x, 0.0, f.z);
         y[i] = [f * sm[i], arm.cross(&ft) * si[i]];
     }
-    for (c, _) in bonds.core.iter().zip(&bonds.state) {
+    for c in (0..bonds.len()).map(|k| bonds.core(k)) {
         let (i, j) = (c.i as usize, c.j as usize);
         let d = p.pos[j] - p.pos[i];
         let len = d.norm();

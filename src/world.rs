@@ -87,16 +87,6 @@ pub const STAGES: [(Stage, &str); 5] = [
 /// Particles from which a step runs on all threads (see `World::parallel_particles`).
 pub const PARALLEL_PARTICLES: usize = 4096;
 
-/// Positions and velocities of the bonded pair `i`, `j`.
-#[inline(always)]
-fn ends(p: &Particles, i: usize, j: usize) -> bond::Ends {
-    bond::Ends {
-        x: [p.pos[i], p.pos[j]],
-        v: [p.vel[i], p.vel[j]],
-        w: [p.ang_vel[i], p.ang_vel[j]],
-    }
-}
-
 /// Relative motion of `j` over `i` at the point `pos[i] + arm_i` (= `pos[j] + arm_j`).
 #[inline(always)]
 fn kinematics(
@@ -279,7 +269,7 @@ impl World {
         }
         let p = &mut self.particles;
         for &(k, mode, at) in &gone {
-            let c = self.bonds.core[k];
+            let c = self.bonds.core(k);
             self.cracks.push(Crack {
                 step: self.step,
                 time: self.step as Real * self.dt,
@@ -304,23 +294,27 @@ impl World {
         let dt = self.dt;
         let p = &mut self.particles;
         let mut gone = Vec::new();
-        for (k, (c, s)) in self
-            .bonds
-            .core
-            .iter()
-            .zip(self.bonds.state.iter_mut())
-            .enumerate()
-        {
-            let (i, j) = (c.i as usize, c.j as usize);
-            let r = bond::update(c, s, &ends(p, i, j), dt);
-            if let Some(mode) = r.broken {
-                gone.push((k, mode, p.pos[i] + r.arm_i));
-                continue;
+        let mut out = [bond::Response::default(); bond::LANES];
+        let motion = bond::Motion {
+            pos: &p.pos,
+            vel: &p.vel,
+            ang_vel: &p.ang_vel,
+        };
+        let b = &mut self.bonds;
+        for (g, (c, s)) in b.groups.iter().zip(b.states.iter_mut()).enumerate() {
+            let out = &mut out[..(b.info.len() - g * bond::LANES).min(bond::LANES)];
+            bond::update(c, s, &motion, dt, out);
+            for (l, r) in out.iter().enumerate() {
+                let (i, j) = (c.i[l] as usize, c.j[l] as usize);
+                if let Some(mode) = r.broken {
+                    gone.push((g * bond::LANES + l, mode, motion.pos[i] + r.arm_i));
+                    continue;
+                }
+                p.force[i] += r.force;
+                p.force[j] -= r.force;
+                p.torque[i] += r.torque[0];
+                p.torque[j] -= r.torque[1];
             }
-            p.force[i] += r.force;
-            p.force[j] -= r.force;
-            p.torque[i] += r.torque[0];
-            p.torque[j] -= r.torque[1];
         }
         gone
     }
@@ -328,23 +322,30 @@ impl World {
     /// The bonds in parallel into `responses`, then a gather per particle.
     fn bond_forces_gathered(&mut self) -> Vec<(usize, bond::Mode, Vec3)> {
         use rayon::prelude::*;
+        const CHUNK: usize = 256;
         let dt = self.dt;
         let n = self.particles.len();
         if self.incidence.is_none() {
             self.incidence = Some(Incidence::new(n, &self.bonds));
         }
         let p = &self.particles;
+        let motion = bond::Motion {
+            pos: &p.pos,
+            vel: &p.vel,
+            ang_vel: &p.ang_vel,
+        };
         self.responses
             .resize(self.bonds.len(), bond::Response::default());
         self.responses.truncate(self.bonds.len());
-        self.bonds
-            .core
-            .par_iter()
-            .zip(self.bonds.state.par_iter_mut())
-            .zip(self.responses.par_iter_mut())
-            .with_min_len(1024)
+        let b = &mut self.bonds;
+        b.groups
+            .par_chunks(CHUNK)
+            .zip(b.states.par_chunks_mut(CHUNK))
+            .zip(self.responses.par_chunks_mut(CHUNK * bond::LANES))
             .for_each(|((c, s), out)| {
-                *out = bond::update(c, s, &ends(p, c.i as usize, c.j as usize), dt);
+                for ((c, s), out) in c.iter().zip(s.iter_mut()).zip(out.chunks_mut(bond::LANES)) {
+                    bond::update(c, s, &motion, dt, out);
+                }
             });
         let (inc, responses) = (
             self.incidence.as_ref().expect("built above"),
@@ -377,7 +378,7 @@ impl World {
             .enumerate()
             .filter_map(|(k, r)| {
                 r.broken
-                    .map(|m| (k, m, pos[self.bonds.core[k].i as usize] + r.arm_i))
+                    .map(|m| (k, m, pos[self.bonds.core(k).i as usize] + r.arm_i))
             })
             .collect()
     }
@@ -414,9 +415,9 @@ impl World {
         let b = &self.bonds;
         (0..b.len())
             .map(|k| {
-                let (c, s) = (&b.core[k], &b.state[k]);
+                let (c, s) = (b.core(k), b.state(k));
                 let len = (p.pos[c.j as usize] - p.pos[c.i as usize]).norm();
-                b.info[k].section.energy(c.k[0] * (len - c.l0), s)
+                b.info[k].section.energy(c.k[0] * (len - c.l0), &s)
             })
             .sum()
     }

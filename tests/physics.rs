@@ -52,7 +52,7 @@ fn pull(w: &mut World, m: &bpmcal::Model, v: Vec3, spin: Vec3) -> Peak {
             peak.mode = Some(c.mode);
             return peak;
         }
-        let (c, s) = (&w.bonds.core[0], &w.bonds.state[0]);
+        let (c, s) = (w.bonds.core(0), w.bonds.state(0));
         let len = (w.particles.pos[1] - w.particles.pos[0]).norm();
         peak.fn_ = peak.fn_.max(c.k[0] * (len - c.l0));
         peak.fs = peak.fs.max(s.fs.norm());

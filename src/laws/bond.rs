@@ -14,7 +14,6 @@
 //! τ = |F_s| / Ā + β |M_t| R̄ / J̄ ≥ PBS_S (shear); β = BENDSF (0 when BENDSF = -1).
 //! A broken bond is gone for good (model.md 1.3.4-1.3.5).
 
-use super::follow_plane;
 use crate::math::{Real, Vec3};
 use serde::Serialize;
 
@@ -131,69 +130,308 @@ pub struct Core {
     pub fail: [Real; 4],
 }
 
-/// Positions and velocities of the two bonded particles.
+/// The constants of [`LANES`] bonds, one per lane (see `bonds::Bonds`).
 #[derive(Clone, Copy, Debug)]
-pub struct Ends {
-    /// Centres of i and j [m].
-    pub x: [Vec3; 2],
-    /// Velocities of i and j [m/s].
-    pub v: [Vec3; 2],
-    /// Angular velocities of i and j [rad/s].
-    pub w: [Vec3; 2],
+pub struct CoreGroup {
+    /// First particles.
+    pub i: [u32; LANES],
+    /// Second particles.
+    pub j: [u32; LANES],
+    /// Offsets of the bond points.
+    pub offset: Lanes,
+    /// Lengths at creation.
+    pub l0: Lanes,
+    /// K_n, K_s, K_b, K_t.
+    pub k: [Lanes; 4],
+    /// Dashpot coefficients.
+    pub c: [Lanes; 2],
+    /// Failure coefficients.
+    pub fail: [Lanes; 4],
 }
 
-/// Advances bond `c` with state `s` by one step of `dt` (velocities at mid-step).
-#[inline(always)]
-pub fn update(c: &Core, s: &mut State, e: &Ends, dt: Real) -> Response {
-    let d = e.x[1] - e.x[0];
-    let len2 = d.norm_squared();
-    let inv = 1.0 / len2.sqrt();
-    let len = len2 * inv;
-    let n = d * inv;
-    // Lever arms along n: arm_i = a_i n, arm_j = a_j n.
-    let (a_i, a_j) = (0.5 * len + c.offset, c.offset - 0.5 * len);
-    let v = (e.v[1] - e.v[0]) + (e.w[1] * a_j - e.w[0] * a_i).cross(&n);
-    let w = e.w[1] - e.w[0];
-    let spin = 0.5 * (e.w[0] + e.w[1]).dot(&n) * dt;
-    let vn = v.dot(&n);
-    let vs = v - n * vn;
-    let wn = w.dot(&n);
-    let ws = w - n * wn;
-    s.fs = follow_plane(s.fs, n, spin) + vs * (c.k[1] * dt);
-    s.mb = follow_plane(s.mb, n, spin) + ws * (c.k[2] * dt);
-    s.mt += c.k[3] * wn * dt;
-    let fn_ = c.k[0] * (len - c.l0);
-    // σ/PBN_S = f0 F_n + f1 |M_b| >= 1, compared in squares: no square root while intact.
-    let rest_t = 1.0 - c.fail[0] * fn_;
-    let rest_s = 1.0 - c.fail[3] * s.mt.abs();
-    let mb2 = c.fail[1] * c.fail[1] * s.mb.norm_squared();
-    let fs2 = c.fail[2] * c.fail[2] * s.fs.norm_squared();
-    let tension = rest_t <= 0.0 || mb2 >= rest_t * rest_t;
-    let shear = rest_s <= 0.0 || fs2 >= rest_s * rest_s;
-    if tension || shear {
-        let sigma = c.fail[0] * fn_ + c.fail[1] * s.mb.norm();
-        let tau = c.fail[2] * s.fs.norm() + c.fail[3] * s.mt.abs();
-        *s = State::default();
-        return Response {
-            fn_: 0.0,
-            force: Vec3::zeros(),
-            torque: [Vec3::zeros(); 2],
-            arm_i: n * a_i,
-            broken: Some(if sigma >= tau {
-                Mode::Tension
-            } else {
-                Mode::Shear
-            }),
-        };
+impl CoreGroup {
+    /// A group whose every lane holds `c`.
+    pub fn filled(c: &Core) -> CoreGroup {
+        CoreGroup {
+            i: [c.i; LANES],
+            j: [c.j; LANES],
+            offset: [c.offset; LANES],
+            l0: [c.l0; LANES],
+            k: c.k.map(|x| [x; LANES]),
+            c: c.c.map(|x| [x; LANES]),
+            fail: c.fail.map(|x| [x; LANES]),
+        }
     }
-    let force = n * (fn_ + c.c[0] * vn) + s.fs + vs * c.c[1];
-    let moment = s.mb + n * s.mt;
+
+    /// Puts `c` in lane `l`.
+    pub fn set(&mut self, l: usize, c: &Core) {
+        self.i[l] = c.i;
+        self.j[l] = c.j;
+        self.offset[l] = c.offset;
+        self.l0[l] = c.l0;
+        for q in 0..4 {
+            self.k[q][l] = c.k[q];
+            self.fail[q][l] = c.fail[q];
+        }
+        for q in 0..2 {
+            self.c[q][l] = c.c[q];
+        }
+    }
+
+    /// The bond in lane `l`.
+    pub fn get(&self, l: usize) -> Core {
+        Core {
+            i: self.i[l],
+            j: self.j[l],
+            offset: self.offset[l],
+            l0: self.l0[l],
+            k: self.k.map(|x| x[l]),
+            c: self.c.map(|x| x[l]),
+            fail: self.fail.map(|x| x[l]),
+        }
+    }
+}
+
+/// The states of [`LANES`] bonds, one per lane.
+#[derive(Clone, Copy, Debug)]
+pub struct StateGroup {
+    /// Shear forces (x, y, z lanes).
+    pub fs: [Lanes; 3],
+    /// Bending moments.
+    pub mb: [Lanes; 3],
+    /// Twisting moments.
+    pub mt: Lanes,
+}
+
+impl StateGroup {
+    /// A group whose every lane holds `s`.
+    pub fn filled(s: &State) -> StateGroup {
+        let mut g = StateGroup {
+            fs: [[0.0; LANES]; 3],
+            mb: [[0.0; LANES]; 3],
+            mt: [0.0; LANES],
+        };
+        for l in 0..LANES {
+            g.set(l, s);
+        }
+        g
+    }
+
+    /// Puts `s` in lane `l`.
+    pub fn set(&mut self, l: usize, s: &State) {
+        for q in 0..3 {
+            self.fs[q][l] = s.fs[q];
+            self.mb[q][l] = s.mb[q];
+        }
+        self.mt[l] = s.mt;
+    }
+
+    /// The state in lane `l`.
+    pub fn get(&self, l: usize) -> State {
+        State {
+            fs: Vec3::new(self.fs[0][l], self.fs[1][l], self.fs[2][l]),
+            mb: Vec3::new(self.mb[0][l], self.mb[1][l], self.mb[2][l]),
+            mt: self.mt[l],
+        }
+    }
+}
+
+/// Positions and velocities of all particles, as the bond law reads them.
+#[derive(Clone, Copy, Debug)]
+pub struct Motion<'a> {
+    /// Centres [m].
+    pub pos: &'a [Vec3],
+    /// Velocities [m/s].
+    pub vel: &'a [Vec3],
+    /// Angular velocities [rad/s].
+    pub ang_vel: &'a [Vec3],
+}
+
+/// Bonds advanced together by [`update`], one per SIMD lane.
+pub const LANES: usize = 4;
+
+/// One value per lane.
+pub type Lanes = [Real; LANES];
+
+#[inline(always)]
+fn lanes(mut f: impl FnMut(usize) -> Real) -> Lanes {
+    let mut a = [0.0; LANES];
+    for (l, x) in a.iter_mut().enumerate() {
+        *x = f(l);
+    }
+    a
+}
+
+/// A 3-vector per lane (structure of arrays, so the arithmetic vectorises).
+#[derive(Clone, Copy)]
+struct V {
+    x: Lanes,
+    y: Lanes,
+    z: Lanes,
+}
+
+impl V {
+    #[inline(always)]
+    fn gather(f: impl Fn(usize) -> Vec3) -> V {
+        V {
+            x: lanes(|l| f(l).x),
+            y: lanes(|l| f(l).y),
+            z: lanes(|l| f(l).z),
+        }
+    }
+    #[inline(always)]
+    fn get(&self, l: usize) -> Vec3 {
+        Vec3::new(self.x[l], self.y[l], self.z[l])
+    }
+    #[inline(always)]
+    fn dot(&self, o: &V) -> Lanes {
+        lanes(|l| self.x[l] * o.x[l] + self.y[l] * o.y[l] + self.z[l] * o.z[l])
+    }
+    #[inline(always)]
+    fn cross(&self, o: &V) -> V {
+        V {
+            x: lanes(|l| self.y[l] * o.z[l] - self.z[l] * o.y[l]),
+            y: lanes(|l| self.z[l] * o.x[l] - self.x[l] * o.z[l]),
+            z: lanes(|l| self.x[l] * o.y[l] - self.y[l] * o.x[l]),
+        }
+    }
+    #[inline(always)]
+    fn map2(&self, o: &V, f: impl Fn(Real, Real) -> Real) -> V {
+        V {
+            x: lanes(|l| f(self.x[l], o.x[l])),
+            y: lanes(|l| f(self.y[l], o.y[l])),
+            z: lanes(|l| f(self.z[l], o.z[l])),
+        }
+    }
+    #[inline(always)]
+    fn add(&self, o: &V) -> V {
+        self.map2(o, |a, b| a + b)
+    }
+    #[inline(always)]
+    fn sub(&self, o: &V) -> V {
+        self.map2(o, |a, b| a - b)
+    }
+    #[inline(always)]
+    fn scale(&self, s: &Lanes) -> V {
+        V {
+            x: lanes(|l| self.x[l] * s[l]),
+            y: lanes(|l| self.y[l] * s[l]),
+            z: lanes(|l| self.z[l] * s[l]),
+        }
+    }
+    /// Carries a stored in-plane vector along with the plane of `n` (see `follow_plane`).
+    #[inline(always)]
+    fn follow(&self, n: &V, spin: &Lanes) -> V {
+        let p = self.sub(&n.scale(&self.dot(n)));
+        p.add(&n.cross(&p).scale(spin))
+    }
+}
+
+/// Advances the bond group `c` with states `s` by one step of `dt`, the particles moving as
+/// `p` (velocities at mid-step); results of its first `out.len()` lanes into `out`.
+///
+/// Per bond, n the unit vector from i to j at length L, lever arms a_i n and a_j n with
+/// a_i = L/2 + offset, a_j = offset - L/2:
+/// - relative velocity at the bond point v = v_j - v_i + (a_j ω_j - a_i ω_i) × n, split into
+///   v_n and v_s; relative spin ω = ω_j - ω_i, split into ω_n and ω_s;
+/// - F_s and M_b carried with the plane, then F_s += K_s v_s dt, M_b += K_b ω_s dt,
+///   M_t += K_t ω_n dt; F_n = K_n (L - L0);
+/// - breaks when σ/PBN_S = f0 F_n + f1 |M_b| ≥ 1 or τ/PBS_S = f2 |F_s| + f3 |M_t| ≥ 1,
+///   compared in squares (no square root while intact), the mode the larger ratio;
+/// - force on i: n (F_n + c_n v_n) + F_s + c_s v_s; moment M_b + M_t n; torques
+///   a (n × F) + moment.
+#[inline(always)]
+pub fn update(c: &CoreGroup, s: &mut StateGroup, p: &Motion, dt: Real, out: &mut [Response]) {
+    let m = out.len();
+    debug_assert!((1..=LANES).contains(&m));
+    let (offset, l0) = (&c.offset, &c.l0);
+    let [kn, ks, kb, kt] = &c.k;
+    let [cn, cs] = &c.c;
+    let [f0, f1, f2, f3] = &c.fail;
+    let fs0 = V {
+        x: s.fs[0],
+        y: s.fs[1],
+        z: s.fs[2],
+    };
+    let mb0 = V {
+        x: s.mb[0],
+        y: s.mb[1],
+        z: s.mb[2],
+    };
+    let mt0 = s.mt;
+    let (i, j) = (|l: usize| c.i[l] as usize, |l: usize| c.j[l] as usize);
+    let xi = V::gather(|l| p.pos[i(l)]);
+    let xj = V::gather(|l| p.pos[j(l)]);
+    let vi = V::gather(|l| p.vel[i(l)]);
+    let vj = V::gather(|l| p.vel[j(l)]);
+    let wi = V::gather(|l| p.ang_vel[i(l)]);
+    let wj = V::gather(|l| p.ang_vel[j(l)]);
+
+    let d = xj.sub(&xi);
+    let len2 = d.dot(&d);
+    let inv = lanes(|l| 1.0 / len2[l].sqrt());
+    let len = lanes(|l| len2[l] * inv[l]);
+    let n = d.scale(&inv);
+    let a_i = lanes(|l| 0.5 * len[l] + offset[l]);
+    let a_j = lanes(|l| offset[l] - 0.5 * len[l]);
+    let v = vj
+        .sub(&vi)
+        .add(&wj.scale(&a_j).sub(&wi.scale(&a_i)).cross(&n));
+    let w = wj.sub(&wi);
+    let turn = wi.add(&wj).dot(&n);
+    let spin = lanes(|l| 0.5 * turn[l] * dt);
+    let vn = v.dot(&n);
+    let vs = v.sub(&n.scale(&vn));
+    let wn = w.dot(&n);
+    let ws = w.sub(&n.scale(&wn));
+    let fs = fs0.follow(&n, &spin).add(&vs.scale(&lanes(|l| ks[l] * dt)));
+    let mb = mb0.follow(&n, &spin).add(&ws.scale(&lanes(|l| kb[l] * dt)));
+    let mt = lanes(|l| mt0[l] + kt[l] * wn[l] * dt);
+    let fn_ = lanes(|l| kn[l] * (len[l] - l0[l]));
+    let (mb2, fs2) = (mb.dot(&mb), fs.dot(&fs));
+    let rest_t = lanes(|l| 1.0 - f0[l] * fn_[l]);
+    let rest_s = lanes(|l| 1.0 - f3[l] * mt[l].abs());
+    let broken = |l: usize| {
+        let tension = rest_t[l] <= 0.0 || f1[l] * f1[l] * mb2[l] >= rest_t[l] * rest_t[l];
+        let shear = rest_s[l] <= 0.0 || f2[l] * f2[l] * fs2[l] >= rest_s[l] * rest_s[l];
+        tension || shear
+    };
+    let force = n
+        .scale(&lanes(|l| fn_[l] + cn[l] * vn[l]))
+        .add(&fs)
+        .add(&vs.scale(cs));
+    let moment = mb.add(&n.scale(&mt));
     let nf = n.cross(&force);
-    Response {
-        fn_,
-        force,
-        torque: [nf * a_i + moment, nf * a_j + moment],
-        arm_i: n * a_i,
-        broken: None,
+    let ti = nf.scale(&a_i).add(&moment);
+    let tj = nf.scale(&a_j).add(&moment);
+    s.fs = [fs.x, fs.y, fs.z];
+    s.mb = [mb.x, mb.y, mb.z];
+    s.mt = mt;
+    for (l, out) in out.iter_mut().enumerate() {
+        let arm_i = n.get(l) * a_i[l];
+        if broken(l) {
+            let sigma = f0[l] * fn_[l] + f1[l] * mb2[l].sqrt();
+            let tau = f2[l] * fs2[l].sqrt() + f3[l] * mt[l].abs();
+            s.set(l, &State::default());
+            *out = Response {
+                fn_: 0.0,
+                force: Vec3::zeros(),
+                torque: [Vec3::zeros(); 2],
+                arm_i,
+                broken: Some(if sigma >= tau {
+                    Mode::Tension
+                } else {
+                    Mode::Shear
+                }),
+            };
+        } else {
+            *out = Response {
+                fn_: fn_[l],
+                force: force.get(l),
+                torque: [ti.get(l), tj.get(l)],
+                arm_i,
+                broken: None,
+            };
+        }
     }
 }
