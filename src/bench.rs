@@ -60,20 +60,32 @@ pub fn run(name: &str, config: &Config, seed: u64, steps: Option<u64>) -> Result
     cfg.seed = seed;
     let m = Model::from_config(&cfg)?;
     let t0 = Instant::now();
-    let (mut w, packing) = World::brazilian(&m)?;
+    let (w, packing) = World::brazilian(&m)?;
     let built = t0.elapsed().as_secs_f64();
+    measure(name, &cfg, &m, (w, packing), built, steps)
+}
+
+/// Times `steps` steps (or the whole test) on a world built from `m` in `built` seconds.
+fn measure(
+    name: &str,
+    cfg: &Config,
+    m: &Model,
+    (mut w, packing): (World, crate::packing::PackingStats),
+    built: Real,
+    steps: Option<u64>,
+) -> Result<BenchRun> {
     let packing_s = packing.seconds;
     w.stage_times = Some(Default::default());
     let t1 = Instant::now();
     let (w, strength) = match steps {
         None => {
-            let (r, w) = brazil::run_on(&m, w, packing, t1, |_| {})?;
+            let (r, w) = brazil::run_on(m, w, packing, t1, |_| {})?;
             (w, r.tensile_strength_mpa())
         }
         Some(n) => {
             w.platens[1].velocity = -m.loading.velocity;
             for _ in 0..n {
-                w.step(&m)?;
+                w.step(m)?;
             }
             (w, 0.0)
         }
@@ -84,7 +96,7 @@ pub fn run(name: &str, config: &Config, seed: u64, steps: Option<u64>) -> Result
     let ps = w.particles.len() as Real * w.step as Real;
     Ok(BenchRun {
         name: name.to_string(),
-        seed,
+        seed: cfg.seed,
         threads: rayon::current_num_threads(),
         r_max_mm: cfg.specimen.r_max_mm,
         particles: w.particles.len(),
@@ -107,6 +119,74 @@ pub fn run(name: &str, config: &Config, seed: u64, steps: Option<u64>) -> Result
     })
 }
 
+/// Scales `config`'s particles to the largest radius `r_max_mm` (the smallest radius and an
+/// absolute MAXGAP in proportion, so the bond network keeps its coordination).
+pub fn scaled(config: &Config, r_max_mm: Real) -> Config {
+    let mut c = config.clone();
+    let f = r_max_mm / c.specimen.r_max_mm;
+    c.specimen.r_min_mm *= f;
+    c.specimen.r_max_mm = r_max_mm;
+    if c.bond.maxgap < 0.0 {
+        c.bond.maxgap *= f;
+    }
+    c
+}
+
+/// The particle-size scaling study: for each radius, one specimen, `steps` loading steps on
+/// each of `threads` (a pool per count; the step splits over threads from
+/// `World::parallel_particles` particles).
+pub fn scaling(
+    name: &str,
+    config: &Config,
+    radii_mm: &[Real],
+    threads: &[usize],
+    steps: u64,
+) -> Result<Vec<BenchRun>> {
+    let mut out = Vec::new();
+    for &r in radii_mm {
+        let cfg = scaled(config, r);
+        let m = Model::from_config(&cfg)?;
+        let t0 = Instant::now();
+        let built = World::brazilian(&m)?;
+        let built_s = t0.elapsed().as_secs_f64();
+        for &t in threads {
+            let pool = rayon::ThreadPoolBuilder::new()
+                .num_threads(t)
+                .build()
+                .map_err(|e| crate::error::Error::invalid("threads", e.to_string()))?;
+            let run =
+                pool.install(|| measure(name, &cfg, &m, built.clone(), built_s, Some(steps)))?;
+            out.push(run);
+        }
+    }
+    Ok(out)
+}
+
+/// Cost per particle-step against particles, one line per thread count.
+pub fn scaling_svg(path: &std::path::Path, runs: &[BenchRun]) -> Result<()> {
+    let mut counts: Vec<usize> = runs.iter().map(|r| r.threads).collect();
+    counts.sort();
+    counts.dedup();
+    let series: Vec<(String, Vec<(Real, Real)>)> = counts
+        .iter()
+        .map(|&t| {
+            let pts = runs
+                .iter()
+                .filter(|r| r.threads == t)
+                .map(|r| (r.particles as Real, r.ns_per_particle_step))
+                .collect();
+            (format!("{t} thread{}", if t == 1 { "" } else { "s" }), pts)
+        })
+        .collect();
+    crate::output::xy_svg(
+        path,
+        "bpmcal: cost per particle-step against disc size",
+        "particles",
+        "wall time per particle-step (ns)",
+        &series,
+    )
+}
+
 /// The runs as a markdown table.
 pub fn table(runs: &[BenchRun]) -> String {
     let stages: Vec<&str> = STAGES.iter().map(|s| s.1).collect();
@@ -114,7 +194,7 @@ pub fn table(runs: &[BenchRun]) -> String {
         "| config | seed | threads | particles | bonds | steps | dt (s) | packing + setup (s) | stepping (s) | total (s) | particle-steps/s | ns per particle-step | {} | strength (MPa) | peak RSS (MiB) |\n",
         stages.join(" | ")
     );
-    s.push_str(&"|---".repeat(15 + stages.len()));
+    s.push_str(&"|---".repeat(14 + stages.len()));
     s.push_str("|\n");
     for r in runs {
         let shares: Vec<String> = r

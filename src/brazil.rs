@@ -77,6 +77,8 @@ pub struct Measurements {
     pub bonds: usize,
     /// Bonds broken by the peak.
     pub bonds_broken_at_peak: usize,
+    /// Platen travel at the first bond break [m] (`None` if none broke).
+    pub first_break: Option<Real>,
     /// Bonds broken by the end.
     pub bonds_broken: usize,
     /// Of those, broken in tension.
@@ -249,6 +251,7 @@ pub fn run_on(
         contact_width_at_peak: peak_width,
         bonds: w.bonds_created,
         bonds_broken_at_peak: curve.get(peak_index).map_or(0, |s| s.broken),
+        first_break: w.cracks.first().map(|c| c.displacement),
         bonds_broken: w.cracks.len(),
         bonds_broken_tension: w
             .cracks

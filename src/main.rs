@@ -109,6 +109,10 @@ enum Command {
         /// Take this many loading steps instead of the whole test (throughput only).
         #[arg(long)]
         steps: Option<u64>,
+        /// Scaling study instead: these largest radii [mm] (e.g. 2,1,0.5), on 1 and 2
+        /// threads, `--steps` steps each (default 2000); writes out/bench/scaling.svg.
+        #[arg(long, value_delimiter = ',')]
+        scaling: Vec<f64>,
         /// Print one JSON object on stdout.
         #[arg(long)]
         json: bool,
@@ -134,8 +138,15 @@ fn main() -> ExitCode {
             runs,
             r_max_mm,
             steps,
+            scaling,
             json,
-        } => bench(&configs, runs, r_max_mm, steps, json),
+        } => {
+            if scaling.is_empty() {
+                bench(&configs, runs, r_max_mm, steps, json)
+            } else {
+                bench_scaling(&configs[0], &scaling, steps.unwrap_or(2000), json)
+            }
+        }
         Command::Calibrate {
             lab_dir,
             config,
@@ -259,14 +270,7 @@ fn bench(
     for path in paths {
         let (mut c, _) = load(path, None)?;
         if let Some(r) = r_max_mm {
-            // Scale the particles and an absolute MAXGAP alike, so the bond network keeps its
-            // coordination.
-            let f = r / c.specimen.r_max_mm;
-            c.specimen.r_min_mm *= f;
-            c.specimen.r_max_mm = r;
-            if c.bond.maxgap < 0.0 {
-                c.bond.maxgap *= f;
-            }
+            c = bpmcal::bench::scaled(&c, r);
         }
         let name = path
             .file_stem()
@@ -286,6 +290,24 @@ fn bench(
         println!("{}", serde_json::json!({ "runs": out }));
     } else {
         print!("{}", bpmcal::bench::table(&out));
+    }
+    Ok(())
+}
+
+fn bench_scaling(path: &Path, radii: &[f64], steps: u64, json: bool) -> Result<()> {
+    let (c, _) = load(path, None)?;
+    let name = path
+        .file_stem()
+        .map_or("config".into(), |s| s.to_string_lossy().into_owned());
+    let runs =
+        bpmcal::bench::scaling(&name, &c, radii, &[1, 2], steps).map_err(|e| e.in_file(path))?;
+    let plot = PathBuf::from("out/bench/scaling.svg");
+    bpmcal::bench::scaling_svg(&plot, &runs)?;
+    if json {
+        println!("{}", serde_json::json!({ "runs": runs }));
+    } else {
+        print!("{}", bpmcal::bench::table(&runs));
+        println!("plot: {}", plot.display());
     }
     Ok(())
 }

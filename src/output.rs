@@ -59,6 +59,7 @@ pub fn summary_json(m: &Measurements) -> serde_json::Value {
         "bonds": m.bonds,
         "bonds_broken": m.bonds_broken,
         "bonds_broken_at_peak": m.bonds_broken_at_peak,
+        "first_break_mm": m.first_break.map(|d| d / MM),
         "bonds_broken_tension": m.bonds_broken_tension,
         "coordination": m.coordination,
         "contact_coordination": m.packing.contact_coordination,

@@ -123,9 +123,37 @@ pub fn pack(model: &Model) -> Result<(Particles, PackingStats)> {
         }
     }
     sweeps += final_sweeps;
+    let (pos, radius) = in_space_order(pos, radius, 2.0 * model.r_max);
     let mut stats = measure(&pos, &radius, model, sweeps);
     stats.seconds = start.elapsed().as_secs_f64();
     Ok((Particles::new(pos, radius, model.density), stats))
+}
+
+/// The particles renumbered along a Morton (Z-order) curve over cells of edge `cell`, so that
+/// neighbours sit close in memory (the step reads them at random otherwise).
+fn in_space_order(pos: Vec<Vec3>, radius: Vec<Real>, cell: Real) -> (Vec<Vec3>, Vec<Real>) {
+    let lo = pos
+        .iter()
+        .fold(Vec3::repeat(Real::INFINITY), |a, p| a.inf(p));
+    // Spreads the low 21 bits of x so that two zero bits separate each.
+    fn spread(mut x: u64) -> u64 {
+        x &= 0x1f_ffff;
+        x = (x | x << 32) & 0x1f00000000ffff;
+        x = (x | x << 16) & 0x1f0000ff0000ff;
+        x = (x | x << 8) & 0x100f00f00f00f00f;
+        x = (x | x << 4) & 0x10c30c30c30c30c3;
+        (x | x << 2) & 0x1249249249249249
+    }
+    let key = |p: &Vec3| {
+        let c = (p - lo) / cell;
+        spread(c.x as u64) | spread(c.y as u64) << 1 | spread(c.z as u64) << 2
+    };
+    let mut order: Vec<usize> = (0..pos.len()).collect();
+    order.sort_by_key(|&i| (key(&pos[i]), i));
+    (
+        order.iter().map(|&i| pos[i]).collect(),
+        order.iter().map(|&i| radius[i]).collect(),
+    )
 }
 
 /// One Gauss-Seidel relaxation sweep at radius scale `s`; returns the largest overlap found.

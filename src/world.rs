@@ -55,7 +55,7 @@ pub struct World {
     /// the result is the same to the bit either way.
     pub parallel_particles: usize,
     /// Per-bond results of the parallel pass.
-    responses: Vec<bond::Response>,
+    responses: Vec<bond::Forces>,
     /// Bonds of each particle for the parallel gather; rebuilt after breaks.
     incidence: Option<Incidence>,
 }
@@ -294,7 +294,7 @@ impl World {
         let dt = self.dt;
         let p = &mut self.particles;
         let mut gone = Vec::new();
-        let mut out = [bond::Response::default(); bond::LANES];
+        let mut out = [bond::Forces::default(); bond::LANES];
         let motion = bond::Motion {
             pos: &p.pos,
             vel: &p.vel,
@@ -303,11 +303,11 @@ impl World {
         let b = &mut self.bonds;
         for (g, (c, s)) in b.groups.iter().zip(b.states.iter_mut()).enumerate() {
             let out = &mut out[..(b.info.len() - g * bond::LANES).min(bond::LANES)];
-            bond::update(c, s, &motion, dt, out);
+            let breaks = bond::update(c, s, &motion, dt, out);
             for (l, r) in out.iter().enumerate() {
                 let (i, j) = (c.i[l] as usize, c.j[l] as usize);
-                if let Some(mode) = r.broken {
-                    gone.push((g * bond::LANES + l, mode, motion.pos[i] + r.arm_i));
+                if let Some((mode, arm)) = breaks[l] {
+                    gone.push((g * bond::LANES + l, mode, motion.pos[i] + arm));
                     continue;
                 }
                 p.force[i] += r.force;
@@ -335,18 +335,30 @@ impl World {
             ang_vel: &p.ang_vel,
         };
         self.responses
-            .resize(self.bonds.len(), bond::Response::default());
+            .resize(self.bonds.len(), bond::Forces::default());
         self.responses.truncate(self.bonds.len());
         let b = &mut self.bonds;
-        b.groups
+        let gone: Vec<Vec<(usize, bond::Mode, Vec3)>> = b
+            .groups
             .par_chunks(CHUNK)
             .zip(b.states.par_chunks_mut(CHUNK))
             .zip(self.responses.par_chunks_mut(CHUNK * bond::LANES))
-            .for_each(|((c, s), out)| {
-                for ((c, s), out) in c.iter().zip(s.iter_mut()).zip(out.chunks_mut(bond::LANES)) {
-                    bond::update(c, s, &motion, dt, out);
+            .enumerate()
+            .map(|(k, ((c, s), out))| {
+                let mut gone = Vec::new();
+                let groups = c.iter().zip(s.iter_mut()).zip(out.chunks_mut(bond::LANES));
+                for (g, ((c, s), out)) in groups.enumerate() {
+                    let breaks = bond::update(c, s, &motion, dt, out);
+                    for (l, br) in breaks.iter().enumerate().take(out.len()) {
+                        if let Some((mode, arm)) = *br {
+                            let at = motion.pos[c.i[l] as usize] + arm;
+                            gone.push(((k * CHUNK + g) * bond::LANES + l, mode, at));
+                        }
+                    }
                 }
-            });
+                gone
+            })
+            .collect();
         let (inc, responses) = (
             self.incidence.as_ref().expect("built above"),
             &self.responses,
@@ -358,11 +370,9 @@ impl World {
             .enumerate()
             .with_min_len(256)
             .for_each(|(q, (f, t))| {
+                // A broken bond's forces are zeros: adding them changes no bit.
                 for &e in inc.of(q) {
                     let r = &responses[(e >> 1) as usize];
-                    if r.broken.is_some() {
-                        continue;
-                    }
                     if e & 1 == 0 {
                         *f += r.force;
                         *t += r.torque[0];
@@ -372,15 +382,7 @@ impl World {
                     }
                 }
             });
-        let pos = &self.particles.pos;
-        responses
-            .iter()
-            .enumerate()
-            .filter_map(|(k, r)| {
-                r.broken
-                    .map(|m| (k, m, pos[self.bonds.core(k).i as usize] + r.arm_i))
-            })
-            .collect()
+        gone.into_iter().flatten().collect()
     }
 
     fn apply_contact_forces(&mut self) {

@@ -69,20 +69,17 @@ pub enum Mode {
     Shear,
 }
 
-/// Result of one update.
+/// Forces of one bond on its particles after an update (zero if it broke).
 #[derive(Clone, Copy, Debug, Default)]
-pub struct Response {
-    /// Normal force, tension positive [N].
-    pub fn_: Real,
+pub struct Forces {
     /// Force on i [N] (j receives the opposite).
     pub force: Vec3,
     /// Torque to add to i and torque to subtract from j [N m]: lever arm x force + moment.
     pub torque: [Vec3; 2],
-    /// From the centre of i to the bond point [m].
-    pub arm_i: Vec3,
-    /// `Some(mode)` if the bond broke this step; forces and torques are then zero.
-    pub broken: Option<Mode>,
 }
+
+/// A bond that broke in this update: how, and from the centre of i to the bond point [m].
+pub type Break = Option<(Mode, Vec3)>;
 
 impl Section {
     /// Fills the failure coefficients from the strengths; call after setting them.
@@ -328,7 +325,8 @@ impl V {
 }
 
 /// Advances the bond group `c` with states `s` by one step of `dt`, the particles moving as
-/// `p` (velocities at mid-step); results of its first `out.len()` lanes into `out`.
+/// `p` (velocities at mid-step); the forces of its first `out.len()` lanes into `out`, and
+/// which of them broke.
 ///
 /// Per bond, n the unit vector from i to j at length L, lever arms a_i n and a_j n with
 /// a_i = L/2 + offset, a_j = offset - L/2:
@@ -341,7 +339,13 @@ impl V {
 /// - force on i: n (F_n + c_n v_n) + F_s + c_s v_s; moment M_b + M_t n; torques
 ///   a (n × F) + moment.
 #[inline(always)]
-pub fn update(c: &CoreGroup, s: &mut StateGroup, p: &Motion, dt: Real, out: &mut [Response]) {
+pub fn update(
+    c: &CoreGroup,
+    s: &mut StateGroup,
+    p: &Motion,
+    dt: Real,
+    out: &mut [Forces],
+) -> [Break; LANES] {
     let m = out.len();
     debug_assert!((1..=LANES).contains(&m));
     let (offset, l0) = (&c.offset, &c.l0);
@@ -407,31 +411,25 @@ pub fn update(c: &CoreGroup, s: &mut StateGroup, p: &Motion, dt: Real, out: &mut
     s.fs = [fs.x, fs.y, fs.z];
     s.mb = [mb.x, mb.y, mb.z];
     s.mt = mt;
+    let mut breaks = [None; LANES];
     for (l, out) in out.iter_mut().enumerate() {
-        let arm_i = n.get(l) * a_i[l];
         if broken(l) {
             let sigma = f0[l] * fn_[l] + f1[l] * mb2[l].sqrt();
             let tau = f2[l] * fs2[l].sqrt() + f3[l] * mt[l].abs();
             s.set(l, &State::default());
-            *out = Response {
-                fn_: 0.0,
-                force: Vec3::zeros(),
-                torque: [Vec3::zeros(); 2],
-                arm_i,
-                broken: Some(if sigma >= tau {
-                    Mode::Tension
-                } else {
-                    Mode::Shear
-                }),
+            *out = Forces::default();
+            let mode = if sigma >= tau {
+                Mode::Tension
+            } else {
+                Mode::Shear
             };
+            breaks[l] = Some((mode, n.get(l) * a_i[l]));
         } else {
-            *out = Response {
-                fn_: fn_[l],
+            *out = Forces {
                 force: force.get(l),
                 torque: [ti.get(l), tj.get(l)],
-                arm_i,
-                broken: None,
             };
         }
     }
+    breaks
 }
