@@ -181,9 +181,9 @@ pub fn scaling_svg(path: &std::path::Path, runs: &[BenchRun]) -> Result<()> {
     crate::output::xy_svg(
         path,
         "bpmcal: cost per particle-step against disc size",
-        "particles",
-        "wall time per particle-step (ns)",
+        ("particles", "wall time per particle-step (ns)"),
         &series,
+        true,
     )
 }
 

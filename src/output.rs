@@ -218,15 +218,15 @@ pub fn curves_svg(
     line_chart(path, title, desc, curves, band, true)
 }
 
-/// A generic x-y line plot.
+/// A generic x-y line plot; axes from zero when `from_zero`, else fitted to the data.
 pub fn xy_svg(
     path: &Path,
     title: &str,
-    x_desc: &str,
-    y_desc: &str,
+    (x_desc, y_desc): (&str, &str),
     series: &[(String, Vec<(Real, Real)>)],
+    from_zero: bool,
 ) -> Result<()> {
-    line_chart(path, title, (x_desc, y_desc), series, None, false)
+    line_chart(path, title, (x_desc, y_desc), series, None, from_zero)
 }
 
 /// Line series with a legend; `band` (strength, displacement ranges) drawn as a box; axes from

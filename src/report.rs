@@ -309,9 +309,9 @@ pub fn write(dir: &Path, o: &Outcome, best_run: Option<&Measurements>) -> Result
     output::xy_svg(
         &dir.join("convergence.svg"),
         "Calibration convergence",
-        "candidate",
-        "log10 cost",
+        ("candidate", "log10 cost"),
         &[("best so far".into(), conv), ("candidate".into(), raw)],
+        false,
     )?;
     if let Some(m) = best_run {
         let band = o
