@@ -149,3 +149,64 @@ fn simulate_writes_the_public_json_and_files() {
     assert_eq!(j["tensile_strength_mpa"], j2["tensile_strength_mpa"]);
     assert_eq!(j["peak_displacement_mm"], j2["peak_displacement_mm"]);
 }
+
+#[test]
+fn export_writes_the_specimen_that_bench_steps() {
+    let dir = std::env::temp_dir().join(format!("bpmcal-export-{}", std::process::id()));
+    let (code, out, err) = bpmcal(&[
+        "export",
+        "tests/data/small_disc.toml",
+        "--seed",
+        "1",
+        "--out",
+        dir.to_str().unwrap(),
+    ]);
+    assert_eq!(code, 0, "{err}");
+    let pack = std::fs::read_to_string(dir.join("packing.txt")).unwrap();
+    let bonds = std::fs::read_to_string(dir.join("bonds.txt")).unwrap();
+    let n = pack.lines().count();
+    let pairs: Vec<(usize, usize)> = bonds
+        .lines()
+        .map(|l| {
+            let mut it = l.split_whitespace().map(|x| x.parse::<usize>().unwrap());
+            (it.next().unwrap(), it.next().unwrap())
+        })
+        .collect();
+    assert!(
+        out.contains(&format!("{n} particles, {} bonds", pairs.len())),
+        "{out}"
+    );
+    assert!(
+        pairs.iter().all(|&(i, j)| i < j && j < n),
+        "bonds index the packing"
+    );
+    // Every sphere line is x y z r with a positive radius in metres.
+    for l in pack.lines() {
+        let v: Vec<f64> = l.split_whitespace().map(|x| x.parse().unwrap()).collect();
+        assert!(v.len() == 4 && v[3] > 1e-4 && v[3] < 2e-3, "{l}");
+    }
+    // bench (seeds 1..=runs) on the same config steps the same specimen.
+    let (code, json, err) = bpmcal(&[
+        "bench",
+        "tests/data/small_disc.toml",
+        "--steps",
+        "20",
+        "--json",
+    ]);
+    assert_eq!(code, 0, "{err}");
+    let v: serde_json::Value = serde_json::from_str(&json).unwrap();
+    let run = &v["runs"][0];
+    assert_eq!(run["particles"].as_u64(), Some(n as u64));
+    assert_eq!(run["bonds"].as_u64(), Some(pairs.len() as u64));
+    assert_eq!(run["steps"].as_u64(), Some(20));
+    let shares: f64 = run["stage_share_pct"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|s| s[1].as_f64().unwrap())
+        .sum();
+    assert!(
+        (shares - 100.0).abs() < 1e-6,
+        "stage shares add up to 100 %: {shares}"
+    );
+}
