@@ -37,17 +37,25 @@ pub fn kick_drift(
         .zip(p.torque.par_chunks_mut(c))
         .enumerate()
         .map(|(k, ((((x, v), w), f), t))| {
+            let at = k * c..k * c + x.len();
+            let consts = im[at.clone()].iter().zip(&ii[at.clone()]).zip(&reference[at]);
             let mut moved: Real = 0.0;
-            for q in 0..x.len() {
-                let i = k * c + q;
-                v[q] += f[q] * (h * im[i]);
+            for (((((x, v), w), f), t), ((im, ii), r)) in x
+                .iter_mut()
+                .zip(v.iter_mut())
+                .zip(w.iter_mut())
+                .zip(f.iter_mut())
+                .zip(t.iter_mut())
+                .zip(consts)
+            {
+                *v += *f * (h * im);
                 if rotation {
-                    w[q] += t[q] * (h * ii[i]);
+                    *w += *t * (h * ii);
                 }
-                x[q] += v[q] * dt;
-                f[q] = Vec3::zeros();
-                t[q] = Vec3::zeros();
-                moved = moved.max((x[q] - reference[i]).norm_squared());
+                *x += *v * dt;
+                *f = Vec3::zeros();
+                *t = Vec3::zeros();
+                moved = moved.max((*x - r).norm_squared());
             }
             moved
         })
