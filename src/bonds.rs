@@ -45,11 +45,6 @@ impl Bonds {
         self.info.is_empty()
     }
 
-    /// Bonds in group `g`.
-    pub fn in_group(&self, g: usize) -> usize {
-        (self.len() - g * LANES).min(LANES)
-    }
-
     /// The constants of bond `k`.
     pub fn core(&self, k: usize) -> Core {
         self.groups[k / LANES].get(k % LANES)

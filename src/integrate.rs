@@ -38,7 +38,10 @@ pub fn kick_drift(
         .enumerate()
         .map(|(k, ((((x, v), w), f), t))| {
             let at = k * c..k * c + x.len();
-            let consts = im[at.clone()].iter().zip(&ii[at.clone()]).zip(&reference[at]);
+            let consts = im[at.clone()]
+                .iter()
+                .zip(&ii[at.clone()])
+                .zip(&reference[at]);
             let mut moved: Real = 0.0;
             for (((((x, v), w), f), t), ((im, ii), r)) in x
                 .iter_mut()

@@ -336,7 +336,6 @@ impl World {
         };
         self.responses
             .resize(self.bonds.len(), bond::Forces::default());
-        self.responses.truncate(self.bonds.len());
         let b = &mut self.bonds;
         let gone: Vec<Vec<(usize, bond::Mode, Vec3)>> = b
             .groups
