@@ -2,13 +2,14 @@
 //! rule, and the `Measurements` a run returns.
 //!
 //! The top platen moves down at `loading.velocity_m_s`, ramped up linearly over the first
-//! `loading.ramp_mm` of travel; the bottom platen is fixed. The force is the mean of the two
-//! platen reactions; σ = 2P / (π D t) (ISRM 1978). The peak is the maximum of a 5-sample
-//! moving average, taken before a crack has run through the disc (the splitting load: once
-//! split, the halves carry load only by crushing at the platens, which is no tensile strength).
-//! The run stops once that average has stayed below `stop_fraction` of the peak for 5 samples
-//! (with `until_split`, only once a crack has run through), once the platen has gone 10 %
-//! (at least 0.1 mm) past the through-crack, or at `max_displacement_mm`.
+//! `loading.ramp_mm` of travel; the bottom platen is fixed. Each curve sample holds the
+//! platen reactions averaged over the steps since the last sample; the force is the mean of
+//! the two; σ = 2P / (π D t) (ISRM 1978). The peak is the maximum of a 5-sample moving
+//! average, taken before a crack has cut through the disc (`failure`; the splitting load:
+//! once split, the halves carry load only by crushing at the platens, which is no tensile
+//! strength). The run stops once that average has stayed below `stop_fraction` of the peak
+//! for 5 samples (with `until_split`, only once a crack has cut through), once the platen has
+//! gone `post_split_mm` past the through-crack, or at `max_displacement_mm`.
 
 use crate::error::Result;
 use crate::failure::{self, FailureReport, Thresholds};
@@ -46,7 +47,7 @@ impl Sample {
 pub enum StopReason {
     /// The force dropped below the stop fraction of the peak (and the crack ran through).
     PostPeakDrop,
-    /// A crack ran through the disc and the platen went on by 10 % (at least 0.1 mm).
+    /// A crack cut through the disc and the platen went on by `post_split_mm`.
     Split,
     /// The platen reached `max_displacement_mm`.
     MaxDisplacement,
@@ -119,8 +120,30 @@ pub struct Progress {
 const SMOOTH: usize = 5;
 const HOLD: usize = 5;
 const SPLIT_CHECK: usize = 10;
-/// Travel past the through-crack before stopping (at least) [m], so the pattern develops.
-const SPLIT_TRAVEL: Real = 0.1e-3;
+
+/// Platen reactions summed over the steps since the last sample.
+#[derive(Clone, Copy, Debug, Default)]
+struct Window {
+    top: Real,
+    bottom: Real,
+    steps: u32,
+}
+
+impl Window {
+    fn add(&mut self, top: Real, bottom: Real) {
+        self.top += top;
+        self.bottom += bottom;
+        self.steps += 1;
+    }
+
+    /// The mean top and bottom reactions since the last call.
+    fn take(&mut self) -> (Real, Real) {
+        let n = self.steps.max(1) as Real;
+        let means = (self.top / n, self.bottom / n);
+        *self = Window::default();
+        means
+    }
+}
 
 /// Runs the Brazilian test of `model`, reporting progress at every sample.
 pub fn run(model: &Model, progress: impl FnMut(Progress)) -> Result<(Measurements, World)> {
@@ -145,10 +168,11 @@ pub fn run_on(
     } else {
         0.0
     };
-    let link = 1.5 * (model.r_min + model.r_max);
     let th = Thresholds {
-        link,
+        link: 1.5 * (model.r_min + model.r_max),
         layer_angle: model.layers.as_ref().map(|x| x.angle),
+        radius: model.disc_radius,
+        centre_y: 0.5 * (w.platens[0].y + w.platens[1].y) + 0.5 * w.travel,
     };
     let mut curve: Vec<Sample> = Vec::new();
     let (mut peak, mut peak_index) = (0.0, 0usize);
@@ -156,6 +180,7 @@ pub fn run_on(
     let mut below = 0usize;
     let mut post_peak = false;
     let mut split_at: Option<Real> = None;
+    let mut window = Window::default();
     let stop = loop {
         let t = w.step as Real * w.dt;
         let v = if t < t_ramp {
@@ -165,13 +190,15 @@ pub fn run_on(
         };
         w.platens[1].velocity = -v;
         w.step(model)?;
+        window.add(w.platens[1].force, w.platens[0].force);
         if !w.step.is_multiple_of(per_sample) {
             continue;
         }
+        let (force_top, force_bottom) = window.take();
         let s = Sample {
             displacement: w.travel,
-            force_top: w.platens[1].force,
-            force_bottom: w.platens[0].force,
+            force_top,
+            force_bottom,
             broken: w.cracks.len(),
         };
         curve.push(s);
@@ -180,7 +207,7 @@ pub fn run_on(
         if f > peak && split_at.is_none() {
             peak = f;
             peak_index = curve.len() - 1;
-            let strain = w.bond_energy();
+            let strain = w.strain_energy();
             peak_ke = if strain > 0.0 {
                 w.particles.kinetic_energy() / strain
             } else {
@@ -208,7 +235,7 @@ pub fn run_on(
             && split_at.is_none()
             && !w.cracks.is_empty()
             && curve.len().is_multiple_of(SPLIT_CHECK)
-            && failure::classify(&w.cracks, model.disc_radius, th).split
+            && classify(&w, th).split
         {
             split_at = Some(w.travel);
         }
@@ -218,7 +245,7 @@ pub fn run_on(
                 break StopReason::PostPeakDrop;
             }
         }
-        if split_at.is_some_and(|t| w.travel >= t + (0.1 * t).max(SPLIT_TRAVEL)) {
+        if split_at.is_some_and(|t| w.travel >= t + l.post_split) {
             post_peak = true;
             break StopReason::Split;
         }
@@ -238,7 +265,7 @@ pub fn run_on(
         0.0
     };
     let (d, t) = (model.diameter(), model.thickness);
-    let failure = failure::classify(&w.cracks, model.disc_radius, th);
+    let failure = classify(&w, th);
     let n = w.particles.len();
     let m = Measurements {
         peak_index: centre,
@@ -272,6 +299,18 @@ pub fn run_on(
     Ok((m, w))
 }
 
+/// Classifies the damage of `w`.
+fn classify(w: &World, th: Thresholds) -> FailureReport {
+    let intact: Vec<(u32, u32)> = w.bonds.pairs().collect();
+    let d = failure::Damage {
+        cracks: &w.cracks,
+        pos: &w.particles.pos,
+        intact: &intact,
+        travel: w.travel,
+    };
+    failure::classify(&d, th)
+}
+
 impl Measurements {
     /// Peak force [kN].
     pub fn peak_force_kn(&self) -> Real {
@@ -288,5 +327,21 @@ impl Measurements {
     /// Nominal stress 2F / (π D t) of a force `f` [N], in MPa.
     pub fn stress_mpa(&self, f: Real) -> Real {
         2.0 * f / (PI * self.geometry.0 * self.geometry.1) / MPA
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::Window;
+
+    #[test]
+    fn a_sample_holds_the_mean_reactions_of_its_interval() {
+        let mut w = Window::default();
+        for (top, bottom) in [(1.0, 10.0), (2.0, 20.0), (6.0, 30.0)] {
+            w.add(top, bottom);
+        }
+        assert_eq!(w.take(), (3.0, 20.0));
+        w.add(5.0, 7.0);
+        assert_eq!(w.take(), (5.0, 7.0), "the next interval starts afresh");
     }
 }

@@ -181,6 +181,11 @@ pub struct ContactConfig {
     /// PARALLEL: 0 = no contact force between bonded particles, 1 = contact force as well (default: 0).
     #[serde(default)]
     pub parallel: u8,
+    /// IGNORE: 0 = initial overlaps push at once, as LS-DYNA's default; 1 = each pair's
+    /// initial overlap is subtracted from its contact overlap, shrinking as the pair separates
+    /// (default: 0).
+    #[serde(default)]
+    pub ignore: u8,
 }
 
 /// Stiffness rule of the platen-rock contact.
@@ -245,6 +250,10 @@ pub struct LoadingConfig {
     /// Platen travel between two curve samples [mm] (default: 0.002).
     #[serde(default = "d_sample")]
     pub sample_mm: f64,
+    /// Platen travel past the through-crack before the run stops, so that secondary cracks
+    /// can form [mm] (default: 0.3).
+    #[serde(default = "d_post_split")]
+    pub post_split_mm: f64,
 }
 
 /// Explicit time stepping.
@@ -346,6 +355,9 @@ fn d_stop() -> f64 {
 fn d_max_disp() -> f64 {
     4.0
 }
+fn d_post_split() -> f64 {
+    0.3
+}
 fn d_sample() -> f64 {
     0.002
 }
@@ -389,6 +401,7 @@ impl Default for ContactConfig {
             normk: d_normk(),
             sheark: d_sheark(),
             parallel: 0,
+            ignore: 0,
         }
     }
 }
@@ -417,6 +430,7 @@ impl Default for LoadingConfig {
             max_displacement_mm: d_max_disp(),
             until_split: true,
             sample_mm: d_sample(),
+            post_split_mm: d_post_split(),
         }
     }
 }

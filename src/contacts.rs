@@ -72,6 +72,13 @@ impl Contacts {
             ..Default::default()
         };
         c.rebuild(model, p);
+        if model.contact.ignore {
+            for q in &mut c.pairs {
+                let (i, j) = (q.i as usize, q.j as usize);
+                let gap = (p.pos[j] - p.pos[i]).norm() - p.radius[i] - p.radius[j];
+                q.state.offset = (-gap).max(0.0);
+            }
+        }
         c
     }
 
@@ -120,8 +127,9 @@ impl Contacts {
         self.rebuilds += 1;
     }
 
-    /// A bond between `i < j` broke: the pair becomes an ordinary contact candidate now.
-    pub fn release(&mut self, model: &Model, p: &Particles, i: u32, j: u32) {
+    /// A bond between `i < j` of initial length `l0` broke: the pair becomes an ordinary
+    /// contact candidate now; with IGNORE = 1 it ignores the overlap it had at bonding.
+    pub fn release(&mut self, model: &Model, p: &Particles, (i, j): (u32, u32), l0: Real) {
         let was_excluded = self.excluded[i as usize].contains(&j);
         self.excluded[i as usize].retain(|&x| x != j);
         self.excluded[j as usize].retain(|&x| x != i);
@@ -131,7 +139,14 @@ impl Contacts {
                 i,
                 j,
                 params,
-                state: State::default(),
+                state: State {
+                    offset: if model.contact.ignore {
+                        (p.radius[i as usize] + p.radius[j as usize] - l0).max(0.0)
+                    } else {
+                        0.0
+                    },
+                    ..State::default()
+                },
             });
         }
     }

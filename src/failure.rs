@@ -1,22 +1,29 @@
-//! Failure-mode classification from broken-bond positions (model.md 3.6, thresholds there).
+//! Failure-mode classification from broken-bond positions (model.md 3.6).
 //!
 //! Points are broken-bond centres in disc units: û = x / R across the loaded diameter,
-//! v̂ = y / R along it. Points with |v̂| > 0.85 lie in the platen contact zones: they count
+//! v̂ = y / R along it, both from the disc centre at the time of the break (it sinks by half
+//! the platen travel). Points with |v̂| > 0.85 lie in the platen contact zones: they count
 //! toward crushing but are left out of the crack fit. The others are joined into clusters
 //! (connected components of the graph linking points closer than `link`, 3D distance), and
 //! each cluster with at least 5 points and 5 % of the non-contact points is fitted by PCA in
 //! the (û, v̂) plane: angle θ of its main axis to the loading axis, span along v̂, mean
-//! offset ū, lateral RMS about the axis. A cluster is a central crack when |θ| ≤ 15°,
-//! |ū| ≤ 0.15, it has a point in the central box |û|, |v̂| < 0.2, and spans ≥ 1.2 (60 % of D).
+//! offset ū, lateral RMS about the axis.
 //!
-//! Labels: `central-multiple` = a central crack plus another significant cluster spanning
-//! ≥ 0.6, or a histogram of û (|v̂| < 0.5, bins 0.1) with two or more separated modes of
-//! ≥ 20 % each; `central-layer-activation` = a central crack plus a cluster within 10° of
-//! the layer direction made of ≥ 60 % layer bonds; `central` = a central crack alone;
-//! `non-central` = no central crack but a cluster spanning ≥ 1.0 that is offset, curved
-//! (RMS > 0.1) or inclined (15° < |θ| ≤ 45°); `none` otherwise (the disc did not split).
-//! `crushing` is flagged when > 25 % of broken bonds lie in the contact zones or the first
-//! 10 % of breaks are centred at |v̂| > 0.6.
+//! The central zone |v̂| < 0.7 is cut into 7 slices across the load. In each slice a
+//! cluster's points, sorted by û and split at gaps wider than `link`, form its crack traces
+//! (3 points or more). A cluster is a through-crack when it has a trace in every slice and
+//! at least 80 % of the bonds whose particles lie on either side of a trace are broken:
+//! the disc is cut, not merely damaged. It is a central crack when it is a through-crack
+//! with |θ| ≤ 15°, |ū| ≤ 0.15, a point in the central box |û|, |v̂| < 0.2 and a span ≥ 1.2.
+//!
+//! Labels, after the rock-mechanics usage (Basu et al. 2013): `central-multiple` = a
+//! central crack plus sub-parallel cracks or branches in the central zone, i.e. two
+//! neighbouring slices that each hold two or more traces, or another cluster spanning ≥ 0.6;
+//! `central-layer-activation` = a central crack plus a cluster within 10° of the layer
+//! direction made of ≥ 60 % layer bonds; `central` = a central crack alone; `non-central` =
+//! a through-crack that is not central (offset, curved or inclined); `none` otherwise (the
+//! disc did not split). `crushing` is flagged when > 25 % of broken bonds lie in the
+//! contact zones or the first 10 % of breaks lie at a mean |v̂| > 0.6.
 
 use crate::bonds::Crack;
 use crate::grid::Grid;
@@ -102,6 +109,8 @@ pub struct Cluster {
     pub central: bool,
     /// Fraction of its bonds that crossed a weak layer.
     pub layer_fraction: Real,
+    /// Broken share of the bonds across its traces (a through-crack cuts ≥ 80 %).
+    pub cut: Real,
 }
 
 /// The classification and what it rests on.
@@ -117,17 +126,45 @@ pub struct FailureReport {
     pub contact_zone_fraction: Real,
     /// |v̂| of the centroid of the first 10 % of breaks (0 = centre, 1 = platen).
     pub initiation_height: Real,
-    /// A cluster of broken bonds (contact zones included) spans 80 % of the diameter.
+    /// A crack cuts through the central zone: some cluster has a trace in every slice and
+    /// ≥ 80 % of the bonds across its traces are broken.
     pub split: bool,
 }
 
-/// Classification thresholds.
+/// Classification thresholds and the disc frame.
 #[derive(Clone, Copy, Debug)]
 pub struct Thresholds {
     /// Link distance of the cluster graph [m].
     pub link: Real,
     /// Direction of weak layers to the loading axis [rad], if any.
     pub layer_angle: Option<Real>,
+    /// Disc radius R [m].
+    pub radius: Real,
+    /// y of the disc centre before loading [m]; it sinks by half the platen travel.
+    pub centre_y: Real,
+}
+
+impl Thresholds {
+    /// (û, v̂) of a point at `at` when the top platen has travelled `travel`.
+    fn uv(&self, at: Vec3, travel: Real) -> (Real, Real) {
+        (
+            at.x / self.radius,
+            (at.y - self.centre_y + 0.5 * travel) / self.radius,
+        )
+    }
+}
+
+/// The damage state to classify.
+#[derive(Clone, Copy, Debug)]
+pub struct Damage<'a> {
+    /// Broken bonds, in order of breaking.
+    pub cracks: &'a [Crack],
+    /// Particle centres now [m].
+    pub pos: &'a [Vec3],
+    /// Intact bonds (particle pairs).
+    pub intact: &'a [(u32, u32)],
+    /// Top-platen travel now [m].
+    pub travel: Real,
 }
 
 /// Groups points into connected components of the `link`-distance graph; returns member lists.
@@ -208,46 +245,92 @@ fn fit(uv: &[(Real, Real)], layer: &[bool], members: &[usize]) -> Cluster {
         rms,
         central: angle.abs() <= 15.0 && mu.abs() <= 0.15 && in_box && span >= 1.2,
         layer_fraction: members.iter().filter(|&&k| layer[k]).count() as Real / n,
+        cut: 0.0,
     }
 }
 
-/// Number of separated modes of û holding ≥ 20 % of the points in |v̂| < 0.5.
-fn histogram_modes(uv: &[(Real, Real)]) -> usize {
-    let mut bins = [0usize; 20];
-    let mut total = 0;
-    for &(u, v) in uv {
-        if v.abs() < 0.5 && u.abs() < 1.0 {
-            bins[(((u + 1.0) * 10.0) as usize).min(19)] += 1;
-            total += 1;
+/// Half-height of the central zone, in R: sub-parallel cracks and branches are counted
+/// there, and a through-crack has to cross all of it.
+const ZONE: Real = 0.7;
+/// Slices across the loading axis in the central zone, each 0.2 R high.
+const SLICES: usize = 7;
+/// Fewest points of a crack trace in one slice.
+const TRACE_POINTS: usize = 3;
+/// Broken share of the bonds across a crack's traces that makes it a through-crack.
+const CUT: Real = 0.8;
+
+/// The slice of the central zone holding v̂, if any.
+fn slice(v: Real) -> Option<usize> {
+    (v.abs() < ZONE)
+        .then(|| (((v + ZONE) / (2.0 * ZONE) * SLICES as Real) as usize).min(SLICES - 1))
+}
+
+/// Crack traces of `members` in each slice: the points' û sorted and split wherever two
+/// neighbours lie more than `gap` apart; each trace of `TRACE_POINTS` or more is given by
+/// its median û.
+fn traces(uv: &[(Real, Real)], members: &[usize], gap: Real) -> Vec<Vec<Real>> {
+    let mut by_slice = vec![Vec::new(); SLICES];
+    for &k in members {
+        if let Some(s) = slice(uv[k].1) {
+            by_slice[s].push(uv[k].0);
         }
     }
-    if total < 10 {
-        return 0;
-    }
-    // A mode is a maximal run of bins above 5 % of the points; count runs with ≥ 20 %.
-    let mut modes = 0;
-    let mut run = 0;
-    for b in bins.iter().copied().chain(std::iter::once(0)) {
-        if b * 20 > total {
-            run += b;
-        } else {
-            if run * 5 >= total {
-                modes += 1;
+    by_slice
+        .into_iter()
+        .map(|mut us| {
+            us.sort_by(Real::total_cmp);
+            let mut out = Vec::new();
+            let mut from = 0;
+            for k in 1..=us.len() {
+                if k == us.len() || us[k] - us[k - 1] > gap {
+                    if k - from >= TRACE_POINTS {
+                        out.push(us[from + (k - from) / 2]);
+                    }
+                    from = k;
+                }
             }
-            run = 0;
-        }
-    }
-    modes
+            out
+        })
+        .collect()
 }
 
-/// Classifies the failure of a disc of radius `radius` [m] from its broken bonds.
-pub fn classify(cracks: &[Crack], radius: Real, th: Thresholds) -> FailureReport {
-    let pts: Vec<Vec3> = cracks
+/// Broken share of the bonds, intact or broken, whose two particles lie on either side of
+/// one of the `traces` in the slice of their midpoint (0 when some slice has no trace).
+fn cut(d: &Damage, th: &Thresholds, traces: &[Vec<Real>]) -> Real {
+    if traces.iter().any(Vec::is_empty) {
+        return 0.0;
+    }
+    let across = |(i, j): (u32, u32)| {
+        let (a, b) = (
+            th.uv(d.pos[i as usize], d.travel),
+            th.uv(d.pos[j as usize], d.travel),
+        );
+        slice(0.5 * (a.1 + b.1))
+            .is_some_and(|s| traces[s].iter().any(|&u| (a.0 - u) * (b.0 - u) < 0.0))
+    };
+    let broken = d.cracks.iter().filter(|c| across((c.i, c.j))).count();
+    let intact = d.intact.iter().filter(|&&b| across(b)).count();
+    if broken == 0 {
+        0.0
+    } else {
+        broken as Real / (broken + intact) as Real
+    }
+}
+
+/// Classifies the failure of a disc from its damage (the module doc gives the rules).
+pub fn classify(d: &Damage, th: Thresholds) -> FailureReport {
+    let pts: Vec<Vec3> = d
+        .cracks
         .iter()
         .map(|c| Vec3::new(c.position[0], c.position[1], c.position[2]))
         .collect();
-    let uv: Vec<(Real, Real)> = pts.iter().map(|p| (p.x / radius, p.y / radius)).collect();
-    let layer: Vec<bool> = cracks.iter().map(|c| c.layer).collect();
+    let uv: Vec<(Real, Real)> = d
+        .cracks
+        .iter()
+        .zip(&pts)
+        .map(|(c, &p)| th.uv(p, c.displacement))
+        .collect();
+    let layer: Vec<bool> = d.cracks.iter().map(|c| c.layer).collect();
     let inner: Vec<usize> = (0..pts.len()).filter(|&k| uv[k].1.abs() <= 0.85).collect();
     let contact_zone_fraction = if pts.is_empty() {
         0.0
@@ -258,25 +341,29 @@ pub fn classify(cracks: &[Crack], radius: Real, th: Thresholds) -> FailureReport
     let initiation_height = if pts.is_empty() {
         0.0
     } else {
-        (uv[..first].iter().map(|p| p.1).sum::<Real>() / first as Real).abs()
+        uv[..first].iter().map(|p| p.1.abs()).sum::<Real>() / first as Real
     };
-    let split = components(&pts, th.link).iter().any(|g| {
-        let (lo, hi) = g
-            .iter()
-            .fold((Real::INFINITY, Real::NEG_INFINITY), |(a, b), &k| {
-                (a.min(uv[k].1), b.max(uv[k].1))
-            });
-        hi - lo >= 1.6
-    });
+    let gap = th.link / th.radius;
     let inner_pts: Vec<Vec3> = inner.iter().map(|&k| pts[k]).collect();
-    let inner_uv: Vec<(Real, Real)> = inner.iter().map(|&k| uv[k]).collect();
-    let inner_layer: Vec<bool> = inner.iter().map(|&k| layer[k]).collect();
     let min_points = 5.max((0.05 * inner.len() as Real).ceil() as usize);
     let clusters: Vec<Cluster> = components(&inner_pts, th.link)
         .into_iter()
         .filter(|g| g.len() >= min_points)
-        .map(|g| fit(&inner_uv, &inner_layer, &g))
+        .map(|g| {
+            let g: Vec<usize> = g.into_iter().map(|k| inner[k]).collect();
+            let mut c = fit(&uv, &layer, &g);
+            c.cut = cut(d, &th, &traces(&uv, &g, gap));
+            c.central &= c.cut >= CUT;
+            c
+        })
         .collect();
+    let split = clusters.iter().any(|c| c.cut >= CUT);
+    // Slices where the central zone holds two or more crack traces, in runs of neighbours.
+    let doubled = traces(&uv, &inner, gap)
+        .iter()
+        .map(|t| t.len() >= 2)
+        .collect::<Vec<bool>>();
+    let branched = doubled.windows(2).any(|w| w[0] && w[1]);
     let central = clusters.iter().position(|c| c.central);
     let layered = |c: &Cluster| {
         th.layer_angle.is_some_and(|a| {
@@ -286,29 +373,17 @@ pub fn classify(cracks: &[Crack], radius: Real, th: Thresholds) -> FailureReport
     };
     let mode = match central {
         Some(k) => {
-            let others = clusters.iter().enumerate().filter(|&(m, _)| m != k);
+            let mut others = clusters.iter().enumerate().filter(|&(m, _)| m != k);
             if others.clone().any(|(_, c)| layered(c)) {
                 FailureMode::CentralLayerActivation
-            } else if others.clone().any(|(_, c)| c.span >= 0.6) || histogram_modes(&inner_uv) >= 2
-            {
+            } else if branched || others.any(|(_, c)| c.span >= 0.6) {
                 FailureMode::CentralMultiple
             } else {
                 FailureMode::Central
             }
         }
-        None => {
-            let off = clusters.iter().any(|c| {
-                c.span >= 1.0
-                    && (c.offset.abs() > 0.15
-                        || c.rms > 0.1
-                        || (c.angle_deg.abs() > 15.0 && c.angle_deg.abs() <= 45.0))
-            });
-            if off {
-                FailureMode::NonCentral
-            } else {
-                FailureMode::None
-            }
-        }
+        None if split => FailureMode::NonCentral,
+        None => FailureMode::None,
     };
     FailureReport {
         mode,
@@ -325,106 +400,201 @@ mod tests {
     use super::*;
     use crate::laws::bond::Mode;
 
-    fn crack(x: Real, y: Real) -> Crack {
-        Crack {
-            step: 0,
-            time: 0.0,
-            displacement: 0.0,
-            position: [x, y, 0.0],
-            mode: Mode::Tension,
-            layer: false,
-            i: 0,
-            j: 1,
+    const MM: Real = 1e-3;
+    const TH: Thresholds = Thresholds {
+        link: 5.0 * MM,
+        layer_angle: None,
+        radius: 25.0 * MM,
+        centre_y: 0.0,
+    };
+
+    /// A constructed damage state: every bond is horizontal, 2 mm long.
+    #[derive(Default)]
+    struct Set {
+        cracks: Vec<Crack>,
+        pos: Vec<Vec3>,
+        intact: Vec<(u32, u32)>,
+        travel: Real,
+    }
+
+    impl Set {
+        fn pair(&mut self, x: Real, y: Real) -> (u32, u32) {
+            let k = self.pos.len() as u32;
+            self.pos.push(Vec3::new(x - MM, y, 0.0));
+            self.pos.push(Vec3::new(x + MM, y, 0.0));
+            (k, k + 1)
+        }
+        /// A broken bond centred at (x, y) [m].
+        fn broken(&mut self, x: Real, y: Real) -> &mut Self {
+            let (i, j) = self.pair(x, y);
+            self.cracks.push(Crack {
+                step: 0,
+                time: 0.0,
+                displacement: self.travel,
+                position: [x, y, 0.0],
+                mode: Mode::Tension,
+                layer: false,
+                i,
+                j,
+            });
+            self
+        }
+        /// An intact bond centred at (x, y) [m].
+        fn intact(&mut self, x: Real, y: Real) -> &mut Self {
+            let b = self.pair(x, y);
+            self.intact.push(b);
+            self
+        }
+        /// `n` broken bonds evenly from (x0, y0) to (x1, y1) [mm].
+        fn line(&mut self, (x0, y0): (Real, Real), (x1, y1): (Real, Real), n: usize) -> &mut Self {
+            for k in 0..n {
+                let t = k as Real / (n - 1) as Real;
+                self.broken((x0 + t * (x1 - x0)) * MM, (y0 + t * (y1 - y0)) * MM);
+            }
+            self
+        }
+        fn classify(&self, th: Thresholds) -> FailureReport {
+            let d = Damage {
+                cracks: &self.cracks,
+                pos: &self.pos,
+                intact: &self.intact,
+                travel: self.travel,
+            };
+            classify(&d, th)
+        }
+        fn mode(&self) -> FailureMode {
+            self.classify(TH).mode
         }
     }
 
-    fn line(x0: Real, x1: Real, y0: Real, y1: Real, n: usize) -> Vec<Crack> {
-        (0..n)
-            .map(|k| {
-                let t = k as Real / (n - 1) as Real;
-                crack(x0 + t * (x1 - x0), y0 + t * (y1 - y0))
-            })
-            .collect()
+    fn diameter() -> Set {
+        let mut s = Set::default();
+        s.line((0.0, -24.0), (0.0, 24.0), 60);
+        s
     }
-
-    const TH: Thresholds = Thresholds {
-        link: 0.005,
-        layer_angle: None,
-    };
 
     #[test]
     fn a_straight_crack_on_the_loaded_diameter_is_central() {
-        let r = classify(&line(0.0, 0.0, -0.024, 0.024, 40), 0.025, TH);
+        let r = diameter().classify(TH);
         assert_eq!(r.mode, FailureMode::Central, "{r:?}");
         assert!(r.split);
+        assert_eq!(r.clusters[0].cut, 1.0);
     }
 
     #[test]
-    fn two_separate_cracks_are_central_multiple() {
-        let mut c = line(0.0, 0.0, -0.024, 0.024, 40);
-        c.extend(line(0.012, 0.012, -0.015, 0.015, 30));
-        assert_eq!(classify(&c, 0.025, TH).mode, FailureMode::CentralMultiple);
+    fn a_second_sub_parallel_crack_makes_it_central_multiple() {
+        let mut s = diameter();
+        s.line((12.0, -15.0), (12.0, 15.0), 30);
+        assert_eq!(s.mode(), FailureMode::CentralMultiple);
+    }
+
+    #[test]
+    fn a_branch_joined_to_the_main_crack_makes_it_central_multiple() {
+        // One connected cluster: the branch leaves the diameter at 3 mm and runs 59° off it.
+        let mut s = diameter();
+        s.line((0.0, 3.0), (20.0, 15.0), 20);
+        let r = s.classify(TH);
+        assert_eq!(r.clusters.len(), 1, "{r:?}");
+        assert_eq!(r.mode, FailureMode::CentralMultiple, "{r:?}");
+    }
+
+    #[test]
+    fn isolated_breaks_beside_a_central_crack_leave_it_central() {
+        let mut s = diameter();
+        for k in 0..12 {
+            let (x, y) = (
+                if k % 2 == 0 { 14.0 } else { -14.0 },
+                -16.5 + 3.0 * k as Real,
+            );
+            s.broken(x * MM, y * MM);
+        }
+        assert_eq!(s.mode(), FailureMode::Central);
     }
 
     #[test]
     fn an_offset_crack_is_non_central_and_scatter_is_none() {
-        assert_eq!(
-            classify(&line(0.01, 0.01, -0.02, 0.02, 40), 0.025, TH).mode,
-            FailureMode::NonCentral
-        );
-        let scatter: Vec<Crack> = (0..30)
-            .map(|k| {
-                crack(
-                    0.02 * ((k * 7 % 30) as Real / 30.0 - 0.5),
-                    0.02 * ((k * 13 % 30) as Real / 30.0 - 0.5) * 0.2
-                        + if k % 2 == 0 { 0.02 } else { -0.02 },
-                )
-            })
-            .collect();
-        let r = classify(&scatter, 0.025, TH);
+        let mut off = Set::default();
+        off.line((10.0, -20.0), (10.0, 20.0), 40);
+        assert_eq!(off.mode(), FailureMode::NonCentral);
+        let mut scatter = Set::default();
+        for k in 0..30 {
+            let x = 20.0 * ((k * 7 % 30) as Real / 30.0 - 0.5);
+            let y =
+                4.0 * ((k * 13 % 30) as Real / 30.0 - 0.5) + if k % 2 == 0 { 20.0 } else { -20.0 };
+            scatter.broken(x * MM, y * MM);
+        }
+        let r = scatter.classify(TH);
         assert_eq!(r.mode, FailureMode::None, "{r:?}");
         assert!(!r.split);
+    }
+
+    #[test]
+    fn diffuse_damage_spanning_the_disc_with_intact_bonds_across_it_is_no_split() {
+        // A 16 mm wide band of breaks from platen to platen; every row keeps an intact bond
+        // across the band's middle, beside the one broken there.
+        let mut s = Set::default();
+        for row in 0..24 {
+            let y = (-23.0 + 2.0 * row as Real) * MM;
+            for col in -2..=2 {
+                s.broken(4.0 * col as Real * MM, y);
+            }
+            s.intact(0.3 * MM, y + MM);
+        }
+        let r = s.classify(TH);
+        assert!(!r.split, "{r:?}");
+        assert!((r.clusters[0].cut - 0.5).abs() < 0.05, "{r:?}");
+        assert_eq!(r.mode, FailureMode::None);
+    }
+
+    #[test]
+    fn positions_are_taken_from_the_centre_as_it_sinks() {
+        // At 8 mm of travel the centre is 4 mm down: the crack spans v̂ = -0.68..0.68 from it,
+        // but only -0.84..0.52 from where the centre started.
+        let mut s = Set {
+            travel: 8.0 * MM,
+            ..Set::default()
+        };
+        s.line((0.0, -21.0), (0.0, 13.0), 45);
+        assert_eq!(s.mode(), FailureMode::Central);
+        let unmoved = Thresholds {
+            centre_y: -4.0 * MM,
+            ..TH
+        };
+        assert_eq!(s.classify(unmoved).mode, FailureMode::None);
     }
 
     #[test]
     fn a_central_crack_plus_a_crack_along_weak_layers_is_layer_activation() {
         // Layers at 30 deg to the loading axis; a second crack 7-19 mm off the centre runs
         // along them.
-        let mut c = line(0.0, 0.0, -0.024, 0.024, 40);
-        let (a, r) = (30f64.to_radians(), 0.012);
-        let mut layer = line(
-            0.013 - r * a.sin(),
-            0.013 + r * a.sin(),
-            -r * a.cos(),
-            r * a.cos(),
+        let (a, r) = (30f64.to_radians(), 12.0);
+        let mut s = diameter();
+        let from = s.cracks.len();
+        s.line(
+            (13.0 - r * a.sin(), -r * a.cos()),
+            (13.0 + r * a.sin(), r * a.cos()),
             30,
         );
-        layer.iter_mut().for_each(|k| k.layer = true);
-        c.extend(layer.clone());
         let th = Thresholds {
-            link: 0.005,
             layer_angle: Some(a),
+            ..TH
         };
-        assert_eq!(
-            classify(&c, 0.025, th).mode,
-            FailureMode::CentralLayerActivation
-        );
-        // The same geometry without layer bonds is only a second crack.
-        let mut plain = line(0.0, 0.0, -0.024, 0.024, 40);
-        plain.extend(layer.into_iter().map(|mut k| {
-            k.layer = false;
-            k
-        }));
-        assert_eq!(
-            classify(&plain, 0.025, th).mode,
-            FailureMode::CentralMultiple
-        );
+        assert_eq!(s.classify(th).mode, FailureMode::CentralMultiple);
+        s.cracks[from..].iter_mut().for_each(|k| k.layer = true);
+        assert_eq!(s.classify(th).mode, FailureMode::CentralLayerActivation);
     }
 
     #[test]
-    fn breaks_under_the_platens_flag_crushing() {
-        let mut c = line(-0.005, 0.005, 0.023, 0.024, 20);
-        c.extend(line(0.0, 0.0, -0.01, 0.01, 10));
-        assert!(classify(&c, 0.025, TH).crushing);
+    fn breaks_under_both_platens_first_flag_crushing() {
+        // The first tenth of the breaks alternate between the two platens, inside the
+        // contact-zone limit; their signed heights cancel, their distances do not.
+        let mut s = Set::default();
+        for k in 0..10 {
+            s.broken(0.0, if k % 2 == 0 { 20.0 * MM } else { -20.0 * MM });
+        }
+        s.line((0.0, -21.0), (0.0, 21.0), 90);
+        let r = s.classify(TH);
+        assert_eq!(r.contact_zone_fraction, 0.0);
+        assert!(r.initiation_height > 0.6 && r.crushing, "{r:?}");
     }
 }

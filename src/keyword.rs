@@ -84,7 +84,7 @@ pub fn cards(c: &Config, sid: i64) -> String {
         field(0.0),
         field(0.0),
         field(0.0),
-        int(0),
+        int(k.ignore as i64),
         int(6),
         int(k.parallel as i64)
     );
@@ -179,6 +179,7 @@ pub fn read(path: &Path, base: &Config) -> Result<Config> {
             c.contact.normk = num(card, 4, "NORMK", 0.01)?;
             c.contact.sheark = num(card, 5, "SHEARK", 0.2857)?;
             if let Some(card2) = cards.get(1) {
+                c.contact.ignore = num(card2, 4, "IGNORE", 0.0)? as u8;
                 c.contact.parallel = num(card2, 6, "PARALLEL", 0.0)? as u8;
             }
             control = true;

@@ -107,6 +107,8 @@ pub struct ContactParams {
     pub sheark: Real,
     /// PARALLEL = 1: contact force between bonded pairs as well.
     pub parallel: bool,
+    /// IGNORE = 1: initial overlaps exert no force.
+    pub ignore: bool,
     /// Particle rotations are integrated (FRIC != 0).
     pub rotation: bool,
 }
@@ -143,6 +145,8 @@ pub struct LoadingParams {
     pub until_split: bool,
     /// Travel between samples [m].
     pub sample: Real,
+    /// Travel past the through-crack before stopping [m].
+    pub post_split: Real,
 }
 
 fn check(ok: bool, key: &str, value: f64, accepted: &str) -> Result<()> {
@@ -308,6 +312,7 @@ impl Model {
             k.parallel as f64,
             "0 or 1",
         )?;
+        check(k.ignore <= 1, "contact.ignore", k.ignore as f64, "0 or 1")?;
         let p = &c.platen;
         check(
             p.youngs_modulus_gpa > 0.0,
@@ -362,6 +367,12 @@ impl Model {
             l.sample_mm,
             "in (0, max_displacement_mm / 20]",
         )?;
+        check(
+            l.post_split_mm >= 0.0 && l.post_split_mm < l.max_displacement_mm,
+            "loading.post_split_mm",
+            l.post_split_mm,
+            &format!("in [0, max_displacement_mm = {})", l.max_displacement_mm),
+        )?;
         let n = &c.numerics;
         check(
             n.dt_safety > 0.0 && n.dt_safety <= 1.0,
@@ -414,6 +425,7 @@ impl Model {
                 normk: k.normk,
                 sheark: k.sheark,
                 parallel: k.parallel == 1,
+                ignore: k.ignore == 1,
                 rotation: k.fric != 0.0,
             },
             platen: PlatenParams {
@@ -431,6 +443,7 @@ impl Model {
                 max_displacement: l.max_displacement_mm * MM,
                 until_split: l.until_split,
                 sample: l.sample_mm * MM,
+                post_split: l.post_split_mm * MM,
             },
             dt_safety: n.dt_safety,
             skin: n.skin * s.r_min_mm * MM,

@@ -1,5 +1,6 @@
 //! Files a run leaves behind, each written atomically (temporary file, then rename):
-//! `curve.csv`, `summary.json`, `summary.md`, `curve.svg`, `cracks.svg`, `specimen.vtk`.
+//! `curve.csv`, `cracks.csv`, `summary.json`, `summary.md`, `curve.svg`, `cracks.svg`,
+//! `specimen.vtk`.
 
 use crate::brazil::Measurements;
 use crate::error::{Error, Result};
@@ -53,6 +54,10 @@ pub fn summary_json(m: &Measurements) -> serde_json::Value {
         "peak_displacement_mm": m.peak_displacement_mm(),
         "failure_mode": m.failure.mode.label(),
         "crushing": m.failure.crushing,
+        "split": m.failure.split,
+        "contact_zone_fraction": m.failure.contact_zone_fraction,
+        "initiation_height": m.failure.initiation_height,
+        "main_crack_cut": m.failure.clusters.first().map(|c| c.cut),
         "diameter_mm": m.geometry.0 / MM,
         "thickness_mm": m.geometry.1 / MM,
         "particles": m.packing.particles,
@@ -77,17 +82,22 @@ pub fn summary_json(m: &Measurements) -> serde_json::Value {
     })
 }
 
-/// `curve.csv`: `displacement_mm,force_kn,stress_mpa` (mean platen force).
+/// `curve.csv`: `displacement_mm,force_kn,stress_mpa` (mean platen force), then the top and
+/// bottom platen forces and the bonds broken so far.
 pub fn curve_csv(m: &Measurements) -> String {
-    let mut s = String::from("displacement_mm,force_kn,stress_mpa\n");
+    let mut s =
+        String::from("displacement_mm,force_kn,stress_mpa,force_top_kn,force_bottom_kn,broken\n");
     for p in &m.curve {
         let f = p.force();
         let _ = writeln!(
             s,
-            "{:.6},{:.6},{:.6}",
+            "{:.6},{:.6},{:.6},{:.6},{:.6},{}",
             p.displacement / MM,
             f / 1e3,
-            m.stress_mpa(f)
+            m.stress_mpa(f),
+            p.force_top / 1e3,
+            p.force_bottom / 1e3,
+            p.broken
         );
     }
     s
@@ -445,9 +455,34 @@ pub fn vtk(w: &World) -> String {
     s
 }
 
+/// `cracks.csv`: every broken bond in order of breaking, with the platen travel, the bond
+/// centre and the failure mode.
+pub fn cracks_csv(w: &World) -> String {
+    let mut s = String::from("step,displacement_mm,x_mm,y_mm,z_mm,mode\n");
+    for c in &w.cracks {
+        let [x, y, z] = c.position;
+        let mode = if c.mode == Mode::Tension {
+            "tension"
+        } else {
+            "shear"
+        };
+        let _ = writeln!(
+            s,
+            "{},{:.6},{:.4},{:.4},{:.4},{mode}",
+            c.step,
+            c.displacement / MM,
+            x / MM,
+            y / MM,
+            z / MM
+        );
+    }
+    s
+}
+
 /// Writes every output of one run into `dir`.
 pub fn write_run(dir: &Path, w: &World, m: &Measurements, title: &str) -> Result<()> {
     write_atomic(&dir.join("curve.csv"), curve_csv(m).as_bytes())?;
+    write_atomic(&dir.join("cracks.csv"), cracks_csv(w).as_bytes())?;
     let json = serde_json::to_string_pretty(&summary_json(m)).expect("json");
     write_atomic(&dir.join("summary.json"), json.as_bytes())?;
     write_atomic(&dir.join("summary.md"), summary_md(m, title).as_bytes())?;

@@ -108,7 +108,8 @@ impl Platen {
                 n,
                 v: wall_v - (p.vel[i] + p.ang_vel[i].cross(&arm)),
                 w: -p.ang_vel[i],
-                spin: 0.5 * p.ang_vel[i].dot(&n) * dt,
+                // The face does not turn: the history stays in the wall's frame.
+                spin: 0.0,
                 dt,
             };
             let r = contact::update(&self.params[i], &mut self.states[i], delta, &k);
@@ -124,6 +125,22 @@ impl Platen {
         } else {
             (0.0, 0.0)
         };
+    }
+
+    /// Elastic energy in the springs of the particles touching it [J].
+    pub fn energy(&self, p: &Particles) -> Real {
+        self.candidates
+            .iter()
+            .map(|&i| {
+                let i = i as usize;
+                let delta = p.radius[i] - self.side * (p.pos[i].y - self.y);
+                if delta > 0.0 {
+                    contact::energy(&self.params[i], &self.states[i], delta)
+                } else {
+                    0.0
+                }
+            })
+            .sum()
     }
 
     /// Largest normal and largest tangential stiffness over particles [N/m].

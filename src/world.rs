@@ -282,7 +282,8 @@ impl World {
             });
             p.bonds[c.i as usize] -= 1;
             p.bonds[c.j as usize] -= 1;
-            self.contacts.release(model, p, c.i, c.j);
+            self.contacts
+                .release(model, p, (c.i, c.j), self.bonds.info[k].l0);
         }
         let ks: Vec<usize> = gone.iter().map(|g| g.0).collect();
         self.bonds.remove(&ks);
@@ -410,17 +411,34 @@ impl World {
         }
     }
 
-    /// Elastic energy stored in the intact bonds [J].
-    pub fn bond_energy(&self) -> Real {
+    /// Elastic energy stored in the intact bonds, the contact springs and the platen
+    /// springs [J].
+    pub fn strain_energy(&self) -> Real {
         let p = &self.particles;
         let b = &self.bonds;
-        (0..b.len())
+        let bonds: Real = (0..b.len())
             .map(|k| {
                 let (c, s) = (b.core(k), b.state(k));
                 let len = (p.pos[c.j as usize] - p.pos[c.i as usize]).norm();
                 b.info[k].section.energy(c.k[0] * (len - c.l0), &s)
             })
-            .sum()
+            .sum();
+        let contacts: Real = self
+            .contacts
+            .pairs
+            .iter()
+            .map(|c| {
+                let (i, j) = (c.i as usize, c.j as usize);
+                let delta = p.radius[i] + p.radius[j] - (p.pos[j] - p.pos[i]).norm();
+                if delta > 0.0 {
+                    contact::energy(&c.params, &c.state, delta)
+                } else {
+                    0.0
+                }
+            })
+            .sum();
+        let platens: Real = self.platens.iter().map(|pl| pl.energy(p)).sum();
+        bonds + contacts + platens
     }
     /// Net force on the whole specimen from bonds and contacts alone (zero by action = reaction).
     pub fn internal_force_sum(&self) -> Vec3 {

@@ -110,7 +110,8 @@ fn simulate_writes_the_public_json_and_files() {
     }
     assert_eq!(j["diameter_mm"].as_f64(), Some(30.0));
     let curve = std::fs::read_to_string(dir.join("curve.csv")).unwrap();
-    assert!(curve.starts_with("displacement_mm,force_kn,stress_mpa\n"));
+    assert!(curve
+        .starts_with("displacement_mm,force_kn,stress_mpa,force_top_kn,force_bottom_kn,broken\n"));
     // The stress column is 2P/(pi D t) of the force column.
     let last: Vec<f64> = curve
         .lines()

@@ -218,7 +218,7 @@ fn an_undamped_bonded_pair_oscillates_at_its_frequency_and_keeps_its_energy() {
             crossings.push(k as Real - s / (s - last));
         }
         last = s;
-        let e = w.particles.kinetic_energy() + w.bond_energy();
+        let e = w.particles.kinetic_energy() + w.strain_energy();
         worst = worst.max((e - e0).abs() / e0);
     }
     let measured =
@@ -343,8 +343,8 @@ fn a_rigidly_rotated_specimen_gives_the_rotated_result() {
         );
     }
     assert_rel(
-        a.bond_energy() + a.particles.kinetic_energy(),
-        b.bond_energy() + b.particles.kinetic_energy(),
+        a.strain_energy() + a.particles.kinetic_energy(),
+        b.strain_energy() + b.particles.kinetic_energy(),
         1e-8,
         "energy",
     );
@@ -366,7 +366,7 @@ fn local_damping_removes_energy_and_the_bond_dashpot_reading_does_too() {
         for _ in 0..2000 {
             w.step(&m).unwrap();
         }
-        let e = w.particles.kinetic_energy() + w.bond_energy();
+        let e = w.particles.kinetic_energy() + w.strain_energy();
         assert!(
             e < 0.05 * e0,
             "{reading:?}: energy {e} of {e0} left after ~10 periods"
@@ -554,4 +554,100 @@ fn verlet_is_stable_just_below_the_limit_found_and_diverges_just_above_it() {
         above.as_ref().map_or(true, |e| *e > 1e3 * e0),
         "no divergence 5 % above the limit: {above:?} (E0 {e0})"
     );
+}
+
+/// An overlapping bonded pair, pulled until its weak bond breaks, then held still.
+fn broken_overlapping_pair(ignore: u8) -> (World, bpmcal::Model) {
+    let m = model(&config(|c| {
+        c.bond.pbn_s = 0.01;
+        c.bond.pbs_s = 0.0;
+        c.contact.normk = 0.1;
+        c.contact.ignore = ignore;
+    }));
+    let mut w = pair(&m, R, R, -0.1 * R);
+    assert_eq!(w.bonds.len(), 1);
+    pin(&mut w, 0);
+    pin(&mut w, 1);
+    w.particles.vel[1] = Vec3::new(1e-4, 0.0, 0.0);
+    while w.cracks.is_empty() {
+        w.step(&m).unwrap();
+    }
+    w.particles.vel[1] = Vec3::zeros();
+    w.step(&m).unwrap();
+    (w, m)
+}
+
+#[test]
+fn ignore_1_subtracts_the_initial_overlap_and_ignore_0_pushes_at_once() {
+    let (w, m) = broken_overlapping_pair(0);
+    let delta = 2.0 * R - (w.particles.pos[1] - w.particles.pos[0]).norm();
+    let kn = m.contact_kn(R, R);
+    assert_rel(
+        -w.particles.force[0].x,
+        kn * delta,
+        1e-9,
+        "IGNORE 0: k_n δ at the break",
+    );
+    // With IGNORE = 1 the released pair carries nothing, then only the overlap beyond it.
+    let (mut w, m) = broken_overlapping_pair(1);
+    assert_eq!(
+        w.particles.force[0].x, 0.0,
+        "IGNORE 1: no force at the break"
+    );
+    let at_break = 2.0 * R - (w.particles.pos[1] - w.particles.pos[0]).norm();
+    w.particles.vel[1] = Vec3::new(-1e-3, 0.0, 0.0);
+    for _ in 0..100 {
+        w.step(&m).unwrap();
+    }
+    w.particles.vel[1] = Vec3::zeros();
+    w.step(&m).unwrap();
+    let delta = 2.0 * R - (w.particles.pos[1] - w.particles.pos[0]).norm();
+    assert!(delta > at_break);
+    assert_rel(
+        -w.particles.force[0].x,
+        kn * (delta - at_break),
+        1e-9,
+        "IGNORE 1: k_n times the new overlap",
+    );
+}
+
+#[test]
+fn a_sphere_spinning_on_a_platen_leaves_the_friction_force_in_the_wall_frame() {
+    let m = model(&config(|c| {
+        c.contact.normk = 0.1;
+        c.contact.fric = 0.5;
+    }));
+    let p = Particles::new(vec![Vec3::zeros()], vec![R], m.density);
+    let mut w = World::free(&m, p);
+    w.platens = vec![bpmcal::platens::Platen::new(&m, &w.particles, -R, 1.0)];
+    pin(&mut w, 0);
+    w.particles.vel[0] = Vec3::new(0.0, -0.01, 0.0);
+    for _ in 0..200 {
+        w.step(&m).unwrap();
+    }
+    // Stick a little along x, then spin a quarter turn about the platen normal: the contact
+    // point does not move, so the stored friction force must not turn.
+    w.particles.vel[0] = Vec3::new(1e-3, 0.0, 0.0);
+    for _ in 0..50 {
+        w.step(&m).unwrap();
+    }
+    let before = w.particles.force[0];
+    w.particles.vel[0] = Vec3::zeros();
+    let steps = 2000;
+    w.particles.ang_vel[0] = Vec3::new(0.0, 0.5 * PI / (steps as Real * w.dt), 0.0);
+    for _ in 0..steps {
+        w.step(&m).unwrap();
+    }
+    let after = w.particles.force[0];
+    assert!(before.x < 0.0);
+    assert_rel(after.x, before.x, 1e-9, "friction force along x");
+    assert!(
+        after.z.abs() <= 1e-12 * before.x.abs(),
+        "no force turned to z: {after:?}"
+    );
+    // Its spring energy is ½ k δ² plus ½ F_t² / k_t.
+    let delta = R - (w.particles.pos[0].y + R);
+    let (kn, kt) = w.platens[0].max_k();
+    let e = 0.5 * kn * delta * delta + 0.5 * after.x * after.x / kt;
+    assert_rel(w.strain_energy(), e, 1e-9, "platen spring energy");
 }

@@ -9,6 +9,8 @@
 //! r_eff = r_A r_B / (r_A + r_B) (an elastic-plastic spring: no chatter at rest).
 //! The force on A is -F_n n + F_t, the moment on A is M_r; B receives their opposites
 //! (plus the lever-arm torques added by the caller). No tension: δ ≤ 0 clears the state.
+//! With IGNORE = 1 the overlap a pair had at the start, δ0, is subtracted: the law sees
+//! δ - δ0, and δ0 shrinks to δ whenever the pair separates further.
 
 use super::{follow_plane, Kinematics};
 use crate::math::{Real, Vec3};
@@ -39,6 +41,8 @@ pub struct State {
     pub ft: Vec3,
     /// Rolling moment on A [N m].
     pub mr: Vec3,
+    /// Initial overlap δ0 still ignored (IGNORE = 1) [m].
+    pub offset: Real,
 }
 
 /// Result of one update.
@@ -52,9 +56,33 @@ pub struct Response {
     pub moment: Vec3,
 }
 
+/// Elastic energy in the springs of a contact with overlap `delta` [m] [J].
+pub fn energy(p: &Params, s: &State, delta: Real) -> Real {
+    let d = (delta - s.offset).max(0.0);
+    let mut e = 0.5 * p.kn * d * d;
+    if p.kt > 0.0 {
+        e += 0.5 * s.ft.norm_squared() / p.kt;
+        if p.r_eff > 0.0 {
+            e += 0.5 * s.mr.norm_squared() / (p.kt * p.r_eff * p.r_eff);
+        }
+    }
+    e
+}
+
 /// Advances a contact with overlap `delta` [m] (> 0) by one step.
 #[inline(always)]
 pub fn update(p: &Params, s: &mut State, delta: Real, k: &Kinematics) -> Response {
+    s.offset = s.offset.min(delta);
+    let delta = delta - s.offset;
+    if delta <= 0.0 {
+        s.ft = Vec3::zeros();
+        s.mr = Vec3::zeros();
+        return Response {
+            fn_: 0.0,
+            force: Vec3::zeros(),
+            moment: Vec3::zeros(),
+        };
+    }
     let vn = k.v.dot(&k.n);
     let vt = k.v - k.n * vn;
     let fn_ = (p.kn * delta - p.cn * vn).max(0.0);
