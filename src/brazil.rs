@@ -104,9 +104,9 @@ pub struct Measurements {
     pub geometry: (Real, Real),
 }
 
-/// Progress of a run, for a progress bar.
+/// Progress of a run at one curve sample, for a progress bar or a probe.
 #[derive(Clone, Copy, Debug)]
-pub struct Progress {
+pub struct Progress<'a> {
     /// Platen travel [m].
     pub displacement: Real,
     /// Travel limit [m].
@@ -115,6 +115,8 @@ pub struct Progress {
     pub force: Real,
     /// Peak so far [N].
     pub peak: Real,
+    /// The specimen now.
+    pub world: &'a World,
 }
 
 const SMOOTH: usize = 5;
@@ -229,6 +231,7 @@ pub fn run_on(
             max_displacement: l.max_displacement,
             force: s.force(),
             peak,
+            world: &w,
         });
         // The classifier is cheap next to the run, but not free: look every 10th sample.
         if l.until_split

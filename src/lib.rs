@@ -5,7 +5,8 @@
 //! Data flows one way:
 //! `config` (TOML) → `model` (validated, SI) → `packing` + `bonds` (specimen) → `world`
 //! (time stepping with `laws`, `contacts`, `platens`, `integrate`, `stability`) → `brazil` (test
-//! protocol, `Measurements`) → `failure` (mode) → `output` (files, plots).
+//! protocol, `Measurements`) → `failure` (mode) → `output` (files, plots); `field` checks the
+//! stress field against the elastic solution.
 //!
 //! Calibration: `lab` (dataset, targets) + `campaign` (free parameters, seeds, budget) →
 //! `calibration` (argmin Nelder-Mead over an `Objective` that runs seeds in parallel and keeps
@@ -23,6 +24,7 @@ pub mod config;
 pub mod contacts;
 pub mod error;
 pub mod failure;
+pub mod field;
 pub mod grid;
 pub mod integrate;
 pub mod keyword;

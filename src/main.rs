@@ -46,6 +46,21 @@ enum Command {
         #[arg(long)]
         json: bool,
     },
+    /// Elastic-field check: window stresses along and across the loaded diameter, before the
+    /// first break and at the peak, against Hondros's solution.
+    Field {
+        /// Simulation config (TOML).
+        config: PathBuf,
+        /// Seeds (1..=N).
+        #[arg(long, default_value_t = 8)]
+        seeds: u64,
+        /// Output folder (default: out/field/<config name>).
+        #[arg(long)]
+        out: Option<PathBuf>,
+        /// Print one JSON object on stdout.
+        #[arg(long)]
+        json: bool,
+    },
     /// Calibrate PBN, PBN_S, PBS_S, SFA, MAXGAP against a lab dataset (Nelder-Mead, noise-aware).
     Calibrate {
         /// Lab dataset folder (with dataset.toml).
@@ -133,6 +148,12 @@ fn main() -> ExitCode {
             seeds,
             json,
         } => check(&config, seeds, json),
+        Command::Field {
+            config,
+            seeds,
+            out,
+            json,
+        } => field(&config, seeds, out, json),
         Command::Bench {
             configs,
             runs,
@@ -165,6 +186,12 @@ fn main() -> ExitCode {
             ExitCode::from(2)
         }
     }
+}
+
+/// The file name of `path` without its extension.
+fn stem(path: &Path) -> String {
+    path.file_stem()
+        .map_or("run".into(), |s| s.to_string_lossy().into_owned())
 }
 
 fn load(path: &Path, seed: Option<u64>) -> Result<(Config, Model)> {
@@ -224,10 +251,7 @@ fn run_all<'a>(configs: impl Iterator<Item = &'a Config>, what: &str) -> Vec<Res
 
 fn simulate(path: &Path, seed: Option<u64>, out: Option<PathBuf>, json: bool) -> Result<()> {
     let (c, m) = load(path, seed)?;
-    let stem = path
-        .file_stem()
-        .map(|s| s.to_string_lossy().into_owned())
-        .unwrap_or_else(|| "run".into());
+    let stem = stem(path);
     let dir = out.unwrap_or_else(|| PathBuf::from("out").join(&stem));
     let (r, w) = run_with_bar(&m, &stem)?;
     output::write_run(&dir, &w, &r, &format!("{stem} (seed {})", c.seed))?;
@@ -259,6 +283,44 @@ fn check(path: &Path, seeds: u64, json: bool) -> Result<()> {
     Ok(())
 }
 
+fn field(path: &Path, seeds: u64, out: Option<PathBuf>, json: bool) -> Result<()> {
+    use bpmcal::field;
+    let (_, m) = load(path, None)?;
+    let dir = out.unwrap_or_else(|| Path::new("out/field").join(stem(path)));
+    let ids: Vec<u64> = (1..=seeds).collect();
+    let spinner = ProgressBar::new_spinner().with_message(format!("field: {seeds} simulations"));
+    spinner.enable_steady_tick(std::time::Duration::from_millis(200));
+    let measured = field::measure(&m, &ids)?;
+    spinner.finish_and_clear();
+    let elastic = field::rows(&measured, |s| &s.elastic);
+    let peak = field::rows(&measured, |s| &s.peak);
+    let n = measured.len();
+    field::svg(
+        &dir.join("elastic.svg"),
+        "Before the first bond break",
+        &elastic,
+    )?;
+    field::svg(&dir.join("peak.svg"), "At the peak", &peak)?;
+    let value = serde_json::json!({ "seeds": measured, "elastic": elastic, "peak": peak });
+    let text = serde_json::to_string_pretty(&value).expect("json");
+    bpmcal::output::write_atomic(&dir.join("field.json"), text.as_bytes())?;
+    if json {
+        println!("{value}");
+    } else {
+        println!(
+            "{}",
+            field::table("Before the first bond break", &elastic, n)
+        );
+        println!("{}", field::table("At the peak", &peak, n));
+        println!(
+            "plots: {}, {}",
+            dir.join("elastic.svg").display(),
+            dir.join("peak.svg").display()
+        );
+    }
+    Ok(())
+}
+
 fn bench(
     paths: &[PathBuf],
     runs: u64,
@@ -272,9 +334,7 @@ fn bench(
         if let Some(r) = r_max_mm {
             c = bpmcal::bench::scaled(&c, r);
         }
-        let name = path
-            .file_stem()
-            .map_or("config".into(), |s| s.to_string_lossy().into_owned());
+        let name = stem(path);
         for seed in 1..=runs.max(1) {
             let r = bpmcal::bench::run(&name, &c, seed, steps).map_err(|e| e.in_file(path))?;
             if !json {
@@ -296,9 +356,7 @@ fn bench(
 
 fn bench_scaling(path: &Path, radii: &[f64], steps: u64, json: bool) -> Result<()> {
     let (c, _) = load(path, None)?;
-    let name = path
-        .file_stem()
-        .map_or("config".into(), |s| s.to_string_lossy().into_owned());
+    let name = stem(path);
     let runs =
         bpmcal::bench::scaling(&name, &c, radii, &[1, 2], steps).map_err(|e| e.in_file(path))?;
     let plot = PathBuf::from("out/bench/scaling.svg");

@@ -2,5 +2,6 @@
 mod brazil;
 mod calibration;
 mod cli;
+mod field;
 mod physics;
 mod util;
