@@ -7,9 +7,10 @@
 //! the two; σ = 2P / (π D t) (ISRM 1978). The peak is the maximum of a 5-sample moving
 //! average, taken before a crack has cut through the disc (`failure`; the splitting load:
 //! once split, the halves carry load only by crushing at the platens, which is no tensile
-//! strength). The run stops once that average has stayed below `stop_fraction` of the peak
-//! for 5 samples (with `until_split`, only once a crack has cut through), once the platen has
-//! gone `post_split_mm` past the through-crack, or at `max_displacement_mm`.
+//! strength). With `until_split` the run stops once the platen has gone `post_split_mm` past
+//! the through-crack, so that secondary cracks and branches can form; without it, once that
+//! average has stayed below `stop_fraction` of the peak for 5 samples. Either way it stops at
+//! `max_displacement_mm`.
 
 use crate::error::Result;
 use crate::failure::{self, FailureReport, Thresholds};
@@ -80,6 +81,10 @@ pub struct Measurements {
     pub bonds_broken_at_peak: usize,
     /// Platen travel at the first bond break [m] (`None` if none broke).
     pub first_break: Option<Real>,
+    /// Smoothed force [N] and travel [m] at the maximum before the first load drop of more
+    /// than 5 % (`None` if the force never dropped so far). A brittle disc that splits at
+    /// once has it at its peak; a saw-tooth climb has it below.
+    pub first_drop: Option<(Real, Real)>,
     /// Bonds broken by the end.
     pub bonds_broken: usize,
     /// Of those, broken in tension.
@@ -122,6 +127,8 @@ pub struct Progress<'a> {
 const SMOOTH: usize = 5;
 const HOLD: usize = 5;
 const SPLIT_CHECK: usize = 10;
+/// A load drop is a fall of the smoothed force below this fraction of its running maximum.
+const FIRST_DROP: Real = 0.95;
 
 /// Platen reactions summed over the steps since the last sample.
 #[derive(Clone, Copy, Debug, Default)]
@@ -183,6 +190,7 @@ pub fn run_on(
     let mut post_peak = false;
     let mut split_at: Option<Real> = None;
     let mut window = Window::default();
+    let mut first_drop = None;
     let stop = loop {
         let t = w.step as Real * w.dt;
         let v = if t < t_ramp {
@@ -226,6 +234,10 @@ pub fn run_on(
         } else {
             below = 0;
         }
+        if first_drop.is_none() && f < FIRST_DROP * peak {
+            let at = curve[peak_index.saturating_sub(SMOOTH / 2)].displacement;
+            first_drop = Some((peak, at));
+        }
         progress(Progress {
             displacement: w.travel,
             max_displacement: l.max_displacement,
@@ -244,7 +256,7 @@ pub fn run_on(
         }
         if below >= HOLD {
             post_peak = true;
-            if !l.until_split || split_at.is_some() {
+            if !l.until_split {
                 break StopReason::PostPeakDrop;
             }
         }
@@ -282,6 +294,7 @@ pub fn run_on(
         bonds: w.bonds_created,
         bonds_broken_at_peak: curve.get(peak_index).map_or(0, |s| s.broken),
         first_break: w.cracks.first().map(|c| c.displacement),
+        first_drop,
         bonds_broken: w.cracks.len(),
         bonds_broken_tension: w
             .cracks

@@ -238,13 +238,15 @@ pub struct LoadingConfig {
     /// Platen travel over which the speed ramps up linearly from zero [mm] (default: 0.01).
     #[serde(default = "d_ramp")]
     pub ramp_mm: f64,
-    /// Stop once the force has dropped below this fraction of the peak, 0-1 (default: 0.7).
+    /// Without `until_split`: stop once the force has dropped below this fraction of the
+    /// peak, 0-1 (default: 0.7).
     #[serde(default = "d_stop")]
     pub stop_fraction: f64,
     /// Stop at this platen travel whatever happens [mm] (default: 4).
     #[serde(default = "d_max_disp")]
     pub max_displacement_mm: f64,
-    /// Keep loading past the force drop until a crack has run through the disc (default: true).
+    /// Load until a crack has cut through the disc and then `post_split_mm` further, whatever
+    /// the force does (default: true).
     #[serde(default = "d_true")]
     pub until_split: bool,
     /// Platen travel between two curve samples [mm] (default: 0.002).

@@ -65,6 +65,8 @@ pub fn summary_json(m: &Measurements) -> serde_json::Value {
         "bonds_broken": m.bonds_broken,
         "bonds_broken_at_peak": m.bonds_broken_at_peak,
         "first_break_mm": m.first_break.map(|d| d / MM),
+        "first_drop_mpa": m.first_drop.map(|d| m.stress_mpa(d.0)),
+        "first_drop_mm": m.first_drop.map(|d| d.1 / MM),
         "bonds_broken_tension": m.bonds_broken_tension,
         "coordination": m.coordination,
         "contact_coordination": m.packing.contact_coordination,
@@ -116,6 +118,12 @@ pub fn summary_md(m: &Measurements, title: &str) -> String {
         (
             "displacement at peak",
             format!("{:.3} mm", m.peak_displacement_mm()),
+        ),
+        (
+            "first load drop > 5 % (from)",
+            m.first_drop.map_or("none".into(), |(f, d)| {
+                format!("{:.3} MPa at {:.3} mm", m.stress_mpa(f), d / MM)
+            }),
         ),
         (
             "failure mode",
