@@ -46,7 +46,7 @@ impl Sample {
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize)]
 #[serde(rename_all = "kebab-case")]
 pub enum StopReason {
-    /// The force dropped below the stop fraction of the peak (and the crack ran through).
+    /// Without `until_split`: the force dropped below the stop fraction of the peak.
     PostPeakDrop,
     /// A crack cut through the disc and the platen went on by `post_split_mm`.
     Split,
