@@ -182,10 +182,34 @@ pub struct Crack {
     pub j: u32,
 }
 
+/// The candidate `pairs` (i, j, L0) that are among the `cap` smallest surface gaps of both
+/// of their particles (ties go to the lower partner index).
+fn nearest(
+    pairs: Vec<(usize, usize, Real)>,
+    p: &Particles,
+    cap: usize,
+) -> Vec<(usize, usize, Real)> {
+    let gap = |&(i, j, l0): &(usize, usize, Real)| l0 - p.radius[i] - p.radius[j];
+    let mut of: Vec<Vec<(Real, usize)>> = vec![Vec::new(); p.len()];
+    for q in &pairs {
+        of[q.0].push((gap(q), q.1));
+        of[q.1].push((gap(q), q.0));
+    }
+    for list in &mut of {
+        list.sort_by(|a, b| a.0.total_cmp(&b.0).then(a.1.cmp(&b.1)));
+        list.truncate(cap);
+    }
+    let kept = |a: usize, b: usize| of[a].iter().any(|&(_, x)| x == b);
+    pairs
+        .into_iter()
+        .filter(|&(i, j, _)| kept(i, j) && kept(j, i))
+        .collect()
+}
+
 /// Bond constants for radii `ra`, `rb` at centre distance `l0`.
 pub fn section(model: &Model, ra: Real, rb: Real, l0: Real, strength_factor: Real) -> Section {
     let b = &model.bond;
-    let radius = b.sfa * ra.min(rb);
+    let radius = b.radius(ra, rb);
     let area = PI * radius * radius;
     let inertia = 0.25 * PI * radius.powi(4);
     let polar = 2.0 * inertia;
@@ -228,6 +252,9 @@ pub fn create(model: &Model, p: &mut Particles) -> Bonds {
             pairs.push((i, j, l0));
         }
     });
+    if let Some(cap) = model.bond.max_bonds {
+        pairs = nearest(pairs, p, cap);
+    }
     pairs.sort_by_key(|&(i, j, _)| (i, j));
     let mut bonds = Bonds::default();
     for (i, j, l0) in pairs {

@@ -118,6 +118,20 @@ pub enum GapRule {
     Lsdyna,
     /// |MAXGAP| is always a ratio of min(r_A, r_B).
     Ratio,
+    /// MAXGAP is not used: only pairs within LS-DYNA's default gap, 1e-4 min(r_A, r_B), bond.
+    Touching,
+}
+
+/// How the bond radius R̄ is taken from the two particle radii (SFA is its multiplier).
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum BondRadius {
+    /// R̄ = SFA min(r_A, r_B), Potyondy & Cundall 2004.
+    Min,
+    /// R̄ = SFA 2 r_A r_B / (r_A + r_B).
+    Harmonic,
+    /// R̄ = SFA (r_A + r_B) / 2.
+    Mean,
 }
 
 /// `*DEFINE_DE_BOND` (BDFORM = 1, IDIST = 0).
@@ -145,9 +159,16 @@ pub struct BondConfig {
     /// MAXGAP: > 0 ratio of min radius, < 0 absolute gap [mm] (default: 1e-4).
     #[serde(default = "d_maxgap")]
     pub maxgap: f64,
-    /// Reading of MAXGAP: `lsdyna` or `ratio` (default: lsdyna).
+    /// Reading of MAXGAP: `lsdyna`, `ratio` or `touching` (default: lsdyna).
     #[serde(default = "d_gap_rule")]
     pub maxgap_rule: GapRule,
+    /// At most this many bonds per particle, to its nearest partners (a MAXNEI-like cap; a
+    /// pair bonds when each is among the other's nearest); 0 = no cap (default: 0).
+    #[serde(default)]
+    pub max_bonds: u32,
+    /// Base of R̄: `min`, `harmonic` or `mean` of the two radii (default: min).
+    #[serde(default = "d_bond_radius")]
+    pub radius_rule: BondRadius,
     /// Base length of k̄n: `radii` or `initial-length` (default: radii).
     #[serde(default = "d_bond_length")]
     pub stiffness_length: BondLength,
@@ -196,6 +217,8 @@ pub enum PlatenStiffness {
     Steel,
     /// NORMK SFP K_rock r: from the DES material only (LS-DYNA ISOFT = 0).
     Des,
+    /// NORMK SFP sqrt(K_rock K_steel) r: the geometric mean of both (LS-DYNA ISOFT = 1).
+    Geometric,
 }
 
 /// The two rigid, flat steel platens.
@@ -223,7 +246,7 @@ pub struct PlatenConfig {
     /// SFP, scale factor on the platen contact stiffness (default: 1).
     #[serde(default = "d_one")]
     pub sfp: f64,
-    /// Stiffness rule: `steel` or `des` (default: steel).
+    /// Stiffness rule: `steel`, `des` or `geometric` (default: steel).
     #[serde(default = "d_platen_stiffness")]
     pub stiffness: PlatenStiffness,
 }
@@ -314,6 +337,9 @@ fn d_maxgap() -> f64 {
 }
 fn d_gap_rule() -> GapRule {
     GapRule::Lsdyna
+}
+fn d_bond_radius() -> BondRadius {
+    BondRadius::Min
 }
 fn d_bond_length() -> BondLength {
     BondLength::Radii

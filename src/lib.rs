@@ -6,7 +6,8 @@
 //! `config` (TOML) → `model` (validated, SI) → `packing` + `bonds` (specimen) → `world`
 //! (time stepping with `laws`, `contacts`, `platens`, `integrate`, `stability`) → `brazil` (test
 //! protocol, `Measurements`) → `failure` (mode) → `output` (files, plots); `field` checks the
-//! stress field against the elastic solution.
+//! stress field against the elastic solution; `paper` runs the study's trials and ranks the
+//! open readings of its fields.
 //!
 //! Calibration: `lab` (dataset, targets) + `campaign` (free parameters, seeds, budget) →
 //! `calibration` (argmin Nelder-Mead over an `Objective` that runs seeds in parallel and keeps
@@ -35,6 +36,7 @@ pub mod math;
 pub mod model;
 pub mod output;
 pub mod packing;
+pub mod paper;
 pub mod particles;
 pub mod platens;
 pub mod report;

@@ -89,6 +89,13 @@ enum Command {
         /// Seeds per trial.
         #[arg(long, default_value_t = 3)]
         seeds: u64,
+        /// Identify the readings instead: every combination of the axes file (e.g.
+        /// calibration/readings.toml), ranked on trials 2 and 3; writes readings.{md,json,svg}.
+        #[arg(long)]
+        readings: Option<PathBuf>,
+        /// With --readings: the nearest readings also run on trials 1 and 4 (predictions).
+        #[arg(long, default_value_t = 3)]
+        confirm: usize,
     },
     /// Write the packed, bonded specimen as text for other DEM codes (packing.txt, bonds.txt).
     Export {
@@ -175,7 +182,13 @@ fn main() -> ExitCode {
             json,
             resume,
         } => calibrate(&lab_dir, config, out, json, resume),
-        Command::Paper { out, json, seeds } => paper(out, json, seeds),
+        Command::Paper {
+            out,
+            json,
+            seeds,
+            readings,
+            confirm,
+        } => paper(out, json, seeds, readings, confirm),
         Command::ImportK { deck, base } => import_k(&deck, base),
         Command::Export { config, seed, out } => export(&config, seed, &out),
     };
@@ -373,28 +386,6 @@ fn bench_scaling(path: &Path, radii: &[f64], steps: u64, json: bool) -> Result<(
 /// Trial 3 of the study, the default calibration template, built into the binary.
 const TRIAL3: &str = include_str!("../calibration/trials/trial3.toml");
 
-const TRIALS: [(&str, &str, f64, f64); 4] = [
-    (
-        "trial1",
-        include_str!("../calibration/trials/trial1.toml"),
-        10.66,
-        0.92,
-    ),
-    (
-        "trial2",
-        include_str!("../calibration/trials/trial2.toml"),
-        12.05,
-        0.88,
-    ),
-    ("trial3", TRIAL3, 10.01, 1.18),
-    (
-        "trial4",
-        include_str!("../calibration/trials/trial4.toml"),
-        9.33,
-        0.84,
-    ),
-];
-
 fn calibrate(
     lab: &Path,
     config: Option<PathBuf>,
@@ -520,83 +511,45 @@ impl Live {
     }
 }
 
-fn paper(out: Option<PathBuf>, json: bool, seeds: u64) -> Result<()> {
+fn paper(
+    out: Option<PathBuf>,
+    json: bool,
+    seeds: u64,
+    readings: Option<PathBuf>,
+    confirm: usize,
+) -> Result<()> {
+    use bpmcal::paper;
     let dir = out.unwrap_or_else(|| PathBuf::from("out/paper"));
-    let mut jobs = Vec::new();
-    for (name, text, _, _) in TRIALS {
-        let path = PathBuf::from(format!("calibration/trials/{name}.toml"));
-        let c = match std::fs::read_to_string(&path) {
-            Ok(t) => Config::from_toml(&t, &path)?,
-            Err(_) => Config::from_toml(text, &path)?,
-        };
-        Model::from_config(&c).map_err(|e| e.in_file(&path))?;
-        for seed in 1..=seeds.max(1) {
-            let mut c = c.clone();
-            c.seed = seed;
-            jobs.push((name, c));
+    let trials = paper::trials()?;
+    if let Some(path) = readings {
+        let axes = paper::axes(&path, &trials)?;
+        let combos = bpmcal::paper::Reading::all(&axes).len();
+        let sims = (combos * 2 + confirm.min(combos) * 2) as u64 * seeds.max(1);
+        let pb = bar(sims, "paper --readings: simulations");
+        let ranked = paper::readings(&trials, &axes, seeds, confirm, &|| pb.inc(1))?;
+        pb.finish_and_clear();
+        let table = paper::readings_table(&ranked, seeds);
+        output::write_atomic(&dir.join("readings.md"), table.as_bytes())?;
+        let j = serde_json::json!({ "seeds": seeds, "readings": ranked });
+        let text = serde_json::to_string_pretty(&j).expect("json");
+        output::write_atomic(&dir.join("readings.json"), text.as_bytes())?;
+        paper::readings_svg(&dir.join("readings.svg"), &ranked)?;
+        if json {
+            println!("{j}");
+        } else {
+            println!("{table}\nOutputs in {}", dir.display());
         }
+        return Ok(());
     }
-    let results = run_all(jobs.iter().map(|(_, c)| c), "paper: simulations");
-    let mut rows = Vec::new();
-    let mut curves = Vec::new();
-    let mut table = String::from("| trial | paper strength (MPa) | bpmcal strength (MPa, mean ± sd) | paper disp. at peak (mm) | bpmcal disp. at peak (mm) | bpmcal modes | bonds/particle |\n|---|---|---|---|---|---|---|\n");
-    for (name, _, ps, pd) in TRIALS {
-        let mine: Vec<&Measurements> = jobs
-            .iter()
-            .zip(&results)
-            .filter(|((n, _), _)| *n == name)
-            .filter_map(|(_, r)| r.as_ref().ok())
-            .collect();
-        let errors: Vec<String> = jobs
-            .iter()
-            .zip(&results)
-            .filter(|((n, _), _)| *n == name)
-            .filter_map(|(_, r)| r.as_ref().err().map(|e| e.to_string()))
-            .collect();
-        let (sm, ss) = bpmcal::calibration::mean_sd(
-            &mine
-                .iter()
-                .map(|m| m.tensile_strength_mpa())
-                .collect::<Vec<_>>(),
-        );
-        let (dm, ds) = bpmcal::calibration::mean_sd(
-            &mine
-                .iter()
-                .map(|m| m.peak_displacement_mm())
-                .collect::<Vec<_>>(),
-        );
-        let modes: Vec<&str> = mine.iter().map(|m| m.failure.mode.label()).collect();
-        let z = mine.first().map_or(0.0, |m| m.coordination);
-        table.push_str(&format!(
-            "| {name} | {ps} | {sm:.2} ± {ss:.2} | {pd} | {dm:.3} ± {ds:.3} | {} | {z:.2} |\n",
-            modes.join(", ")
-        ));
-        for e in &errors {
-            table.push_str(&format!("|  | run failed: {e} | | | | | |\n"));
-        }
-        if let Some(m) = mine.first() {
-            curves.push((format!("{name} (seed 1)"), bpmcal::output::curve_points(m)));
-        }
-        let mode = modes.first().copied().unwrap_or("none");
-        rows.push(serde_json::json!({
-            "name": name, "tensile_strength_mpa": sm, "tensile_strength_mpa_sd": ss,
-            "peak_displacement_mm": dm, "peak_displacement_mm_sd": ds, "failure_mode": mode, "failure_modes": modes,
-            "paper_tensile_strength_mpa": ps, "paper_peak_displacement_mm": pd, "coordination": z, "errors": errors,
-        }));
-    }
-    let band = Some(([8.71, 10.42], [0.95, 1.18]));
-    bpmcal::output::curves_svg(
-        &dir.join("trials.svg"),
-        "The study's four trials in bpmcal (seed 1)",
-        &curves,
-        band,
-    )?;
-    bpmcal::output::write_atomic(&dir.join("paper.md"), table.as_bytes())?;
-    let j = serde_json::json!({ "trials": rows });
-    bpmcal::output::write_atomic(
-        &dir.join("paper.json"),
-        serde_json::to_string_pretty(&j).expect("json").as_bytes(),
-    )?;
+    let pb = bar(4 * seeds.max(1), "paper: simulations");
+    let outcomes = paper::run_trials(&trials, &paper::Reading::default(), seeds, &|| pb.inc(1))?;
+    pb.finish_and_clear();
+    let table = paper::table(&outcomes);
+    paper::trials_svg(&dir.join("trials.svg"), &outcomes)?;
+    output::write_atomic(&dir.join("paper.md"), table.as_bytes())?;
+    let j = serde_json::json!({ "trials": outcomes });
+    let text = serde_json::to_string_pretty(&j).expect("json");
+    output::write_atomic(&dir.join("paper.json"), text.as_bytes())?;
     if json {
         println!("{j}");
     } else {

@@ -2,7 +2,7 @@
 //!
 //! The engine never sees a config unit; this is the only place they are converted.
 
-use crate::config::{BondDamping, BondLength, Config, GapRule, PlatenStiffness};
+use crate::config::{BondDamping, BondLength, BondRadius, Config, GapRule, PlatenStiffness};
 use crate::error::{Error, Result};
 use crate::math::{Real, GPA, G_CM3, MM, MPA};
 
@@ -77,6 +77,10 @@ pub struct BondParams {
     pub gap_rule: GapRule,
     /// Base length of k̄n.
     pub length: BondLength,
+    /// Base of R̄.
+    pub radius_rule: BondRadius,
+    /// Most bonds per particle (`None` = no cap).
+    pub max_bonds: Option<usize>,
 }
 
 impl BondParams {
@@ -85,10 +89,24 @@ impl BondParams {
         let r = ra.min(rb);
         match self.gap_rule {
             GapRule::Lsdyna if self.maxgap < 0.0 => -self.maxgap * MM,
+            GapRule::Touching => TOUCHING * r,
             _ => self.maxgap.abs() * r,
         }
     }
+
+    /// Bond radius R̄ [m] between radii `ra`, `rb` [m].
+    pub fn radius(&self, ra: Real, rb: Real) -> Real {
+        self.sfa
+            * match self.radius_rule {
+                BondRadius::Min => ra.min(rb),
+                BondRadius::Harmonic => 2.0 * ra * rb / (ra + rb),
+                BondRadius::Mean => 0.5 * (ra + rb),
+            }
+    }
 }
+
+/// LS-DYNA's default MAXGAP, a ratio of the smaller radius: pairs this close count as touching.
+pub const TOUCHING: Real = 1e-4;
 
 /// Contact parameters in SI.
 #[derive(Clone, Debug)]
@@ -281,6 +299,7 @@ impl Model {
         )?;
         let reach = match b.maxgap_rule {
             GapRule::Lsdyna if b.maxgap < 0.0 => -b.maxgap,
+            GapRule::Touching => TOUCHING * s.r_min_mm,
             _ => b.maxgap.abs() * s.r_min_mm,
         };
         check(
@@ -416,6 +435,8 @@ impl Model {
                 maxgap: b.maxgap,
                 gap_rule: b.maxgap_rule,
                 length: b.stiffness_length,
+                radius_rule: b.radius_rule,
+                max_bonds: (b.max_bonds > 0).then_some(b.max_bonds as usize),
             },
             contact: ContactParams {
                 ndamp: k.ndamp,
@@ -461,6 +482,7 @@ impl Model {
         let base = match self.platen.stiffness {
             PlatenStiffness::Steel => crate::math::series(rock, self.platen.bulk_modulus * r),
             PlatenStiffness::Des => rock,
+            PlatenStiffness::Geometric => (rock * self.platen.bulk_modulus * r).sqrt(),
         };
         self.contact.normk * self.platen.sfp * base
     }

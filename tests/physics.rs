@@ -651,3 +651,87 @@ fn a_sphere_spinning_on_a_platen_leaves_the_friction_force_in_the_wall_frame() {
     let e = 0.5 * kn * delta * delta + 0.5 * after.x * after.x / kt;
     assert_rel(w.strain_energy(), e, 1e-9, "platen spring energy");
 }
+
+#[test]
+fn the_bond_radius_readings_take_min_harmonic_or_mean_of_the_radii() {
+    use bpmcal::config::BondRadius;
+    let (ra, rb) = (1.75 * MM, 2.0 * MM);
+    for (rule, base) in [
+        (BondRadius::Min, ra),
+        (BondRadius::Harmonic, 2.0 * ra * rb / (ra + rb)),
+        (BondRadius::Mean, 0.5 * (ra + rb)),
+    ] {
+        let m = model(&config(|c| c.bond.radius_rule = rule));
+        let s = bpmcal::bonds::section(&m, ra, rb, ra + rb, 1.0);
+        assert_rel(s.radius, 1.35 * base, 1e-12, "R̄ = SFA × base");
+        assert_rel(s.area, PI * (1.35 * base).powi(2), 1e-12, "Ā = π R̄²");
+    }
+}
+
+#[test]
+fn the_touching_reading_bonds_only_pairs_within_the_default_gap() {
+    let m = model(&config(|c| {
+        c.bond.maxgap_rule = bpmcal::config::GapRule::Touching
+    }));
+    assert_eq!(
+        pair(&m, R, R, 0.5e-4 * R).bonds.len(),
+        1,
+        "gap 0.5e-4 r: bonded"
+    );
+    assert_eq!(
+        pair(&m, R, R, 2e-4 * R).bonds.len(),
+        0,
+        "gap 2e-4 r: not bonded"
+    );
+    // The LS-DYNA rule bonds the same pair across the 1.35 mm MAXGAP.
+    assert_eq!(pair(&model(&config(|_| {})), R, R, 1.0 * MM).bonds.len(), 1);
+}
+
+#[test]
+fn a_bond_cap_keeps_each_particles_nearest_partners_mutually() {
+    let p = cluster(3, 40);
+    let all = World::free(&model(&config(|_| {})), p.clone());
+    let capped = World::free(&model(&config(|c| c.bond.max_bonds = 4)), p);
+    assert!(capped.bonds.len() < all.bonds.len());
+    let mut count = vec![0usize; capped.particles.len()];
+    for (i, j) in capped.bonds.pairs() {
+        count[i as usize] += 1;
+        count[j as usize] += 1;
+    }
+    assert!(count.iter().all(|&c| c <= 4), "{count:?}");
+    // Each kept bond is among the 4 smallest gaps of both of its particles.
+    let gaps = |w: &World, q: usize| {
+        let mut g: Vec<Real> = w
+            .bonds
+            .pairs()
+            .filter(|&(i, j)| i as usize == q || j as usize == q)
+            .map(|(i, j)| {
+                let (i, j) = (i as usize, j as usize);
+                (w.particles.pos[j] - w.particles.pos[i]).norm()
+                    - w.particles.radius[i]
+                    - w.particles.radius[j]
+            })
+            .collect();
+        g.sort_by(Real::total_cmp);
+        g
+    };
+    for (i, j) in capped.bonds.pairs() {
+        let (i, j) = (i as usize, j as usize);
+        let p = &capped.particles;
+        let gap = (p.pos[j] - p.pos[i]).norm() - p.radius[i] - p.radius[j];
+        for q in [i, j] {
+            let fourth = gaps(&all, q).get(3).copied().unwrap_or(Real::INFINITY);
+            assert!(gap <= fourth, "bond {i}-{j} is not among {q}'s 4 nearest");
+        }
+    }
+}
+
+#[test]
+fn the_geometric_platen_reading_is_normk_times_the_geometric_mean() {
+    let m = model(&config(|c| {
+        c.contact.normk = 0.1;
+        c.platen.stiffness = bpmcal::config::PlatenStiffness::Geometric;
+    }));
+    let (kr, ks) = (20.76e9 / 1.5 * R, 200e9 / 1.2 * R);
+    assert_rel(m.platen_kn(R), 0.1 * (kr * ks).sqrt(), 1e-12, "ISOFT 1");
+}

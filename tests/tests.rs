@@ -3,5 +3,6 @@ mod brazil;
 mod calibration;
 mod cli;
 mod field;
+mod paper;
 mod physics;
 mod util;
