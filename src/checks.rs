@@ -81,6 +81,9 @@ pub struct Row {
     pub force_change_pct: (f64, f64),
     /// Paired relative change of the displacement at peak, mean and standard error [%].
     pub displacement_change_pct: (f64, f64),
+    /// Paired relative change of the load at the first drop of more than 5 % (the peak when
+    /// there is none), mean and standard error [%].
+    pub first_drop_change_pct: (f64, f64),
     /// Top/bottom platen force imbalance at the peak, mean over seeds [%].
     pub imbalance_mean_pct: f64,
     /// Largest top/bottom platen force imbalance at the peak over seeds [%].
@@ -129,6 +132,7 @@ pub fn rows(cases: &[Case], seeds: u64, results: &[Result<Measurements>]) -> Res
             peak_displacement_mm: stat(rs, &|m| m.peak_displacement_mm()),
             force_change_pct: paired(rs, &|m| m.peak_force_kn()),
             displacement_change_pct: paired(rs, &|m| m.peak_displacement_mm()),
+            first_drop_change_pct: paired(rs, &|m| m.first_drop.map_or(m.peak_force, |d| d.0)),
             imbalance_mean_pct: stat(rs, &|m| 100.0 * m.force_imbalance_at_peak).0,
             imbalance_max_pct: rs
                 .iter()
@@ -151,8 +155,8 @@ pub fn table(rows: &[Row], seeds: u64) -> String {
          first case, mean ± standard error.\n\n",
         seeds.max(1)
     );
-    s.push_str("| case | speed (m/s) | dt (s) | steps | peak force (kN) | change | disp. at peak (mm) | change | imbalance at peak, mean (max) | KE/strain at peak | modes |\n");
-    s.push_str("|---|---|---|---|---|---|---|---|---|---|---|\n");
+    s.push_str("| case | speed (m/s) | dt (s) | steps | peak force (kN) | change | disp. at peak (mm) | change | first drop, change | imbalance at peak, mean (max) | KE/strain at peak | modes |\n");
+    s.push_str("|---|---|---|---|---|---|---|---|---|---|---|---|\n");
     for r in rows {
         let mut modes: Vec<(String, usize)> = Vec::new();
         for m in &r.modes {
@@ -164,7 +168,7 @@ pub fn table(rows: &[Row], seeds: u64) -> String {
         let modes: Vec<String> = modes.iter().map(|(k, n)| format!("{n} {k}")).collect();
         let _ = writeln!(
             s,
-            "| {} | {} | {:.3e} | {:.0} | {:.3} ± {:.3} | {:+.2} ± {:.2} % | {:.3} ± {:.3} | {:+.2} ± {:.2} % | {:.2} % ({:.2} %) | {:.2e} | {} |",
+            "| {} | {} | {:.3e} | {:.0} | {:.3} ± {:.3} | {:+.2} ± {:.2} % | {:.3} ± {:.3} | {:+.2} ± {:.2} % | {:+.2} ± {:.2} % | {:.2} % ({:.2} %) | {:.2e} | {} |",
             r.name,
             r.velocity_m_s,
             r.dt_s,
@@ -177,6 +181,8 @@ pub fn table(rows: &[Row], seeds: u64) -> String {
             r.peak_displacement_mm.1,
             r.displacement_change_pct.0,
             r.displacement_change_pct.1,
+            r.first_drop_change_pct.0,
+            r.first_drop_change_pct.1,
             r.imbalance_mean_pct,
             r.imbalance_max_pct,
             r.kinetic_ratio,

@@ -12,8 +12,12 @@
 //!   and break as the test runs (Weyl: λ_max(A + B) ≤ λ_max(A) + λ_max(B)).
 //!
 //! Viscous damping shortens the limit to (2 / ω) (sqrt(1 + ζ²) - ζ) for a mode of damping
-//! ratio ζ: ζ is ALPHA when it is read as a bond dashpot, and for the contact and platen
-//! dashpots their ratio times ω_soft / ω_max, ω_soft² being the contact and platen share.
+//! ratio ζ. For the bond dashpots (ALPHA read as a dashpot) ζ = max(ALPHA, λ_max(M⁻¹C) /
+//! (2 ω_max)), λ_max(M⁻¹C) by the same power iteration on the dashpot matrix C: the bond
+//! dashpots act on the light rotational degrees of freedom through their lever arms, where
+//! the damping rate can exceed 2 ALPHA ω_max (the bound takes the largest frequency and the
+//! largest damping rate together, so it is conservative). For the contact and platen
+//! dashpots ζ is their ratio times ω_soft / ω_max, ω_soft² being the contact and platen share.
 //!
 //! Bonds only break, so the bonded stiffness only falls: the step found at the start stays
 //! stable. Power iteration approaches ω_max from below; [`ITERATIONS`] and the caller's
@@ -71,16 +75,51 @@ pub fn limit(p: &Particles, bonds: &Bonds, extra: Extra, rotation: bool) -> Limi
     );
     let all = max_frequency_sq(p, bonds, extra, rotation);
     let soft = (all - bonded).max(0.0);
+    let bond_zeta = if extra.bond_damping > 0.0 {
+        let rate = largest_eigenvalue(p, bonds, Extra::default(), rotation, Matrix::Damping);
+        extra.bond_damping.max(rate / (2.0 * all.sqrt()))
+    } else {
+        0.0
+    };
     Limit {
         omega_sq: all,
-        zeta: extra
-            .bond_damping
-            .max(extra.soft_damping * (soft / all).sqrt()),
+        zeta: bond_zeta.max(extra.soft_damping * (soft / all).sqrt()),
     }
+}
+
+/// The bond matrix that a power iteration runs on.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+enum Matrix {
+    /// Springs (bonds, and the platen spring on every particle).
+    Stiffness,
+    /// Bond dashpots.
+    Damping,
 }
 
 /// ω_max² [1/s²] of the specimen (see the module doc); `rotation` false freezes rotations.
 pub fn max_frequency_sq(p: &Particles, bonds: &Bonds, extra: Extra, rotation: bool) -> Real {
+    let lambda = largest_eigenvalue(p, bonds, extra, rotation, Matrix::Stiffness);
+    let m_min = p.mass.iter().cloned().fold(Real::INFINITY, Real::min);
+    let (kn, kt) = extra.contact;
+    // Per contact: a normal spring (1/m_i + 1/m_j), two tangential springs at lever arm r
+    // (3.5 (1/m_i + 1/m_j), I = 2/5 m r²) and two rolling springs k_t r_eff² (1.25 (...)).
+    let per_contact = if rotation {
+        kn + 2.0 * 3.5 * kt + 2.0 * 1.25 * kt
+    } else {
+        kn + 2.0 * kt
+    };
+    lambda + extra.contacts * per_contact * 2.0 / m_min
+}
+
+/// λ_max of M^-1/2 A M^-1/2 by power iteration, A the bond stiffness (with the platen spring
+/// of `extra`) or the bond dashpots.
+fn largest_eigenvalue(
+    p: &Particles,
+    bonds: &Bonds,
+    extra: Extra,
+    rotation: bool,
+    matrix: Matrix,
+) -> Real {
     let n = p.len();
     // Square roots of the inverse masses and inertias (0 for pinned particles).
     let sm: Vec<Real> = p.inv_mass.iter().map(|m| m.sqrt()).collect();
@@ -113,7 +152,7 @@ pub fn max_frequency_sq(p: &Particles, bonds: &Bonds, extra: Extra, rotation: bo
             d[0] /= norm;
             d[1] /= norm;
         }
-        apply(p, bonds, extra, &sm, &si, &z, &mut y);
+        apply(p, bonds, (extra, matrix), (&sm, &si), &z, &mut y);
         lambda = z
             .iter()
             .zip(&y)
@@ -121,25 +160,15 @@ pub fn max_frequency_sq(p: &Particles, bonds: &Bonds, extra: Extra, rotation: bo
             .sum::<Real>();
         std::mem::swap(&mut z, &mut y);
     }
-    let m_min = p.mass.iter().cloned().fold(Real::INFINITY, Real::min);
-    let (kn, kt) = extra.contact;
-    // Per contact: a normal spring (1/m_i + 1/m_j), two tangential springs at lever arm r
-    // (3.5 (1/m_i + 1/m_j), I = 2/5 m r²) and two rolling springs k_t r_eff² (1.25 (...)).
-    let per_contact = if rotation {
-        kn + 2.0 * 3.5 * kt + 2.0 * 1.25 * kt
-    } else {
-        kn + 2.0 * kt
-    };
-    lambda + extra.contacts * per_contact * 2.0 / m_min
+    lambda
 }
 
-/// y = M^-1/2 K M^-1/2 z, with z and y per particle as (translation, rotation).
+/// y = M^-1/2 A M^-1/2 z, with z and y per particle as (translation, rotation).
 fn apply(
     p: &Particles,
     bonds: &Bonds,
-    extra: Extra,
-    sm: &[Real],
-    si: &[Real],
+    (extra, matrix): (Extra, Matrix),
+    (sm, si): (&[Real], &[Real]),
     z: &[[Vec3; 2]],
     y: &mut [[Vec3; 2]],
 ) {
@@ -156,6 +185,10 @@ fn apply(
         y[i] = [f * sm[i], arm.cross(&ft) * si[i]];
     }
     for c in (0..bonds.len()).map(|k| bonds.core(k)) {
+        let k = match matrix {
+            Matrix::Stiffness => c.k,
+            Matrix::Damping => [c.c[0], c.c[1], 0.0, 0.0],
+        };
         let (i, j) = (c.i as usize, c.j as usize);
         let d = p.pos[j] - p.pos[i];
         let len = d.norm();
@@ -166,10 +199,10 @@ fn apply(
         let (uj, tj) = (z[j][0] * sm[j], z[j][1] * si[j]);
         let du = (uj + tj.cross(&arm_j)) - (ui + ti.cross(&arm_i));
         let dn = du.dot(&n);
-        let f = n * (c.k[0] * dn) + (du - n * dn) * c.k[1];
+        let f = n * (k[0] * dn) + (du - n * dn) * k[1];
         let dt = tj - ti;
         let tn = dt.dot(&n);
-        let m = (dt - n * tn) * c.k[2] + n * (c.k[3] * tn);
+        let m = (dt - n * tn) * k[2] + n * (k[3] * tn);
         // K z: the restoring force is -f on j and +f on i, so K z gets -f at i and +f at j.
         y[i][0] -= f * sm[i];
         y[i][1] -= (arm_i.cross(&f) + m) * si[i];

@@ -211,3 +211,42 @@ fn export_writes_the_specimen_that_bench_steps() {
         "stage shares add up to 100 %: {shares}"
     );
 }
+
+#[test]
+fn paper_readings_ranks_the_combinations_and_confirms_the_nearest_on_all_four_trials() {
+    let axes = scratch(
+        "axes.toml",
+        "[[axis]]\nkey = \"bond.maxgap_rule\"\nvalues = [\"touching\"]\n",
+    );
+    let out = axes.with_file_name("readings-out");
+    let (code, stdout, stderr) = bpmcal(&[
+        "paper",
+        "--readings",
+        axes.to_str().unwrap(),
+        "--seeds",
+        "1",
+        "--confirm",
+        "1",
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    assert_eq!(code, 0, "{stderr}");
+    assert!(
+        stdout.contains("bond.maxgap_rule = \"touching\""),
+        "{stdout}"
+    );
+    let md = std::fs::read_to_string(out.join("readings.md")).unwrap();
+    assert!(
+        md.contains("Rank 1: bond.maxgap_rule = \"touching\""),
+        "{md}"
+    );
+    let j: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(out.join("readings.json")).unwrap()).unwrap();
+    let all = j["readings"][0]["all"]
+        .as_array()
+        .expect("confirmed on all trials");
+    let names: Vec<&str> = all.iter().map(|o| o["name"].as_str().unwrap()).collect();
+    assert_eq!(names, ["trial1", "trial2", "trial3", "trial4"]);
+    assert!(j["readings"][0]["accepted"].is_boolean());
+    assert!(out.join("readings.svg").exists());
+}

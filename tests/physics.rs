@@ -735,3 +735,37 @@ fn the_geometric_platen_reading_is_normk_times_the_geometric_mean() {
     let (kr, ks) = (20.76e9 / 1.5 * R, 200e9 / 1.2 * R);
     assert_rel(m.platen_kn(R), 0.1 * (kr * ks).sqrt(), 1e-12, "ISOFT 1");
 }
+
+#[test]
+fn bond_dashpots_on_spinning_spheres_are_stable_at_the_damping_aware_limit_and_not_at_alpha_alone()
+{
+    let m = model(&config(|c| {
+        unbreakable(c);
+        c.contact.fric = 0.5;
+        c.bond.alpha = 0.5;
+        c.bond.damping = BondDamping::Dashpot;
+    }));
+    let w0 = World::free(&m, cluster(7, 40));
+    let extra = Extra {
+        bond_damping: 0.5,
+        ..Extra::default()
+    };
+    let limit = stability::limit(&w0.particles, &w0.bonds, extra, true);
+    assert!(
+        limit.zeta > 0.5,
+        "the dashpots' rate sets ζ: {}",
+        limit.zeta
+    );
+    let e0 = w0.particles.kinetic_energy();
+    let stable = run_at(&mut w0.clone(), &m, 0.97 * limit.critical_step(), 3000)
+        .expect("stable below the damping-aware limit");
+    assert!(stable < 10.0 * e0, "energy grew from {e0} to {stable}");
+    // ζ = ALPHA alone allows a step that diverges.
+    let alone = stability::Limit { zeta: 0.5, ..limit };
+    let above = run_at(&mut w0.clone(), &m, 0.97 * alone.critical_step(), 3000);
+    assert!(
+        above.as_ref().map_or(true, |e| *e > 1e3 * e0),
+        "ζ = ALPHA was enough after all: {above:?} (E0 {e0}, ζ found {})",
+        limit.zeta
+    );
+}
