@@ -178,6 +178,8 @@ pub fn measure(model: &Model, seeds: &[u64]) -> Result<Vec<Seed>> {
 pub struct Row {
     /// The line.
     pub line: Line,
+    /// Hondros's arc half-angle, the seeds' mean [rad].
+    pub alpha: Real,
     /// Position on it, in R.
     pub position: Real,
     /// Mean σ_xx / σ0 over seeds, its standard error, and Hondros's value.
@@ -201,6 +203,7 @@ pub fn rows(seeds: &[Seed], pick: impl Fn(&Seed) -> &Profiles) -> Vec<Row> {
             let ((mx, ex), (my, ey)) = (stat(xx), stat(yy));
             out.push(Row {
                 line,
+                alpha,
                 position: rho,
                 sxx: (mx, ex, hx),
                 syy: (my, ey, hy),
@@ -232,21 +235,35 @@ pub fn table(title: &str, rows: &[Row], seeds: usize) -> String {
     s
 }
 
-/// Plots the profiles of each line, measured against Hondros, into `path` (SVG).
+/// Plots the profiles of each line, measured (points joined) against Hondros (a fine curve),
+/// into `path` (SVG).
 pub fn svg(path: &std::path::Path, title: &str, rows: &[Row]) -> Result<()> {
+    let alpha = rows.first().map_or(0.0, |r| r.alpha);
+    let fine: Vec<Real> = (0..=80).map(|k| -0.8 + 0.02 * k as Real).collect();
     let mut series = Vec::new();
     for line in [Line::Loaded, Line::Across] {
         let on: Vec<&Row> = rows.iter().filter(|r| r.line == line).collect();
-        let pick = |name: &str, f: &dyn Fn(&Row) -> Real| {
-            (
-                format!("{} on the {} line", name, line.label()),
-                on.iter().map(|r| (r.position, f(r))).collect::<Vec<_>>(),
-            )
-        };
-        series.push(pick("σ_xx", &|r| r.sxx.0));
-        series.push(pick("σ_xx Hondros", &|r| r.sxx.2));
-        series.push(pick("σ_yy", &|r| r.syy.0));
-        series.push(pick("σ_yy Hondros", &|r| r.syy.2));
+        let name = line.label();
+        series.push((
+            format!("σ_xx, {name} line"),
+            on.iter().map(|r| (r.position, r.sxx.0)).collect(),
+        ));
+        series.push((
+            format!("σ_yy, {name} line"),
+            on.iter().map(|r| (r.position, r.syy.0)).collect(),
+        ));
+        let h: Vec<(Real, (Real, Real))> = fine
+            .iter()
+            .map(|&x| (x, hondros(line, x.abs(), alpha)))
+            .collect();
+        series.push((
+            format!("Hondros σ_xx, {name}"),
+            h.iter().map(|&(x, v)| (x, v.0)).collect(),
+        ));
+        series.push((
+            format!("Hondros σ_yy, {name}"),
+            h.iter().map(|&(x, v)| (x, v.1)).collect(),
+        ));
     }
     crate::output::xy_svg(
         path,
