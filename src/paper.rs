@@ -335,18 +335,52 @@ pub struct Ranked {
     pub all: Option<Vec<Outcome>>,
     /// It meets every acceptance criterion on all four trials.
     pub accepted: bool,
+    /// The criteria it misses on all four trials (confirmed readings only).
+    pub misses: Vec<String>,
+}
+
+/// The acceptance criteria that `all` (the four trials) misses, in words; none when accepted.
+pub fn misses(all: &[Outcome]) -> Vec<String> {
+    let mut out = Vec::new();
+    for o in all {
+        let (s, d) = o.errors_rel();
+        if !o.errors.is_empty() {
+            out.push(format!("{}: {} runs failed", o.name, o.errors.len()));
+        }
+        if s.abs() > 0.15 {
+            out.push(format!("{} strength {:+.0} % (±15 %)", o.name, 100.0 * s));
+        }
+        if d.abs() > 0.25 {
+            out.push(format!(
+                "{} displacement {:+.0} % (±25 %)",
+                o.name,
+                100.0 * d
+            ));
+        }
+        if !o.mode().is_central() {
+            out.push(format!("{} mode {}", o.name, o.mode().label()));
+        }
+    }
+    let by = |n: &str| all.iter().find(|o| o.name == n);
+    match (by("trial2"), by("trial4")) {
+        (Some(t2), Some(t4)) => {
+            for o in all {
+                if o.strength_mpa.0 > t2.strength_mpa.0 {
+                    out.push(format!("{} stronger than trial2", o.name));
+                }
+                if o.strength_mpa.0 < t4.strength_mpa.0 {
+                    out.push(format!("{} weaker than trial4", o.name));
+                }
+            }
+        }
+        _ => out.push("trials 2 and 4 are both needed for the order".into()),
+    }
+    out
 }
 
 /// Every criterion on all four trials, the ordering included.
 pub fn accepted(all: &[Outcome]) -> bool {
-    let by = |n: &str| all.iter().find(|o| o.name == n).map(|o| o.strength_mpa.0);
-    let (Some(t2), Some(t4)) = (by("trial2"), by("trial4")) else {
-        return false;
-    };
-    all.iter().all(Outcome::meets)
-        && all
-            .iter()
-            .all(|o| o.strength_mpa.0 <= t2 && o.strength_mpa.0 >= t4)
+    misses(all).is_empty()
 }
 
 /// Ranks every combination of `axes` on the selection trials, then confirms the `confirm`
@@ -373,6 +407,7 @@ pub fn readings(
             selection: outcomes,
             all: None,
             accepted: false,
+            misses: Vec::new(),
         });
     }
     ranked.sort_by(|a, b| a.distance.total_cmp(&b.distance));
@@ -385,7 +420,8 @@ pub fn readings(
         let mut all = r.selection.clone();
         all.extend(run_trials(&predictions, &r.reading, seeds, done)?);
         all.sort_by(|a, b| a.name.cmp(&b.name));
-        r.accepted = accepted(&all);
+        r.misses = misses(&all);
+        r.accepted = r.misses.is_empty();
         r.all = Some(all);
     }
     Ok(ranked)
@@ -427,9 +463,12 @@ pub fn readings_table(ranked: &[Ranked], seeds: u64) -> String {
                 k + 1,
                 r.label,
                 if r.accepted {
-                    "meets every criterion on all four trials"
+                    "meets every criterion on all four trials".to_string()
                 } else {
-                    "does not meet every criterion (trials 1 and 4 are predictions)"
+                    format!(
+                        "misses: {} (trials 1 and 4 are predictions)",
+                        r.misses.join("; ")
+                    )
                 },
                 table(all)
             ));

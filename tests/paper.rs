@@ -110,6 +110,9 @@ fn acceptance_needs_every_trial_in_its_band_a_central_mode_and_the_study_order()
     order[1].strength_mpa.0 = 11.9;
     assert!(order.iter().all(Outcome::meets));
     assert!(!paper::accepted(&order));
+    assert_eq!(paper::misses(&order), ["trial1 stronger than trial2"]);
+    assert_eq!(paper::misses(&strong), ["trial1 strength +16 % (±15 %)"]);
+    assert_eq!(paper::misses(&whole), ["trial4 mode none"]);
     // The distance counts each tolerance as 1.
     let o = outcome("trial3", (10.0, 1.0), (11.5, 1.25), FailureMode::Central);
     assert!((o.distance() - 2.0).abs() < 1e-9, "{}", o.distance());
