@@ -12,6 +12,7 @@
 //! average has stayed below `stop_fraction` of the peak for 5 samples. Either way it stops at
 //! `max_displacement_mm`.
 
+use crate::config::Config;
 use crate::error::Result;
 use crate::failure::{self, FailureReport, Thresholds};
 use crate::math::{Real, KN, MM, MPA};
@@ -159,6 +160,19 @@ pub fn run(model: &Model, progress: impl FnMut(Progress)) -> Result<(Measurement
     let start = Instant::now();
     let (w, packing) = World::brazilian(model)?;
     run_on(model, w, packing, start, progress)
+}
+
+/// Runs the Brazilian test of every config, in parallel; `done` is called after each run.
+pub fn run_configs(configs: &[&Config], done: &(dyn Fn() + Sync)) -> Vec<Result<Measurements>> {
+    use rayon::prelude::*;
+    configs
+        .par_iter()
+        .map(|c| {
+            let r = run(&Model::from_config(c)?, |_| {}).map(|r| r.0);
+            done();
+            r
+        })
+        .collect()
 }
 
 /// Runs the Brazilian test on a specimen `w` already built from `model` (`World::brazilian`);

@@ -247,17 +247,9 @@ fn run_with_bar(m: &Model, label: &str) -> Result<(Measurements, bpmcal::world::
 
 /// Runs one Brazilian test per config, in parallel, with one progress bar over them all.
 fn run_all<'a>(configs: impl Iterator<Item = &'a Config>, what: &str) -> Vec<Result<Measurements>> {
-    use rayon::prelude::*;
     let configs: Vec<&Config> = configs.collect();
     let pb = bar(configs.len() as u64, what);
-    let results = configs
-        .par_iter()
-        .map(|c| {
-            let r = brazil::run(&Model::from_config(c)?, |_| {}).map(|r| r.0);
-            pb.inc(1);
-            r
-        })
-        .collect();
+    let results = brazil::run_configs(&configs, &|| pb.inc(1));
     pb.finish_and_clear();
     results
 }

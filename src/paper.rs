@@ -16,7 +16,6 @@ use crate::config::Config;
 use crate::error::{Error, Result};
 use crate::failure::FailureMode;
 use crate::model::Model;
-use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
 use std::path::{Path, PathBuf};
 
@@ -81,18 +80,6 @@ pub fn trials() -> Result<Vec<Trial>> {
                 strength_mpa,
                 displacement_mm,
             })
-        })
-        .collect()
-}
-
-/// Runs every config in parallel; `done` is called after each run.
-pub fn run_all(configs: &[Config], done: &(dyn Fn() + Sync)) -> Vec<Result<Measurements>> {
-    configs
-        .par_iter()
-        .map(|c| {
-            let r = brazil::run(&Model::from_config(c)?, |_| {}).map(|r| r.0);
-            done();
-            r
         })
         .collect()
 }
@@ -184,8 +171,8 @@ pub fn run_trials(
             jobs.push((t.name, Config { seed, ..c.clone() }));
         }
     }
-    let configs: Vec<Config> = jobs.iter().map(|(_, c)| c.clone()).collect();
-    let results = run_all(&configs, done);
+    let configs: Vec<&Config> = jobs.iter().map(|(_, c)| c).collect();
+    let results = brazil::run_configs(&configs, done);
     Ok(trials
         .iter()
         .map(|t| {
