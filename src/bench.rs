@@ -4,12 +4,12 @@
 //! Throughput is measured on the calling thread's rayon pool (`RAYON_NUM_THREADS`); a step
 //! runs on several threads only from `World::parallel_particles` particles.
 
-use crate::brazil;
-use crate::config::Config;
+use crate::engine::world::{World, STAGES};
 use crate::error::Result;
+use crate::io::config::Config;
 use crate::math::Real;
 use crate::model::Model;
-use crate::world::{World, STAGES};
+use crate::protocols::brazil;
 use serde::Serialize;
 use std::fmt::Write;
 use std::time::Instant;
@@ -70,7 +70,7 @@ fn measure(
     name: &str,
     cfg: &Config,
     m: &Model,
-    (mut w, packing): (World, crate::packing::PackingStats),
+    (mut w, packing): (World, crate::engine::packing::PackingStats),
     built: Real,
     steps: Option<u64>,
 ) -> Result<BenchRun> {
@@ -178,7 +178,7 @@ pub fn scaling_svg(path: &std::path::Path, runs: &[BenchRun]) -> Result<()> {
             (format!("{t} thread{}", if t == 1 { "" } else { "s" }), pts)
         })
         .collect();
-    crate::output::xy_svg(
+    crate::io::output::xy_svg(
         path,
         "bpmcal: cost per particle-step against disc size",
         ("particles", "wall time per particle-step (ns)"),

@@ -8,10 +8,10 @@
 //! error over the seeds. A change is shown when its mean is outside about two standard
 //! errors; it is bounded by |mean| + 2 SE either way.
 
-use crate::brazil::Measurements;
 use crate::calibration::mean_sd;
-use crate::config::Config;
 use crate::error::{Error, Result};
+use crate::io::config::Config;
+use crate::protocols::brazil::Measurements;
 use std::fmt::Write;
 
 /// One case of the check: a name and its config (before seeding).

@@ -2,48 +2,32 @@
 //! LS-DYNA's `*DEFINE_DE_BOND` and `*CONTROL_DISCRETE_ELEMENT` fields mean, and an automatic
 //! calibration of those parameters against lab data.
 //!
-//! Data flows one way:
-//! `config` (TOML) → `model` (validated, SI) → `packing` + `bonds` (specimen) → `world`
-//! (time stepping with `laws`, `contacts`, `platens`, `integrate`, `stability`) → `brazil` (test
-//! protocol, `Measurements`) → `failure` (mode) → `output` (files, plots); `field` checks the
-//! stress field against the elastic solution; `paper` runs the study's trials and ranks the
-//! open readings of its fields.
+//! Data flows one way, and the folders show the layers:
+//! `io::config` (TOML) → `model` (validated, SI) → `engine` (specimen: `packing`, `bonds`;
+//! time stepping: `world` with `laws`, `contacts`, `platens`, `integrate`, `stability`) →
+//! `protocols` (lab tests on the engine: `brazil`, its `failure` mode and elastic `field`)
+//! → `io::output` (files, plots); `paper` runs the study's trials and ranks the open
+//! readings of its fields; `checks` and `bench` judge the numerics and time them.
 //!
-//! Calibration: `lab` (dataset, targets) + `campaign` (free parameters, seeds, budget) →
-//! `calibration` (argmin Nelder-Mead over an `Objective` that runs seeds in parallel and keeps
-//! every run in the `ledger`) → `report` (best config, history, summary, plots, `keyword` cards).
+//! Calibration: `io::lab` (dataset, targets) + `calibration::campaign` (free parameters,
+//! seeds, budget) → `calibration` (argmin Nelder-Mead over an `Objective` that runs seeds in
+//! parallel and keeps every run in the `calibration::ledger`) → `calibration::report` (best
+//! config, history, summary, plots, `io::keyword` cards).
 #![warn(missing_docs)]
 #![forbid(unsafe_code)]
 
 pub mod bench;
-pub mod bonds;
-pub mod brazil;
 pub mod calibration;
-pub mod campaign;
 pub mod checks;
-pub mod config;
-pub mod contacts;
+pub mod engine;
 pub mod error;
-pub mod failure;
-pub mod field;
-pub mod grid;
-pub mod integrate;
-pub mod keyword;
-pub mod lab;
-pub mod laws;
-pub mod ledger;
+pub mod io;
 pub mod math;
 pub mod model;
-pub mod output;
-pub mod packing;
 pub mod paper;
-pub mod particles;
-pub mod platens;
-pub mod report;
+pub mod protocols;
 pub mod rng;
-pub mod stability;
-pub mod world;
 
-pub use config::Config;
 pub use error::{Error, Result};
+pub use io::config::Config;
 pub use model::Model;

@@ -1,7 +1,8 @@
 //! The `bpmcal` command line.
 
-use bpmcal::brazil::{self, Measurements};
-use bpmcal::{output, Config, Model, Result};
+use bpmcal::io::output;
+use bpmcal::protocols::brazil::{self, Measurements};
+use bpmcal::{Config, Model, Result};
 use clap::{Parser, Subcommand};
 use indicatif::{ProgressBar, ProgressStyle};
 use std::path::{Path, PathBuf};
@@ -228,7 +229,7 @@ fn bar(len: u64, what: &str) -> ProgressBar {
     pb
 }
 
-fn run_with_bar(m: &Model, label: &str) -> Result<(Measurements, bpmcal::world::World)> {
+fn run_with_bar(m: &Model, label: &str) -> Result<(Measurements, bpmcal::engine::world::World)> {
     let pb = bar(
         (m.loading.max_displacement * 1e6) as u64,
         &format!("{label} travel um"),
@@ -289,7 +290,7 @@ fn check(path: &Path, seeds: u64, json: bool) -> Result<()> {
 }
 
 fn field(path: &Path, seeds: u64, out: Option<PathBuf>, json: bool) -> Result<()> {
-    use bpmcal::field;
+    use bpmcal::protocols::field;
     let (_, m) = load(path, None)?;
     let dir = out.unwrap_or_else(|| Path::new("out/field").join(stem(path)));
     let ids: Vec<u64> = (1..=seeds).collect();
@@ -308,7 +309,7 @@ fn field(path: &Path, seeds: u64, out: Option<PathBuf>, json: bool) -> Result<()
     field::svg(&dir.join("peak.svg"), "At the peak", &peak)?;
     let value = serde_json::json!({ "seeds": measured, "elastic": elastic, "peak": peak });
     let text = serde_json::to_string_pretty(&value).expect("json");
-    bpmcal::output::write_atomic(&dir.join("field.json"), text.as_bytes())?;
+    bpmcal::io::output::write_atomic(&dir.join("field.json"), text.as_bytes())?;
     if json {
         println!("{value}");
     } else {
@@ -386,7 +387,7 @@ fn calibrate(
     resume: bool,
 ) -> Result<()> {
     use bpmcal::calibration::{self, Campaign};
-    let dataset = bpmcal::lab::Dataset::load(lab)?;
+    let dataset = bpmcal::io::lab::Dataset::load(lab)?;
     let (campaign, template) = match &config {
         Some(p) => Campaign::load(p)?,
         None => {
@@ -402,7 +403,7 @@ fn calibrate(
         .map(|s| s.to_string_lossy().into_owned())
         .unwrap_or_else(|| "calibration".into());
     let dir = out.unwrap_or_else(|| PathBuf::from("out").join(name));
-    let ledger = bpmcal::ledger::Ledger::open(&dir.join("ledger.jsonl"), resume)?;
+    let ledger = bpmcal::calibration::ledger::Ledger::open(&dir.join("ledger.jsonl"), resume)?;
     if resume {
         eprintln!(
             "resuming: {} finished simulations in {}",
@@ -464,11 +465,11 @@ fn calibrate(
     )?;
     pb.finish_and_clear();
     let best_run = brazil::run(&Model::from_config(&outcome.best_config)?, |_| {}).ok();
-    bpmcal::report::write(&dir, &outcome, best_run.as_ref().map(|r| &r.0))?;
+    bpmcal::calibration::report::write(&dir, &outcome, best_run.as_ref().map(|r| &r.0))?;
     if json {
-        println!("{}", bpmcal::report::outcome_json(&outcome));
+        println!("{}", bpmcal::calibration::report::outcome_json(&outcome));
     } else {
-        println!("{}", bpmcal::report::summary_md(&outcome));
+        println!("{}", bpmcal::calibration::report::summary_md(&outcome));
         println!("outputs in {}", dir.display());
     }
     Ok(())
@@ -555,7 +556,7 @@ fn paper(
 
 fn export(path: &Path, seed: Option<u64>, out: &Path) -> Result<()> {
     let (_, m) = load(path, seed)?;
-    let (w, _) = bpmcal::world::World::brazilian(&m)?;
+    let (w, _) = bpmcal::engine::world::World::brazilian(&m)?;
     output::write_specimen_text(out, &w)?;
     println!(
         "{} particles, {} bonds, dt {:.4e} s: {}/packing.txt, bonds.txt",
@@ -572,6 +573,6 @@ fn import_k(deck: &Path, base: Option<PathBuf>) -> Result<()> {
         Some(p) => Config::load(p)?,
         None => Config::from_toml(TRIAL3, Path::new("calibration/trials/trial3.toml"))?,
     };
-    print!("{}", bpmcal::keyword::read(deck, &base)?.to_toml());
+    print!("{}", bpmcal::io::keyword::read(deck, &base)?.to_toml());
     Ok(())
 }

@@ -2,8 +2,8 @@
 //!
 //! The engine never sees a config unit; this is the only place they are converted.
 
-use crate::config::{BondDamping, BondLength, BondRadius, Config, GapRule, PlatenStiffness};
 use crate::error::{Error, Result};
+use crate::io::config::{BondDamping, BondLength, BondRadius, Config, GapRule, PlatenStiffness};
 use crate::math::{Real, GPA, G_CM3, MM, MPA};
 
 /// Validated simulation parameters, SI units.

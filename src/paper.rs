@@ -10,12 +10,12 @@
 //! ±25 %, every trial's most frequent mode is central or central-multiple, and trial 2 is the
 //! strongest and trial 4 the weakest.
 
-use crate::brazil::{self, Measurements};
 use crate::calibration::mean_sd;
-use crate::config::Config;
 use crate::error::{Error, Result};
-use crate::failure::FailureMode;
+use crate::io::config::Config;
 use crate::model::Model;
+use crate::protocols::brazil::{self, Measurements};
+use crate::protocols::failure::FailureMode;
 use serde::{Deserialize, Serialize};
 use std::path::{Path, PathBuf};
 
@@ -125,7 +125,7 @@ impl Outcome {
                 .collect(),
             curve: ok
                 .first()
-                .map_or(Vec::new(), |m| crate::output::curve_points(m)),
+                .map_or(Vec::new(), |m| crate::io::output::curve_points(m)),
         }
     }
 
@@ -470,7 +470,7 @@ pub fn trials_svg(path: &Path, outcomes: &[Outcome]) -> Result<()> {
         .iter()
         .map(|o| (format!("{} (seed 1)", o.name), o.curve.clone()))
         .collect();
-    crate::output::curves_svg(
+    crate::io::output::curves_svg(
         path,
         "The study's four trials in bpmcal (seed 1)",
         &curves,
@@ -498,7 +498,7 @@ pub fn readings_svg(path: &Path, ranked: &[Ranked]) -> Result<()> {
             points(&|o| o.displacement_mm.0 / o.study.1),
         ));
     }
-    crate::output::xy_svg(
+    crate::io::output::xy_svg(
         path,
         "Readings ranked on trials 2 and 3 (1 = Table 3)",
         ("rank", "bpmcal / study"),

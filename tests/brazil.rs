@@ -1,10 +1,10 @@
 //! Whole Brazilian tests on a small disc: central splitting with a strength inside a band
 //! derived from the specimen's own bond network, and bit-identical results on 1 and 2 threads.
 
-use bpmcal::brazil::{self, Measurements};
-use bpmcal::failure::FailureMode;
+use bpmcal::engine::world::World;
 use bpmcal::math::{Real, MPA};
-use bpmcal::world::World;
+use bpmcal::protocols::brazil::{self, Measurements};
+use bpmcal::protocols::failure::FailureMode;
 use bpmcal::{Config, Model};
 use std::f64::consts::PI;
 use std::path::Path;

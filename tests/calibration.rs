@@ -1,10 +1,10 @@
 //! The calibrator: identity tests (it recovers parameters from targets the simulator itself
 //! produced), the ledger's resume, and clear errors for bad lab data and campaigns.
 
+use bpmcal::calibration::ledger::{Ledger, RunSummary};
 use bpmcal::calibration::{self, Campaign, FreeParam, Key, Scale, Simulator};
-use bpmcal::failure::FailureMode;
-use bpmcal::lab::Dataset;
-use bpmcal::ledger::{Ledger, RunSummary};
+use bpmcal::io::lab::Dataset;
+use bpmcal::protocols::failure::FailureMode;
 use bpmcal::Config;
 use std::path::{Path, PathBuf};
 use std::sync::atomic::{AtomicUsize, Ordering};
@@ -138,7 +138,7 @@ fn a_target_out_of_reach_is_reported_not_met_with_the_reason() {
     .unwrap();
     assert!(!o.best.meets);
     assert_ne!(o.stop, calibration::StopReason::TargetsMet);
-    let why = bpmcal::report::unmet(&o).join("\n");
+    let why = bpmcal::calibration::report::unmet(&o).join("\n");
     assert!(why.contains("displacement at peak"), "{why}");
     assert!(o.history.iter().all(|e| e.cost.is_finite()));
 }

@@ -2,8 +2,8 @@
 //! limit, and the window stress of one stretched bond.
 
 use crate::util::{assert_rel, config, model, pair, pin};
-use bpmcal::field::{self, Line};
 use bpmcal::math::{Real, Vec3, MM};
+use bpmcal::protocols::field::{self, Line};
 
 #[test]
 fn hondros_tends_to_the_point_load_solution_and_gives_sigma0_at_the_centre() {

@@ -1,8 +1,8 @@
 //! The readings study: combinations, config edits, the axes file's checks and the acceptance
 //! rule, on constructed outcomes.
 
-use bpmcal::failure::FailureMode;
 use bpmcal::paper::{self, Axis, Outcome, Reading};
+use bpmcal::protocols::failure::FailureMode;
 
 fn axis(key: &str, values: &[toml::Value]) -> Axis {
     Axis {
@@ -41,7 +41,7 @@ fn a_reading_edits_the_config_and_a_bad_key_or_value_is_named() {
         ("contact.ignore".into(), 1.into()),
     ]);
     let c = r.apply(&trials[2].config).unwrap();
-    assert_eq!(c.bond.maxgap_rule, bpmcal::config::GapRule::Touching);
+    assert_eq!(c.bond.maxgap_rule, bpmcal::io::config::GapRule::Touching);
     assert_eq!(c.contact.ignore, 1);
     assert_eq!(
         c.bond.pbn_s, trials[2].config.bond.pbn_s,

@@ -2,13 +2,13 @@
 //! stiffness, an undamped oscillator, action = reaction, rotation invariance.
 
 use crate::util::{assert_rel, config, model, pair, pin};
-use bpmcal::config::BondDamping;
-use bpmcal::laws::bond::Mode;
+use bpmcal::engine::laws::bond::Mode;
+use bpmcal::engine::particles::Particles;
+use bpmcal::engine::stability::{self, Extra};
+use bpmcal::engine::world::World;
+use bpmcal::io::config::BondDamping;
 use bpmcal::math::{Real, Vec3, GPA, MM, MPA};
-use bpmcal::particles::Particles;
 use bpmcal::rng::Rng;
-use bpmcal::stability::{self, Extra};
-use bpmcal::world::World;
 use bpmcal::Config;
 use std::f64::consts::PI;
 
@@ -404,7 +404,12 @@ fn a_platen_presses_a_sphere_with_the_steel_rock_spring_and_holds_it_by_friction
     }));
     let p = Particles::new(vec![Vec3::zeros()], vec![R], m.density);
     let mut w = World::free(&m, p);
-    w.platens = vec![bpmcal::platens::Platen::new(&m, &w.particles, -R, 1.0)];
+    w.platens = vec![bpmcal::engine::platens::Platen::new(
+        &m,
+        &w.particles,
+        -R,
+        1.0,
+    )];
     pin(&mut w, 0);
     // K_rock = 20.76 / 1.5 = 13.84 GPa, K_steel = 200 / 1.2 = 166.7 GPa; k = NORMK (K_r r series K_s r).
     let (kr, ks) = (20.76e9 / 1.5 * R, 200e9 / 1.2 * R);
@@ -483,7 +488,7 @@ fn a_damped_collision_rebounds_with_the_restitution_ndamp_implies() {
 #[test]
 fn a_bond_across_a_weak_layer_breaks_at_the_reduced_strength() {
     let m = model(&config(|c| {
-        c.specimen.layers = Some(bpmcal::config::LayersConfig {
+        c.specimen.layers = Some(bpmcal::io::config::LayersConfig {
             angle_deg: 0.0,
             spacing_mm: 10.0,
             strength_factor: 0.5,
@@ -619,7 +624,12 @@ fn a_sphere_spinning_on_a_platen_leaves_the_friction_force_in_the_wall_frame() {
     }));
     let p = Particles::new(vec![Vec3::zeros()], vec![R], m.density);
     let mut w = World::free(&m, p);
-    w.platens = vec![bpmcal::platens::Platen::new(&m, &w.particles, -R, 1.0)];
+    w.platens = vec![bpmcal::engine::platens::Platen::new(
+        &m,
+        &w.particles,
+        -R,
+        1.0,
+    )];
     pin(&mut w, 0);
     w.particles.vel[0] = Vec3::new(0.0, -0.01, 0.0);
     for _ in 0..200 {
@@ -654,7 +664,7 @@ fn a_sphere_spinning_on_a_platen_leaves_the_friction_force_in_the_wall_frame() {
 
 #[test]
 fn the_bond_radius_readings_take_min_harmonic_or_mean_of_the_radii() {
-    use bpmcal::config::BondRadius;
+    use bpmcal::io::config::BondRadius;
     let (ra, rb) = (1.75 * MM, 2.0 * MM);
     for (rule, base) in [
         (BondRadius::Min, ra),
@@ -662,7 +672,7 @@ fn the_bond_radius_readings_take_min_harmonic_or_mean_of_the_radii() {
         (BondRadius::Mean, 0.5 * (ra + rb)),
     ] {
         let m = model(&config(|c| c.bond.radius_rule = rule));
-        let s = bpmcal::bonds::section(&m, ra, rb, ra + rb, 1.0);
+        let s = bpmcal::engine::bonds::section(&m, ra, rb, ra + rb, 1.0);
         assert_rel(s.radius, 1.35 * base, 1e-12, "R̄ = SFA × base");
         assert_rel(s.area, PI * (1.35 * base).powi(2), 1e-12, "Ā = π R̄²");
     }
@@ -671,7 +681,7 @@ fn the_bond_radius_readings_take_min_harmonic_or_mean_of_the_radii() {
 #[test]
 fn the_touching_reading_bonds_only_pairs_within_the_default_gap() {
     let m = model(&config(|c| {
-        c.bond.maxgap_rule = bpmcal::config::GapRule::Touching
+        c.bond.maxgap_rule = bpmcal::io::config::GapRule::Touching
     }));
     assert_eq!(
         pair(&m, R, R, 0.5e-4 * R).bonds.len(),
@@ -730,7 +740,7 @@ fn a_bond_cap_keeps_each_particles_nearest_partners_mutually() {
 fn the_geometric_platen_reading_is_normk_times_the_geometric_mean() {
     let m = model(&config(|c| {
         c.contact.normk = 0.1;
-        c.platen.stiffness = bpmcal::config::PlatenStiffness::Geometric;
+        c.platen.stiffness = bpmcal::io::config::PlatenStiffness::Geometric;
     }));
     let (kr, ks) = (20.76e9 / 1.5 * R, 200e9 / 1.2 * R);
     assert_rel(m.platen_kn(R), 0.1 * (kr * ks).sqrt(), 1e-12, "ISOFT 1");

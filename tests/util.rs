@@ -1,8 +1,8 @@
 //! Builders for tiny worlds and a tolerance assert.
 
+use bpmcal::engine::particles::Particles;
+use bpmcal::engine::world::World;
 use bpmcal::math::{Real, Vec3};
-use bpmcal::particles::Particles;
-use bpmcal::world::World;
 use bpmcal::{Config, Model};
 
 /// Trial-3 bond parameters (no damping, no friction) as TOML, changed by `edit`.

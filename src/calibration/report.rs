@@ -1,11 +1,11 @@
 //! Calibration reports: the best config, history CSV, markdown summary, plots, LS-DYNA cards
 //! and the public JSON object of `calibrate --json`.
 
-use crate::brazil::Measurements;
 use crate::calibration::Outcome;
 use crate::error::Result;
-use crate::keyword;
-use crate::output::{self, write_atomic};
+use crate::io::keyword;
+use crate::io::output::{self, write_atomic};
+use crate::protocols::brazil::Measurements;
 use serde_json::json;
 use std::fmt::Write as _;
 use std::path::Path;

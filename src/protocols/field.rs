@@ -9,11 +9,11 @@
 //! comes from the measured contact width: sin α = (width / 2) / R. Windows stop at 0.8 R
 //! from the centre, so no platen contact falls in one.
 
-use crate::brazil::{self, Progress};
+use crate::engine::world::World;
 use crate::error::Result;
 use crate::math::{Real, Vec3};
 use crate::model::Model;
-use crate::world::World;
+use crate::protocols::brazil::{self, Progress};
 use rayon::prelude::*;
 use serde::Serialize;
 use std::f64::consts::PI;
@@ -265,7 +265,7 @@ pub fn svg(path: &std::path::Path, title: &str, rows: &[Row]) -> Result<()> {
             h.iter().map(|&(x, v)| (x, v.1)).collect(),
         ));
     }
-    crate::output::xy_svg(
+    crate::io::output::xy_svg(
         path,
         title,
         ("position / R", "stress / (2P / (π D t))"),

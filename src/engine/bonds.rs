@@ -1,12 +1,12 @@
 //! `Bonds`: the parallel bonds of a specimen, their creation by the MAXGAP rule, and the
 //! `Crack` log of broken bonds.
 
-use crate::config::{BondDamping, BondLength};
-use crate::grid::Grid;
-use crate::laws::bond::{Core, CoreGroup, Mode, Section, State, StateGroup, LANES};
+use crate::engine::grid::Grid;
+use crate::engine::laws::bond::{Core, CoreGroup, Mode, Section, State, StateGroup, LANES};
+use crate::engine::particles::Particles;
+use crate::io::config::{BondDamping, BondLength};
 use crate::math::{Real, Vec3};
 use crate::model::Model;
-use crate::particles::Particles;
 use serde::Serialize;
 use std::f64::consts::PI;
 

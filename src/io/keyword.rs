@@ -5,8 +5,8 @@
 //! the study's MAXGAP = -1.3 (mm) implies; a bpmcal config keeps PBN in GPa and the
 //! strengths in MPa, so PBN_S and PBS_S are divided by 1000 on the way out.
 
-use crate::config::Config;
 use crate::error::{Error, Result};
+use crate::io::config::Config;
 use std::fmt::Write as _;
 use std::path::Path;
 

@@ -10,7 +10,7 @@
 //! given in `[targets]` are derived from the specimens (range = min..max over specimens).
 
 use crate::error::{Error, Result};
-use crate::failure::FailureMode;
+use crate::protocols::failure::FailureMode;
 use serde::{Deserialize, Serialize};
 use std::f64::consts::PI;
 use std::path::{Path, PathBuf};

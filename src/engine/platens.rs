@@ -5,11 +5,11 @@
 //! `Model::platen_kn` (steel and rock bulk moduli in series, times NORMK and SFP), the
 //! platen friction and damping, and its own tangential history.
 
-use crate::laws::contact::{self, Params, State};
-use crate::laws::Kinematics;
+use crate::engine::laws::contact::{self, Params, State};
+use crate::engine::laws::Kinematics;
+use crate::engine::particles::Particles;
 use crate::math::{Real, Vec3};
 use crate::model::Model;
-use crate::particles::Particles;
 
 /// One platen.
 #[derive(Clone, Debug)]

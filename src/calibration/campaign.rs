@@ -1,8 +1,8 @@
 //! A calibration campaign: which parameters are free, within which bounds and scale, on which
 //! seeds, with which budget and cost weights (`calibration/<rock>.toml`).
 
-use crate::config::Config;
 use crate::error::{Error, Result};
+use crate::io::config::Config;
 use serde::{Deserialize, Serialize};
 use std::path::{Path, PathBuf};
 

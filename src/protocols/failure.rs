@@ -25,8 +25,8 @@
 //! disc did not split). `crushing` is flagged when > 25 % of broken bonds lie in the
 //! contact zones or the first 10 % of breaks lie at a mean |v̂| > 0.6.
 
-use crate::bonds::Crack;
-use crate::grid::Grid;
+use crate::engine::bonds::Crack;
+use crate::engine::grid::Grid;
 use crate::math::{Real, Vec3};
 use serde::{Deserialize, Serialize};
 
@@ -398,7 +398,7 @@ pub fn classify(d: &Damage, th: Thresholds) -> FailureReport {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::laws::bond::Mode;
+    use crate::engine::laws::bond::Mode;
 
     const MM: Real = 1e-3;
     const TH: Thresholds = Thresholds {

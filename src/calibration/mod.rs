@@ -15,14 +15,18 @@
 //! A candidate meets the targets when every range holds beyond the seed spread
 //! (|x̄ - c| + sd ≤ h) and every seed passes its peak and fails in the target mode.
 
-pub use crate::campaign::{default_free, Campaign, FreeParam, Key, Scale, Weights};
-use crate::config::Config;
+pub mod campaign;
+pub mod ledger;
+pub mod report;
+
 use crate::error::{Error, Result};
-use crate::failure::FailureMode;
-use crate::lab::{Dataset, Targets};
-use crate::ledger::{self, Ledger, RunSummary};
+use crate::io::config::Config;
+use crate::io::lab::{Dataset, Targets};
+use crate::protocols::failure::FailureMode;
 use argmin::core::{CostFunction, IterState, Problem, Solver, State};
 use argmin::solver::neldermead::NelderMead;
+pub use campaign::{default_free, Campaign, FreeParam, Key, Scale, Weights};
+use ledger::{Ledger, RunSummary};
 use rayon::prelude::*;
 use serde::Serialize;
 use std::sync::{Arc, Mutex};
@@ -45,7 +49,7 @@ pub fn watched_simulator(watch: Watch) -> Simulator {
     Arc::new(move |c: &Config| {
         let id = next.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
         let run = |m: &crate::model::Model| {
-            crate::brazil::run(m, |p| watch(id, Some(p.displacement / crate::math::MM)))
+            crate::protocols::brazil::run(m, |p| watch(id, Some(p.displacement / crate::math::MM)))
         };
         let t = std::time::Instant::now();
         let failed = |e: Error| RunSummary {

@@ -23,9 +23,9 @@
 //! stable. Power iteration approaches ω_max from below; [`ITERATIONS`] and the caller's
 //! safety factor cover the remainder.
 
-use crate::bonds::Bonds;
+use crate::engine::bonds::Bonds;
+use crate::engine::particles::Particles;
 use crate::math::{Real, Vec3};
-use crate::particles::Particles;
 
 /// Power iterations (each costs about one bond pass).
 pub const ITERATIONS: usize = 300;

@@ -12,13 +12,13 @@
 //! average has stayed below `stop_fraction` of the peak for 5 samples. Either way it stops at
 //! `max_displacement_mm`.
 
-use crate::config::Config;
+use crate::engine::packing::PackingStats;
+use crate::engine::world::World;
 use crate::error::Result;
-use crate::failure::{self, FailureReport, Thresholds};
+use crate::io::config::Config;
 use crate::math::{Real, KN, MM, MPA};
 use crate::model::Model;
-use crate::packing::PackingStats;
-use crate::world::World;
+use crate::protocols::failure::{self, FailureReport, Thresholds};
 use serde::Serialize;
 use std::f64::consts::PI;
 use std::time::Instant;
@@ -313,7 +313,7 @@ pub fn run_on(
         bonds_broken_tension: w
             .cracks
             .iter()
-            .filter(|c| c.mode == crate::laws::bond::Mode::Tension)
+            .filter(|c| c.mode == crate::engine::laws::bond::Mode::Tension)
             .count(),
         coordination: 2.0 * w.bonds_created as Real / n as Real,
         failure,

@@ -14,18 +14,18 @@
 //!    with the new forces, and the check that the state is finite and bounded, else
 //!    `Error::Unstable`.
 
-use crate::bonds::{self, Bonds, Crack, Incidence};
-use crate::config::BondDamping;
-use crate::contacts::Contacts;
+use crate::engine::bonds::{self, Bonds, Crack, Incidence};
+use crate::engine::contacts::Contacts;
+use crate::engine::integrate;
+use crate::engine::laws::{bond, contact, Kinematics};
+use crate::engine::packing::{self, PackingStats};
+use crate::engine::particles::Particles;
+use crate::engine::platens::Platen;
+use crate::engine::stability;
 use crate::error::Result;
-use crate::integrate;
-use crate::laws::{bond, contact, Kinematics};
+use crate::io::config::BondDamping;
 use crate::math::{Real, Vec3};
 use crate::model::Model;
-use crate::packing::{self, PackingStats};
-use crate::particles::Particles;
-use crate::platens::Platen;
-use crate::stability;
 use std::time::Instant;
 
 /// The whole simulated state.

@@ -7,11 +7,11 @@
 //! inertia, no forces: a force-biased (Jodrey-Tory type) scheme, PFC's radius expansion
 //! without dynamics. The disc axis is z (thickness), its centre the origin; loading is along y.
 
+use crate::engine::grid::Grid;
+use crate::engine::particles::Particles;
 use crate::error::{Error, Result};
-use crate::grid::Grid;
 use crate::math::{Real, Vec3};
 use crate::model::Model;
-use crate::particles::Particles;
 use crate::rng::Rng;
 use serde::Serialize;
 use std::f64::consts::PI;

@@ -1,9 +1,9 @@
 //! Explicit velocity Verlet for translations and rotations, Cundall's local damping, and the
 //! check that the state is still finite and bounded (the critical step is in `stability`).
 
+use crate::engine::particles::Particles;
 use crate::error::{Error, Result};
 use crate::math::{Real, Vec3};
-use crate::particles::Particles;
 use rayon::prelude::*;
 
 /// Particles per work item of a pass: `chunk(n, false)` is one item, run on the calling

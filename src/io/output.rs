@@ -2,11 +2,11 @@
 //! `curve.csv`, `cracks.csv`, `summary.json`, `summary.md`, `curve.svg`, `cracks.svg`,
 //! `specimen.vtk`.
 
-use crate::brazil::Measurements;
+use crate::engine::laws::bond::Mode;
+use crate::engine::world::World;
 use crate::error::{Error, Result};
-use crate::laws::bond::Mode;
 use crate::math::{Real, MM};
-use crate::world::World;
+use crate::protocols::brazil::Measurements;
 use plotters::prelude::*;
 use serde_json::json;
 use std::fmt::Write as _;

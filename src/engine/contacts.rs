@@ -5,11 +5,11 @@
 //! bond's pair is added at once. The list is rebuilt when some particle has moved more than
 //! half the skin since the last build; histories survive rebuilds (sorted merge).
 
-use crate::grid::Grid;
-use crate::laws::contact::{Params, State};
+use crate::engine::grid::Grid;
+use crate::engine::laws::contact::{Params, State};
+use crate::engine::particles::Particles;
 use crate::math::{Real, Vec3};
 use crate::model::Model;
-use crate::particles::Particles;
 
 /// A candidate contact between particles `i < j`.
 #[derive(Clone, Debug)]

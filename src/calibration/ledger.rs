@@ -3,7 +3,7 @@
 //! interrupted calibration loses nothing; `--resume` replays it and redoes no finished run.
 
 use crate::error::{Error, Result};
-use crate::failure::FailureMode;
+use crate::protocols::failure::FailureMode;
 use serde::{Deserialize, Serialize};
 use std::collections::HashMap;
 use std::io::Write;

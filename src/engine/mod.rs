@@ -1,0 +1,14 @@
+//! The time-stepping engine: the specimen (`packing`, `particles`, `bonds`), the force laws
+//! (`laws`) and where they act (`contacts`, `platens`), and the explicit step (`world`,
+//! `integrate`, `stability`, `grid`).
+
+pub mod bonds;
+pub mod contacts;
+pub mod grid;
+pub mod integrate;
+pub mod laws;
+pub mod packing;
+pub mod particles;
+pub mod platens;
+pub mod stability;
+pub mod world;
