@@ -60,7 +60,7 @@ pub fn run(name: &str, config: &Config, seed: u64, steps: Option<u64>) -> Result
     cfg.seed = seed;
     let m = Model::from_config(&cfg)?;
     let t0 = Instant::now();
-    let (w, packing) = World::brazilian(&m)?;
+    let (w, packing) = crate::protocols::brazil::specimen(&m)?;
     let built = t0.elapsed().as_secs_f64();
     measure(name, &cfg, &m, (w, packing), built, steps)
 }
@@ -147,7 +147,7 @@ pub fn scaling(
         let cfg = scaled(config, r);
         let m = Model::from_config(&cfg)?;
         let t0 = Instant::now();
-        let built = World::brazilian(&m)?;
+        let built = crate::protocols::brazil::specimen(&m)?;
         let built_s = t0.elapsed().as_secs_f64();
         for &t in threads {
             let pool = rayon::ThreadPoolBuilder::new()

@@ -2,6 +2,7 @@
 
 use bpmcal::io::output;
 use bpmcal::protocols::brazil::{self, Measurements};
+use bpmcal::protocols::ucs;
 use bpmcal::{Config, Model, Result};
 use clap::{Parser, Subcommand};
 use indicatif::{ProgressBar, ProgressStyle};
@@ -20,12 +21,25 @@ struct Cli {
     command: Command,
 }
 
+/// The lab tests `simulate` runs.
+#[derive(Clone, Copy, clap::ValueEnum)]
+enum Test {
+    /// Brazilian (indirect tensile) disc test.
+    Brazil,
+    /// Unconfined compression of a cylinder.
+    Ucs,
+}
+
 #[derive(Subcommand)]
 enum Command {
     /// Run one Brazilian test and write curve.csv, summary, plots and a VTK file.
     Simulate {
         /// Simulation config (TOML).
         config: PathBuf,
+        /// The lab test: the Brazilian disc, or unconfined compression of a cylinder of the
+        /// disc's diameter and `specimen.ucs_height_ratio` times its height.
+        #[arg(long, value_enum, default_value_t = Test::Brazil)]
+        test: Test,
         /// Packing seed (overrides the config's).
         #[arg(long)]
         seed: Option<u64>,
@@ -147,10 +161,14 @@ fn main() -> ExitCode {
     let result = match cli.command {
         Command::Simulate {
             config,
+            test,
             seed,
             out,
             json,
-        } => simulate(&config, seed, out, json),
+        } => match test {
+            Test::Brazil => simulate(&config, seed, out, json),
+            Test::Ucs => simulate_ucs(&config, seed, out, json),
+        },
         Command::Check {
             config,
             seeds,
@@ -269,6 +287,35 @@ fn simulate(path: &Path, seed: Option<u64>, out: Option<PathBuf>, json: bool) ->
             "{}",
             output::summary_md(&r, &format!("{stem}, seed {}", c.seed))
         );
+        println!("outputs in {}", dir.display());
+    }
+    Ok(())
+}
+
+fn simulate_ucs(path: &Path, seed: Option<u64>, out: Option<PathBuf>, json: bool) -> Result<()> {
+    let (c, m) = load(path, seed)?;
+    let stem = format!("{}_ucs", stem(path));
+    let dir = out.unwrap_or_else(|| PathBuf::from("out").join(&stem));
+    let pb = bar(
+        (m.loading.max_displacement * 1e6) as u64,
+        &format!("{stem} travel um"),
+    );
+    let (r, w) = ucs::run(&m, |p| {
+        pb.set_position((p.displacement * 1e6) as u64);
+        pb.set_message(format!(
+            "F {:.1} kN, peak {:.1} kN",
+            p.force / 1e3,
+            p.peak / 1e3
+        ));
+    })?;
+    pb.finish_and_clear();
+    let title = format!("{stem} (seed {})", c.seed);
+    output::write_ucs_run(&dir, &w, &r, &title)?;
+    output::write_atomic(&dir.join("config.toml"), c.to_toml().as_bytes())?;
+    if json {
+        println!("{}", output::ucs_summary_json(&r));
+    } else {
+        println!("{}", output::ucs_summary_md(&r, &title));
         println!("outputs in {}", dir.display());
     }
     Ok(())
@@ -556,7 +603,7 @@ fn paper(
 
 fn export(path: &Path, seed: Option<u64>, out: &Path) -> Result<()> {
     let (_, m) = load(path, seed)?;
-    let (w, _) = bpmcal::engine::world::World::brazilian(&m)?;
+    let (w, _) = bpmcal::protocols::brazil::specimen(&m)?;
     output::write_specimen_text(out, &w)?;
     println!(
         "{} particles, {} bonds, dt {:.4e} s: {}/packing.txt, bonds.txt",

@@ -15,6 +15,8 @@ pub struct Model {
     pub disc_radius: Real,
     /// Disc thickness [m].
     pub thickness: Real,
+    /// Height of the compression cylinder [m] (its diameter is the disc's).
+    pub ucs_height: Real,
     /// Particle radius range [m].
     pub r_min: Real,
     /// Particle radius range [m].
@@ -216,6 +218,12 @@ impl Model {
         let min_extent = s.diameter_mm.min(s.thickness_mm);
         check(min_extent >= 4.0 * s.r_max_mm, "specimen.thickness_mm", min_extent,
             &format!("(with the diameter) at least 4 r_max = {} mm so the disc holds two particles across", 4.0 * s.r_max_mm))?;
+        check(
+            (0.5..=4.0).contains(&s.ucs_height_ratio),
+            "specimen.ucs_height_ratio",
+            s.ucs_height_ratio,
+            "in [0.5, 4] (ISRM: 2-3)",
+        )?;
         let layers = match &s.layers {
             None => None,
             Some(l) => {
@@ -411,6 +419,7 @@ impl Model {
             seed: c.seed,
             disc_radius: 0.5 * s.diameter_mm * MM,
             thickness: s.thickness_mm * MM,
+            ucs_height: s.ucs_height_ratio * s.diameter_mm * MM,
             r_min: s.r_min_mm * MM,
             r_max: s.r_max_mm * MM,
             packing_density: s.packing_density,

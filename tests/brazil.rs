@@ -41,7 +41,7 @@ fn affine_first_break(w: &World, m: &Model) -> Real {
 fn a_small_disc_splits_through_the_centre_within_the_derived_band() {
     let m = Model::from_config(&small()).unwrap();
     let (r, w): (Measurements, World) = brazil::run(&m, |_| {}).unwrap();
-    let (w0, _) = World::brazilian(&m).unwrap();
+    let (w0, _) = bpmcal::protocols::brazil::specimen(&m).unwrap();
     let estimate = affine_first_break(&w0, &m);
     // Band: the affine estimate is an upper bound on the stiffness (real networks relax
     // non-affinely, tens of percent softer) and ignores force chains (local bond forces a
@@ -138,7 +138,7 @@ fn one_run(threads: usize, parallel_particles: usize) -> Bits {
     c.loading.max_displacement_mm = 1.2;
     let m = Model::from_config(&c).unwrap();
     pool.install(|| {
-        let (mut w, packing) = World::brazilian(&m).unwrap();
+        let (mut w, packing) = bpmcal::protocols::brazil::specimen(&m).unwrap();
         w.parallel_particles = parallel_particles;
         let (r, w) = brazil::run_on(&m, w, packing, std::time::Instant::now(), |_| {}).unwrap();
         let curve = r

@@ -5,4 +5,5 @@ mod cli;
 mod field;
 mod paper;
 mod physics;
+mod ucs;
 mod util;

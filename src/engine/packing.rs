@@ -5,7 +5,8 @@
 //! `s` then grows to 1 while Gauss-Seidel sweeps push overlapping pairs apart (each moved by
 //! the other's share of the pair volume) and project centres back inside the cylinder. No
 //! inertia, no forces: a force-biased (Jodrey-Tory type) scheme, PFC's radius expansion
-//! without dynamics. The disc axis is z (thickness), its centre the origin; loading is along y.
+//! without dynamics. Loading is along y, the centre the origin: the Brazilian disc has its
+//! axis along z (thickness), the compression cylinder along y.
 
 use crate::engine::grid::Grid;
 use crate::engine::particles::Particles;
@@ -45,10 +46,24 @@ const MAX_FINAL_SWEEPS: usize = 3000;
 const OVERLAP_TOL: Real = 1e-3;
 const STALL_SWEEPS: usize = 100;
 
-/// Builds the disc packing of `model` from `model.seed`.
+/// Builds the disc packing of `model` from `model.seed`: axis z, loaded across it along y.
 pub fn pack(model: &Model) -> Result<(Particles, PackingStats)> {
+    cylinder(model, model.disc_radius, model.thickness)
+}
+
+/// Builds a cylinder of `radius` and `length` [m] from `model.seed`, its axis along y (the
+/// loading axis), for a compression test.
+pub fn column(model: &Model, radius: Real, length: Real) -> Result<(Particles, PackingStats)> {
+    let (p, stats) = cylinder(model, radius, length)?;
+    // A quarter turn about x takes the axis z to y.
+    let pos = p.pos.iter().map(|q| Vec3::new(q.x, -q.z, q.y)).collect();
+    let (pos, radius) = in_space_order(pos, p.radius, 2.0 * model.r_max);
+    Ok((Particles::new(pos, radius, model.density), stats))
+}
+
+/// Packs a cylinder of radius `rd` and length `t` [m] with its axis along z.
+fn cylinder(model: &Model, rd: Real, t: Real) -> Result<(Particles, PackingStats)> {
     let start = std::time::Instant::now();
-    let (rd, t) = (model.disc_radius, model.thickness);
     let target = model.packing_density * PI * rd * rd * t;
     let mut rng = Rng::new(model.seed);
     let mut radius = Vec::new();
@@ -124,7 +139,7 @@ pub fn pack(model: &Model) -> Result<(Particles, PackingStats)> {
     }
     sweeps += final_sweeps;
     let (pos, radius) = in_space_order(pos, radius, 2.0 * model.r_max);
-    let mut stats = measure(&pos, &radius, model, sweeps);
+    let mut stats = measure(&pos, &radius, model, (rd, t), sweeps);
     stats.seconds = start.elapsed().as_secs_f64();
     Ok((Particles::new(pos, radius, model.density), stats))
 }
@@ -201,8 +216,14 @@ fn sweep(
     max_ov
 }
 
-fn measure(pos: &[Vec3], radius: &[Real], model: &Model, sweeps: usize) -> PackingStats {
-    let (rd, t, rmax) = (model.disc_radius, model.thickness, model.r_max);
+fn measure(
+    pos: &[Vec3],
+    radius: &[Real],
+    model: &Model,
+    (rd, t): (Real, Real),
+    sweeps: usize,
+) -> PackingStats {
+    let rmax = model.r_max;
     let solid: Real = radius.iter().map(|r| 4.0 / 3.0 * PI * r.powi(3)).sum();
     let grid = Grid::build(pos, 2.0 * rmax + 0.02 * model.r_min);
     let (mut touching, mut n_ov, mut sum_ov, mut max_ov) = (0usize, 0usize, 0.0, 0.0 as Real);

@@ -18,7 +18,6 @@ use crate::engine::bonds::{self, Bonds, Crack, Incidence};
 use crate::engine::contacts::Contacts;
 use crate::engine::integrate;
 use crate::engine::laws::{bond, contact, Kinematics};
-use crate::engine::packing::{self, PackingStats};
 use crate::engine::particles::Particles;
 use crate::engine::platens::Platen;
 use crate::engine::stability;
@@ -108,9 +107,9 @@ fn kinematics(
 }
 
 impl World {
-    /// Packs and bonds the disc of `model` between two platens touching it.
-    pub fn brazilian(model: &Model) -> Result<(World, PackingStats)> {
-        let (particles, stats) = packing::pack(model)?;
+    /// Bonds `particles` by the MAXGAP rule and sets them between two platens normal to y
+    /// that touch them, the bottom one fixed: the loading frame of every protocol.
+    pub fn loaded(model: &Model, particles: Particles) -> World {
         let mut w = World::bonded(model, particles);
         let p = &w.particles;
         let bottom = (0..p.len())
@@ -127,7 +126,7 @@ impl World {
             pl.gather(&w.particles, model.skin);
         }
         w.dt = World::time_step(model, &w.particles, &w.bonds, &w.platens);
-        Ok((w, stats))
+        w
     }
 
     /// Bonds `particles` by the MAXGAP rule, with no platens.

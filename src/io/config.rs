@@ -61,6 +61,10 @@ pub struct SpecimenConfig {
     /// Optional weak layers (foliation): parallel planes whose bonds are weaker.
     #[serde(default)]
     pub layers: Option<LayersConfig>,
+    /// Height over diameter of the compression cylinder (`--test ucs`), whose diameter is
+    /// `diameter_mm` (default: 2, ISRM).
+    #[serde(default = "d_height_ratio")]
+    pub ucs_height_ratio: f64,
 }
 
 /// Parallel weak planes through the disc, for foliated rock.
@@ -311,6 +315,9 @@ fn d_diameter() -> f64 {
 fn d_thickness() -> f64 {
     25.0
 }
+fn d_height_ratio() -> f64 {
+    2.0
+}
 fn d_rmin() -> f64 {
     1.75
 }
@@ -405,6 +412,7 @@ impl Default for SpecimenConfig {
             r_max_mm: d_rmax(),
             packing_density: d_packing(),
             layers: None,
+            ucs_height_ratio: d_height_ratio(),
         }
     }
 }

@@ -1,59 +1,23 @@
-//! The Brazilian test protocol: platen loading, curve sampling, peak detection, the stopping
-//! rule, and the `Measurements` a run returns.
+//! The Brazilian test: a disc loaded across its diameter by the shared platen driver
+//! (`loading`), σ = 2P / (π D t) (ISRM 1978), and the `Measurements` a run returns.
 //!
-//! The top platen moves down at `loading.velocity_m_s`, ramped up linearly over the first
-//! `loading.ramp_mm` of travel; the bottom platen is fixed. Each curve sample holds the
-//! platen reactions averaged over the steps since the last sample; the force is the mean of
-//! the two; σ = 2P / (π D t) (ISRM 1978). The peak is the maximum of a 5-sample moving
-//! average, taken before a crack has cut through the disc (`failure`; the splitting load:
-//! once split, the halves carry load only by crushing at the platens, which is no tensile
-//! strength). With `until_split` the run stops once the platen has gone `post_split_mm` past
-//! the through-crack, so that secondary cracks and branches can form; without it, once that
-//! average has stayed below `stop_fraction` of the peak for 5 samples. Either way it stops at
-//! `max_displacement_mm`.
+//! The disc is cut through when a crack runs through it (`failure`): the peak is the
+//! splitting load, taken before the cut (once split, the halves carry load only by crushing
+//! at the platens, which is no tensile strength). With `until_split` the run goes on
+//! `post_split_mm` past the cut, so that secondary cracks and branches can form.
 
-use crate::engine::packing::PackingStats;
+use crate::engine::packing::{self, PackingStats};
 use crate::engine::world::World;
 use crate::error::Result;
 use crate::io::config::Config;
 use crate::math::{Real, KN, MM, MPA};
 use crate::model::Model;
 use crate::protocols::failure::{self, FailureReport, Thresholds};
+use crate::protocols::loading::{self, Protocol};
+pub use crate::protocols::loading::{Progress, Sample, StopReason};
 use serde::Serialize;
 use std::f64::consts::PI;
 use std::time::Instant;
-
-/// One point of the load curve.
-#[derive(Clone, Copy, Debug, Serialize)]
-pub struct Sample {
-    /// Top-platen travel [m].
-    pub displacement: Real,
-    /// Reaction on the top platen [N].
-    pub force_top: Real,
-    /// Reaction on the bottom platen [N].
-    pub force_bottom: Real,
-    /// Bonds broken so far.
-    pub broken: usize,
-}
-
-impl Sample {
-    /// Mean platen force [N].
-    pub fn force(&self) -> Real {
-        0.5 * (self.force_top + self.force_bottom)
-    }
-}
-
-/// Why the run ended.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize)]
-#[serde(rename_all = "kebab-case")]
-pub enum StopReason {
-    /// Without `until_split`: the force dropped below the stop fraction of the peak.
-    PostPeakDrop,
-    /// A crack cut through the disc and the platen went on by `post_split_mm`.
-    Split,
-    /// The platen reached `max_displacement_mm`.
-    MaxDisplacement,
-}
 
 /// Everything measured in one Brazilian test.
 #[derive(Clone, Debug, Serialize)]
@@ -110,55 +74,33 @@ pub struct Measurements {
     pub geometry: (Real, Real),
 }
 
-/// Progress of a run at one curve sample, for a progress bar or a probe.
-#[derive(Clone, Copy, Debug)]
-pub struct Progress<'a> {
-    /// Platen travel [m].
-    pub displacement: Real,
-    /// Travel limit [m].
-    pub max_displacement: Real,
-    /// Current mean force [N].
-    pub force: Real,
-    /// Peak so far [N].
-    pub peak: Real,
-    /// The specimen now.
-    pub world: &'a World,
+/// The disc's part of the protocol: no gauges, cut through by a through-crack.
+struct Disc {
+    th: Thresholds,
+    until_split: bool,
 }
 
-const SMOOTH: usize = 5;
-const HOLD: usize = 5;
-const SPLIT_CHECK: usize = 10;
-/// A load drop is a fall of the smoothed force below this fraction of its running maximum.
-const FIRST_DROP: Real = 0.95;
-
-/// Platen reactions summed over the steps since the last sample.
-#[derive(Clone, Copy, Debug, Default)]
-struct Window {
-    top: Real,
-    bottom: Real,
-    steps: u32,
+impl Protocol for Disc {
+    type Probe = ();
+    fn probe(&mut self, _: &World) {}
+    fn cut(&mut self, w: &World) -> bool {
+        classify(w, self.th).split
+    }
+    fn can_cut(&self) -> bool {
+        self.until_split
+    }
 }
 
-impl Window {
-    fn add(&mut self, top: Real, bottom: Real) {
-        self.top += top;
-        self.bottom += bottom;
-        self.steps += 1;
-    }
-
-    /// The mean top and bottom reactions since the last call.
-    fn take(&mut self) -> (Real, Real) {
-        let n = self.steps.max(1) as Real;
-        let means = (self.top / n, self.bottom / n);
-        *self = Window::default();
-        means
-    }
+/// Packs and bonds the disc of `model` between two platens touching it.
+pub fn specimen(model: &Model) -> Result<(World, PackingStats)> {
+    let (particles, stats) = packing::pack(model)?;
+    Ok((World::loaded(model, particles), stats))
 }
 
 /// Runs the Brazilian test of `model`, reporting progress at every sample.
 pub fn run(model: &Model, progress: impl FnMut(Progress)) -> Result<(Measurements, World)> {
     let start = Instant::now();
-    let (w, packing) = World::brazilian(model)?;
+    let (w, packing) = specimen(model)?;
     run_on(model, w, packing, start, progress)
 }
 
@@ -175,140 +117,42 @@ pub fn run_configs(configs: &[&Config], done: &(dyn Fn() + Sync)) -> Vec<Result<
         .collect()
 }
 
-/// Runs the Brazilian test on a specimen `w` already built from `model` (`World::brazilian`);
+/// Runs the Brazilian test on a specimen `w` already built from `model` (`specimen`);
 /// `wall_s` counts from `start`.
 pub fn run_on(
     model: &Model,
     mut w: World,
     packing: PackingStats,
     start: Instant,
-    mut progress: impl FnMut(Progress),
+    progress: impl FnMut(Progress),
 ) -> Result<(Measurements, World)> {
-    let l = &model.loading;
-    let per_sample = ((l.sample / (l.velocity * w.dt)).round() as u64).max(1);
-    let t_ramp = if l.ramp > 0.0 {
-        2.0 * l.ramp / l.velocity
-    } else {
-        0.0
-    };
     let th = Thresholds {
         link: 1.5 * (model.r_min + model.r_max),
         layer_angle: model.layers.as_ref().map(|x| x.angle),
         radius: model.disc_radius,
         centre_y: 0.5 * (w.platens[0].y + w.platens[1].y) + 0.5 * w.travel,
     };
-    let mut curve: Vec<Sample> = Vec::new();
-    let (mut peak, mut peak_index) = (0.0, 0usize);
-    let (mut peak_ke, mut peak_contacts, mut peak_width) = (0.0, [0, 0], [0.0, 0.0]);
-    let mut below = 0usize;
-    let mut post_peak = false;
-    let mut split_at: Option<Real> = None;
-    let mut window = Window::default();
-    let mut first_drop = None;
-    let stop = loop {
-        let t = w.step as Real * w.dt;
-        let v = if t < t_ramp {
-            l.velocity * t / t_ramp
-        } else {
-            l.velocity
-        };
-        w.platens[1].velocity = -v;
-        w.step(model)?;
-        window.add(w.platens[1].force, w.platens[0].force);
-        if !w.step.is_multiple_of(per_sample) {
-            continue;
-        }
-        let (force_top, force_bottom) = window.take();
-        let s = Sample {
-            displacement: w.travel,
-            force_top,
-            force_bottom,
-            broken: w.cracks.len(),
-        };
-        curve.push(s);
-        let k0 = curve.len().saturating_sub(SMOOTH);
-        let f = curve[k0..].iter().map(Sample::force).sum::<Real>() / (curve.len() - k0) as Real;
-        if f > peak && split_at.is_none() {
-            peak = f;
-            peak_index = curve.len() - 1;
-            let strain = w.strain_energy();
-            peak_ke = if strain > 0.0 {
-                w.particles.kinetic_energy() / strain
-            } else {
-                0.0
-            };
-            peak_contacts = [w.platens[1].touching, w.platens[0].touching];
-            peak_width = [
-                w.platens[1].span.1 - w.platens[1].span.0,
-                w.platens[0].span.1 - w.platens[0].span.0,
-            ];
-            below = 0;
-        } else if f < l.stop_fraction * peak {
-            below += 1;
-        } else {
-            below = 0;
-        }
-        if first_drop.is_none() && f < FIRST_DROP * peak {
-            let at = curve[peak_index.saturating_sub(SMOOTH / 2)].displacement;
-            first_drop = Some((peak, at));
-        }
-        progress(Progress {
-            displacement: w.travel,
-            max_displacement: l.max_displacement,
-            force: s.force(),
-            peak,
-            world: &w,
-        });
-        // The classifier is cheap next to the run, but not free: look every 10th sample.
-        if l.until_split
-            && split_at.is_none()
-            && !w.cracks.is_empty()
-            && curve.len().is_multiple_of(SPLIT_CHECK)
-            && classify(&w, th).split
-        {
-            split_at = Some(w.travel);
-        }
-        if below >= HOLD {
-            post_peak = true;
-            if !l.until_split {
-                break StopReason::PostPeakDrop;
-            }
-        }
-        if split_at.is_some_and(|t| w.travel >= t + l.post_split) {
-            post_peak = true;
-            break StopReason::Split;
-        }
-        if w.travel >= l.max_displacement {
-            break StopReason::MaxDisplacement;
-        }
+    let mut disc = Disc {
+        th,
+        until_split: model.loading.until_split,
     };
-    // The peak sample sits mid-window of the moving average.
-    let centre = peak_index.saturating_sub(SMOOTH / 2);
-    let window = &curve[peak_index + 1 - (peak_index + 1).min(SMOOTH)..=peak_index];
-    let (top, bottom) = window.iter().fold((0.0, 0.0), |(a, b), s| {
-        (a + s.force_top, b + s.force_bottom)
-    });
-    let imbalance = if top + bottom > 0.0 {
-        2.0 * (top - bottom).abs() / (top + bottom)
-    } else {
-        0.0
-    };
+    let run = loading::drive(model, &mut w, &mut disc, progress)?;
     let (d, t) = (model.diameter(), model.thickness);
     let failure = classify(&w, th);
     let n = w.particles.len();
     let m = Measurements {
-        peak_index: centre,
-        peak_force: peak,
-        tensile_strength: 2.0 * peak / (PI * d * t),
-        peak_displacement: curve.get(centre).map_or(0.0, |s| s.displacement),
-        force_imbalance_at_peak: imbalance,
-        kinetic_ratio_at_peak: peak_ke,
-        platen_contacts_at_peak: peak_contacts,
-        contact_width_at_peak: peak_width,
+        peak_index: run.peak_index,
+        peak_force: run.peak_force,
+        tensile_strength: 2.0 * run.peak_force / (PI * d * t),
+        peak_displacement: run.peak_displacement(),
+        force_imbalance_at_peak: run.force_imbalance_at_peak,
+        kinetic_ratio_at_peak: run.at_peak.kinetic_ratio,
+        platen_contacts_at_peak: run.at_peak.platen_contacts,
+        contact_width_at_peak: run.at_peak.contact_width,
         bonds: w.bonds_created,
-        bonds_broken_at_peak: curve.get(peak_index).map_or(0, |s| s.broken),
+        bonds_broken_at_peak: run.bonds_broken_at_peak,
         first_break: w.cracks.first().map(|c| c.displacement),
-        first_drop,
+        first_drop: run.first_drop,
         bonds_broken: w.cracks.len(),
         bonds_broken_tension: w
             .cracks
@@ -320,11 +164,11 @@ pub fn run_on(
         packing,
         steps: w.step,
         dt: w.dt,
-        stop,
-        post_peak,
+        stop: run.stop,
+        post_peak: run.post_peak,
         wall_s: start.elapsed().as_secs_f64(),
         geometry: (d, t),
-        curve,
+        curve: run.curve,
     };
     Ok((m, w))
 }
@@ -357,21 +201,5 @@ impl Measurements {
     /// Nominal stress 2F / (π D t) of a force `f` [N], in MPa.
     pub fn stress_mpa(&self, f: Real) -> Real {
         2.0 * f / (PI * self.geometry.0 * self.geometry.1) / MPA
-    }
-}
-
-#[cfg(test)]
-mod tests {
-    use super::Window;
-
-    #[test]
-    fn a_sample_holds_the_mean_reactions_of_its_interval() {
-        let mut w = Window::default();
-        for (top, bottom) in [(1.0, 10.0), (2.0, 20.0), (6.0, 30.0)] {
-            w.add(top, bottom);
-        }
-        assert_eq!(w.take(), (3.0, 20.0));
-        w.add(5.0, 7.0);
-        assert_eq!(w.take(), (5.0, 7.0), "the next interval starts afresh");
     }
 }

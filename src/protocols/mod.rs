@@ -4,3 +4,5 @@
 pub mod brazil;
 pub mod failure;
 pub mod field;
+pub mod loading;
+pub mod ucs;

@@ -1,0 +1,296 @@
+//! The platen-loading driver every protocol shares: the top platen moves down at
+//! `loading.velocity_m_s`, ramped up linearly over the first `loading.ramp_mm` of travel, the
+//! bottom one is fixed; curve sampling, peak detection and the stopping rule.
+//!
+//! Each curve sample holds the platen reactions averaged over the steps since the last
+//! sample, and the protocol's own gauges (`Protocol::probe`). The peak is the maximum of a
+//! 5-sample moving average of the mean platen force, taken before the protocol reports the
+//! specimen cut through (`Protocol::cut`; the Brazilian disc's split). With
+//! `until_split`, a protocol that can be cut stops once the platen has gone `post_split_mm`
+//! past the cut; otherwise the run stops once that average has stayed below `stop_fraction`
+//! of the peak for 5 samples. Either way it stops at `max_displacement_mm`.
+
+use crate::engine::world::World;
+use crate::error::Result;
+use crate::math::Real;
+use crate::model::Model;
+use serde::Serialize;
+
+/// One point of the load curve.
+#[derive(Clone, Copy, Debug, Serialize)]
+pub struct Sample {
+    /// Top-platen travel [m].
+    pub displacement: Real,
+    /// Reaction on the top platen [N].
+    pub force_top: Real,
+    /// Reaction on the bottom platen [N].
+    pub force_bottom: Real,
+    /// Bonds broken so far.
+    pub broken: usize,
+}
+
+impl Sample {
+    /// Mean platen force [N].
+    pub fn force(&self) -> Real {
+        0.5 * (self.force_top + self.force_bottom)
+    }
+}
+
+/// Why the run ended.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum StopReason {
+    /// The force dropped below the stop fraction of the peak.
+    PostPeakDrop,
+    /// A crack cut through the specimen and the platen went on by `post_split_mm`.
+    Split,
+    /// The platen reached `max_displacement_mm`.
+    MaxDisplacement,
+}
+
+/// Progress of a run at one curve sample, for a progress bar or a probe.
+#[derive(Clone, Copy, Debug)]
+pub struct Progress<'a> {
+    /// Platen travel [m].
+    pub displacement: Real,
+    /// Travel limit [m].
+    pub max_displacement: Real,
+    /// Current mean force [N].
+    pub force: Real,
+    /// Peak so far [N].
+    pub peak: Real,
+    /// The specimen now.
+    pub world: &'a World,
+}
+
+/// What a test adds to the shared loading.
+pub trait Protocol {
+    /// The protocol's gauge readings at one sample.
+    type Probe: Copy;
+    /// Reads the gauges.
+    fn probe(&mut self, w: &World) -> Self::Probe;
+    /// True once the specimen is cut through; asked every 10th sample once a bond has broken,
+    /// and only if [`Protocol::can_cut`].
+    fn cut(&mut self, w: &World) -> bool;
+    /// Whether the specimen can be cut through (else the run stops on the post-peak drop).
+    fn can_cut(&self) -> bool;
+}
+
+/// The state at the peak.
+#[derive(Clone, Copy, Debug, Default, Serialize)]
+pub struct AtPeak {
+    /// Kinetic over strain energy.
+    pub kinetic_ratio: Real,
+    /// Particles touching the top and bottom platens.
+    pub platen_contacts: [usize; 2],
+    /// x-extent of the touching particle centres at the top and bottom platens [m].
+    pub contact_width: [Real; 2],
+}
+
+/// A loaded run: the curve, the protocol's gauges, and what the driver found in them.
+#[derive(Clone, Debug)]
+pub struct Loaded<P> {
+    /// The load curve.
+    pub curve: Vec<Sample>,
+    /// The gauges, one per sample.
+    pub probes: Vec<P>,
+    /// Index of the peak sample (the middle of its averaging window).
+    pub peak_index: usize,
+    /// Peak force [N] (smoothed).
+    pub peak_force: Real,
+    /// |F_top - F_bottom| / mean over the peak's averaging window.
+    pub force_imbalance_at_peak: Real,
+    /// Bonds broken by the peak.
+    pub bonds_broken_at_peak: usize,
+    /// Smoothed force [N] and travel [m] at the maximum before the first load drop of more
+    /// than 5 % (`None` if the force never dropped so far).
+    pub first_drop: Option<(Real, Real)>,
+    /// The state at the peak.
+    pub at_peak: AtPeak,
+    /// Why the run ended.
+    pub stop: StopReason,
+    /// The force dropped below the stop fraction after the peak, or a cut ran through.
+    pub post_peak: bool,
+}
+
+impl<P> Loaded<P> {
+    /// Platen travel at the peak [m].
+    pub fn peak_displacement(&self) -> Real {
+        self.curve
+            .get(self.peak_index)
+            .map_or(0.0, |s| s.displacement)
+    }
+}
+
+const SMOOTH: usize = 5;
+const HOLD: usize = 5;
+const CUT_CHECK: usize = 10;
+/// A load drop is a fall of the smoothed force below this fraction of its running maximum.
+const FIRST_DROP: Real = 0.95;
+
+/// Platen reactions summed over the steps since the last sample.
+#[derive(Clone, Copy, Debug, Default)]
+struct Window {
+    top: Real,
+    bottom: Real,
+    steps: u32,
+}
+
+impl Window {
+    fn add(&mut self, top: Real, bottom: Real) {
+        self.top += top;
+        self.bottom += bottom;
+        self.steps += 1;
+    }
+
+    /// The mean top and bottom reactions since the last call.
+    fn take(&mut self) -> (Real, Real) {
+        let n = self.steps.max(1) as Real;
+        let means = (self.top / n, self.bottom / n);
+        *self = Window::default();
+        means
+    }
+}
+
+/// Loads `w` (built by `World::loaded` from `model`) until the stopping rule holds.
+pub fn drive<T: Protocol>(
+    model: &Model,
+    w: &mut World,
+    protocol: &mut T,
+    mut progress: impl FnMut(Progress),
+) -> Result<Loaded<T::Probe>> {
+    let l = &model.loading;
+    let per_sample = ((l.sample / (l.velocity * w.dt)).round() as u64).max(1);
+    let t_ramp = if l.ramp > 0.0 {
+        2.0 * l.ramp / l.velocity
+    } else {
+        0.0
+    };
+    let cuts = l.until_split && protocol.can_cut();
+    let mut curve: Vec<Sample> = Vec::new();
+    let mut probes = Vec::new();
+    let (mut peak, mut peak_index) = (0.0, 0usize);
+    let mut at_peak = AtPeak::default();
+    let mut below = 0usize;
+    let mut post_peak = false;
+    let mut cut_at: Option<Real> = None;
+    let mut window = Window::default();
+    let mut first_drop = None;
+    let stop = loop {
+        let t = w.step as Real * w.dt;
+        let v = if t < t_ramp {
+            l.velocity * t / t_ramp
+        } else {
+            l.velocity
+        };
+        w.platens[1].velocity = -v;
+        w.step(model)?;
+        window.add(w.platens[1].force, w.platens[0].force);
+        if !w.step.is_multiple_of(per_sample) {
+            continue;
+        }
+        let (force_top, force_bottom) = window.take();
+        let s = Sample {
+            displacement: w.travel,
+            force_top,
+            force_bottom,
+            broken: w.cracks.len(),
+        };
+        curve.push(s);
+        probes.push(protocol.probe(w));
+        let k0 = curve.len().saturating_sub(SMOOTH);
+        let f = curve[k0..].iter().map(Sample::force).sum::<Real>() / (curve.len() - k0) as Real;
+        if f > peak && cut_at.is_none() {
+            peak = f;
+            peak_index = curve.len() - 1;
+            let strain = w.strain_energy();
+            at_peak = AtPeak {
+                kinetic_ratio: if strain > 0.0 {
+                    w.particles.kinetic_energy() / strain
+                } else {
+                    0.0
+                },
+                platen_contacts: [w.platens[1].touching, w.platens[0].touching],
+                contact_width: [
+                    w.platens[1].span.1 - w.platens[1].span.0,
+                    w.platens[0].span.1 - w.platens[0].span.0,
+                ],
+            };
+            below = 0;
+        } else if f < l.stop_fraction * peak {
+            below += 1;
+        } else {
+            below = 0;
+        }
+        if first_drop.is_none() && f < FIRST_DROP * peak {
+            let at = curve[peak_index.saturating_sub(SMOOTH / 2)].displacement;
+            first_drop = Some((peak, at));
+        }
+        progress(Progress {
+            displacement: w.travel,
+            max_displacement: l.max_displacement,
+            force: s.force(),
+            peak,
+            world: w,
+        });
+        // The cut test is cheap next to the run, but not free: look every 10th sample.
+        if cuts
+            && cut_at.is_none()
+            && !w.cracks.is_empty()
+            && curve.len().is_multiple_of(CUT_CHECK)
+            && protocol.cut(w)
+        {
+            cut_at = Some(w.travel);
+        }
+        if below >= HOLD {
+            post_peak = true;
+            if !cuts {
+                break StopReason::PostPeakDrop;
+            }
+        }
+        if cut_at.is_some_and(|t| w.travel >= t + l.post_split) {
+            post_peak = true;
+            break StopReason::Split;
+        }
+        if w.travel >= l.max_displacement {
+            break StopReason::MaxDisplacement;
+        }
+    };
+    let window = &curve[peak_index + 1 - (peak_index + 1).min(SMOOTH)..=peak_index];
+    let (top, bottom) = window.iter().fold((0.0, 0.0), |(a, b), s| {
+        (a + s.force_top, b + s.force_bottom)
+    });
+    Ok(Loaded {
+        force_imbalance_at_peak: if top + bottom > 0.0 {
+            2.0 * (top - bottom).abs() / (top + bottom)
+        } else {
+            0.0
+        },
+        bonds_broken_at_peak: curve.get(peak_index).map_or(0, |s| s.broken),
+        // The peak sample sits mid-window of the moving average.
+        peak_index: peak_index.saturating_sub(SMOOTH / 2),
+        peak_force: peak,
+        first_drop,
+        at_peak,
+        stop,
+        post_peak,
+        curve,
+        probes,
+    })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::Window;
+
+    #[test]
+    fn a_sample_holds_the_mean_reactions_of_its_interval() {
+        let mut w = Window::default();
+        for (top, bottom) in [(1.0, 10.0), (2.0, 20.0), (6.0, 30.0)] {
+            w.add(top, bottom);
+        }
+        assert_eq!(w.take(), (3.0, 20.0));
+        w.add(5.0, 7.0);
+        assert_eq!(w.take(), (5.0, 7.0), "the next interval starts afresh");
+    }
+}

@@ -1,0 +1,83 @@
+//! The compression test on a small cylinder: its gauge modulus and Poisson's ratio against
+//! the affine estimate of its own bond network, its platen modulus below the gauge modulus
+//! (the platen contacts are a series spring), and a compressive strength above the tensile.
+
+use bpmcal::math::{Real, MPA};
+use bpmcal::protocols::{brazil, ucs};
+use bpmcal::{Config, Model};
+use std::f64::consts::PI;
+use std::path::Path;
+
+#[test]
+fn a_small_cylinder_has_the_modulus_of_its_bond_network() {
+    let rough = Config::load(Path::new("tests/data/small_disc.toml")).unwrap();
+    let mut smooth = rough.clone();
+    smooth.platen.fric = 0.0;
+    let m = Model::from_config(&smooth).unwrap();
+    let (w0, _) = ucs::specimen(&m).unwrap();
+    // Affine (Voigt) moduli of the network (model.md 2.6): C0 = Σ K_n ℓ² / V,
+    // E = C0 (2 + 3a) / (3 (4 + a)), ν = (1 - a) / (4 + a), a = PBS.
+    let volume = PI * m.disc_radius * m.disc_radius * m.ucs_height;
+    let c0: Real = w0
+        .bonds
+        .info
+        .iter()
+        .map(|b| b.section.kn * b.l0 * b.l0)
+        .sum::<Real>()
+        / volume;
+    let a = m.bond.pbs;
+    let (e_affine, nu_affine) = (
+        c0 * (2.0 + 3.0 * a) / (3.0 * (4.0 + a)),
+        (1.0 - a) / (4.0 + a),
+    );
+    let (r, _) = ucs::run(&m, |_| {}).unwrap();
+    // Frictionless platens: uniaxial stress. A random network relaxes non-affinely, softer
+    // than the Voigt bound (not by half); the soft contacts of touching unbonded pairs add
+    // a few percent.
+    let e = r.youngs_modulus_tangent;
+    assert!(
+        e > 0.5 * e_affine && e < 1.05 * e_affine,
+        "E {:.2} GPa against the affine {:.2} GPa",
+        e / 1e9,
+        e_affine / 1e9
+    );
+    assert!(
+        (r.youngs_modulus_secant / e - 1.0).abs() < 0.1,
+        "a bonded cylinder is linear to half its peak: secant {:.2} GPa, tangent {:.2} GPa",
+        r.youngs_modulus_secant / 1e9,
+        e / 1e9
+    );
+    // Relaxation frees the lateral motion the affine field forbids.
+    assert!(
+        r.poisson_ratio > nu_affine - 0.02 && r.poisson_ratio < 0.5,
+        "nu {:.3} against the affine {nu_affine:.3}",
+        r.poisson_ratio
+    );
+    assert!(
+        r.youngs_modulus_platen < e,
+        "the platen contacts add compliance: platen {:.2} GPa, gauges {:.2} GPa",
+        r.youngs_modulus_platen / 1e9,
+        e / 1e9
+    );
+    assert!(r.post_peak, "the force must fall after the peak");
+    assert_eq!(r.curve.len(), r.gauges.len());
+    // Platen friction holds the ends from spreading: the gauges read a stiffer, less
+    // expansive cylinder.
+    let (f, _) = ucs::run(&Model::from_config(&rough).unwrap(), |_| {}).unwrap();
+    assert!(
+        f.youngs_modulus_tangent > e && f.poisson_ratio < r.poisson_ratio,
+        "friction {}: E {:.2} GPa, nu {:.3}; frictionless: E {:.2} GPa, nu {:.3}",
+        rough.platen.fric,
+        f.youngs_modulus_tangent / 1e9,
+        f.poisson_ratio,
+        e / 1e9,
+        r.poisson_ratio
+    );
+    let (b, _) = brazil::run(&Model::from_config(&rough).unwrap(), |_| {}).unwrap();
+    assert!(
+        f.ucs > 2.0 * b.tensile_strength,
+        "UCS {:.1} MPa, BTS {:.1} MPa",
+        f.ucs / MPA,
+        b.tensile_strength / MPA
+    );
+}
