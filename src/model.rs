@@ -4,7 +4,7 @@
 
 use crate::error::{Error, Result};
 use crate::io::config::{BondDamping, BondLength, BondRadius, Config, GapRule, PlatenStiffness};
-use crate::math::{Real, GPA, G_CM3, MM, MPA};
+use crate::math::{Real, GPA, G_CM3, KN, MM, MPA};
 
 /// Validated simulation parameters, SI units.
 #[derive(Clone, Debug)]
@@ -37,6 +37,8 @@ pub struct Model {
     pub platen: PlatenParams,
     /// Protocol.
     pub loading: LoadingParams,
+    /// The lab's test system, added to the platen travel of a reading.
+    pub test_system: TestSystem,
     /// Safety factor on the critical time step.
     pub dt_safety: Real,
     /// Verlet skin [m].
@@ -83,6 +85,43 @@ pub struct BondParams {
     pub radius_rule: BondRadius,
     /// Most bonds per particle (`None` = no cap).
     pub max_bonds: Option<usize>,
+    /// Scatter of the per-bond strength factor (IDIST).
+    pub scatter: Scatter,
+}
+
+/// IDIST: how each bond's strength factor is drawn.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum Scatter {
+    /// IDIST 0: every bond the same.
+    None,
+    /// IDIST 1: Gaussian of mean 1 and this coefficient of variation, cut below 0.05.
+    Gaussian(Real),
+    /// IDIST 2: Weibull of scale 1 and this shape.
+    Weibull(Real),
+}
+
+/// The seating and compliance of the lab's test system in SI.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct TestSystem {
+    /// Seating closure u_c [m].
+    pub closure: Real,
+    /// Force over which it closes F_c [N].
+    pub closure_force: Real,
+    /// Series compliance 1 / k_m [m/N].
+    pub compliance: Real,
+}
+
+impl TestSystem {
+    /// The displacement the lab would read at platen travel `travel` [m] under force `f` [N].
+    pub fn reading(&self, travel: Real, f: Real) -> Real {
+        let f = f.max(0.0);
+        let seat = if self.closure > 0.0 {
+            self.closure * (1.0 - (-f / self.closure_force).exp())
+        } else {
+            0.0
+        };
+        travel + seat + self.compliance * f
+    }
 }
 
 impl BondParams {
@@ -305,6 +344,67 @@ impl Model {
             b.maxgap,
             "non-zero (> 0 ratio of min radius, < 0 absolute gap in mm)",
         )?;
+        let scatter = match b.idist {
+            0 => Scatter::None,
+            1 => {
+                check(
+                    b.strength_cov > 0.0 && b.strength_cov <= 1.0,
+                    "bond.strength_cov",
+                    b.strength_cov,
+                    "in (0, 1] with idist = 1",
+                )?;
+                Scatter::Gaussian(b.strength_cov)
+            }
+            2 => {
+                check(
+                    (1.0..=100.0).contains(&b.weibull_modulus),
+                    "bond.weibull_modulus",
+                    b.weibull_modulus,
+                    "in [1, 100] with idist = 2",
+                )?;
+                Scatter::Weibull(b.weibull_modulus)
+            }
+            v => {
+                return Err(Error::invalid(
+                    "bond.idist",
+                    format!("must be 0 (none), 1 (Gaussian) or 2 (Weibull), got {v}; LS-DYNA's non-deterministic -1 and -2 are not offered, runs must repeat by seed"),
+                ))
+            }
+        };
+        check(
+            b.size_exponent.abs() <= 2.0,
+            "bond.size_exponent",
+            b.size_exponent,
+            "in [-2, 2]",
+        )?;
+        check(
+            b.size_reference_mm > 0.0,
+            "bond.size_reference_mm",
+            b.size_reference_mm,
+            "> 0 mm",
+        )?;
+        check(
+            b.rate_reference_kn_s > 0.0,
+            "bond.rate_reference_kn_s",
+            b.rate_reference_kn_s,
+            "> 0 kN/s",
+        )?;
+        let lab_rate = c.loading.lab_rate_kn_s.unwrap_or(b.rate_reference_kn_s);
+        check(
+            lab_rate > 0.0,
+            "loading.lab_rate_kn_s",
+            lab_rate,
+            "> 0 kN/s",
+        )?;
+        let rate_factor = 1.0 + b.rate_coefficient * (lab_rate / b.rate_reference_kn_s).ln();
+        check(
+            rate_factor > 0.1 && b.rate_coefficient.abs() <= 1.0,
+            "bond.rate_coefficient",
+            b.rate_coefficient,
+            &format!("in [-1, 1], with a strength factor 1 + C ln(rate / reference) above 0.1 (here {rate_factor:.3})"),
+        )?;
+        let strength_factor =
+            (b.size_reference_mm / s.diameter_mm).powf(b.size_exponent) * rate_factor;
         let reach = match b.maxgap_rule {
             GapRule::Lsdyna if b.maxgap < 0.0 => -b.maxgap,
             GapRule::Touching => TOUCHING * s.r_min_mm,
@@ -414,6 +514,25 @@ impl Model {
             "in (0, 1] (fraction of r_min)",
         )?;
 
+        let ts = &c.test_system;
+        check(
+            ts.closure_mm >= 0.0 && ts.closure_mm <= 10.0,
+            "test_system.closure_mm",
+            ts.closure_mm,
+            "in [0, 10] mm",
+        )?;
+        check(
+            ts.closure_mm == 0.0 || ts.closure_kn > 0.0,
+            "test_system.closure_kn",
+            ts.closure_kn,
+            "> 0 kN when closure_mm > 0",
+        )?;
+        check(
+            (0.0..=1.0).contains(&ts.compliance_mm_per_kn),
+            "test_system.compliance_mm_per_kn",
+            ts.compliance_mm_per_kn,
+            "in [0, 1] mm/kN",
+        )?;
         let bulk = |e: f64, nu: f64| e * GPA / (3.0 * (1.0 - 2.0 * nu));
         Ok(Model {
             seed: c.seed,
@@ -429,8 +548,8 @@ impl Model {
             bond: BondParams {
                 pbn: b.pbn * GPA,
                 pbs: b.pbs,
-                tensile_strength: (b.pbn_s > 0.0).then_some(b.pbn_s * MPA),
-                shear_strength: (b.pbs_s > 0.0).then_some(b.pbs_s * MPA),
+                tensile_strength: (b.pbn_s > 0.0).then_some(b.pbn_s * MPA * strength_factor),
+                shear_strength: (b.pbs_s > 0.0).then_some(b.pbs_s * MPA * strength_factor),
                 sfa: b.sfa,
                 alpha: b.alpha,
                 damping: b.damping,
@@ -446,6 +565,7 @@ impl Model {
                 length: b.stiffness_length,
                 radius_rule: b.radius_rule,
                 max_bonds: (b.max_bonds > 0).then_some(b.max_bonds as usize),
+                scatter,
             },
             contact: ContactParams {
                 ndamp: k.ndamp,
@@ -474,6 +594,11 @@ impl Model {
                 until_split: l.until_split,
                 sample: l.sample_mm * MM,
                 post_split: l.post_split_mm * MM,
+            },
+            test_system: TestSystem {
+                closure: ts.closure_mm * MM,
+                closure_force: ts.closure_kn * KN,
+                compliance: ts.compliance_mm_per_kn * MM / KN,
             },
             dt_safety: n.dt_safety,
             skin: n.skin * s.r_min_mm * MM,

@@ -2,6 +2,7 @@
 mod brazil;
 mod calibration;
 mod cli;
+mod extensions;
 mod field;
 mod paper;
 mod physics;

@@ -6,7 +6,8 @@ use crate::engine::laws::bond::{Core, CoreGroup, Mode, Section, State, StateGrou
 use crate::engine::particles::Particles;
 use crate::io::config::{BondDamping, BondLength};
 use crate::math::{Real, Vec3};
-use crate::model::Model;
+use crate::model::{Model, Scatter};
+use crate::rng::Rng;
 use serde::Serialize;
 use std::f64::consts::PI;
 
@@ -237,6 +238,22 @@ pub fn section(model: &Model, ra: Real, rb: Real, l0: Real, strength_factor: Rea
     .with_failure_coefficients()
 }
 
+const SCATTER_STREAM: u64 = 0x5ca7_7e12_b04d_0001;
+
+/// One bond's strength factor under IDIST `s`.
+pub fn scatter(s: Scatter, rng: &mut Rng) -> Real {
+    match s {
+        Scatter::None => 1.0,
+        Scatter::Gaussian(cov) => loop {
+            let f = 1.0 + cov * rng.normal();
+            if f > 0.05 {
+                break f;
+            }
+        },
+        Scatter::Weibull(m) => (-(1.0 - rng.uniform()).ln()).powf(1.0 / m),
+    }
+}
+
 /// Bonds every pair whose surface gap is at most the MAXGAP limit, stress-free, in pair order.
 pub fn create(model: &Model, p: &mut Particles) -> Bonds {
     let reach = model
@@ -257,6 +274,8 @@ pub fn create(model: &Model, p: &mut Particles) -> Bonds {
     }
     pairs.sort_by_key(|&(i, j, _)| (i, j));
     let mut bonds = Bonds::default();
+    // Its own stream, so that the scatter leaves the packing of a seed unchanged.
+    let mut rng = Rng::new(model.seed ^ SCATTER_STREAM);
     for (i, j, l0) in pairs {
         let layer = model.layers.as_ref().is_some_and(|l| {
             let m = Vec3::new(l.angle.cos(), -l.angle.sin(), 0.0);
@@ -266,7 +285,7 @@ pub fn create(model: &Model, p: &mut Particles) -> Bonds {
             model.layers.as_ref().map_or(1.0, |l| l.strength_factor)
         } else {
             1.0
-        };
+        } * scatter(model.bond.scatter, &mut rng);
         p.bonds[i] += 1;
         p.bonds[j] += 1;
         bonds.push(model, p, (i, j, l0), layer, factor);

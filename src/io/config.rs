@@ -37,6 +37,9 @@ pub struct Config {
     /// Time stepping.
     #[serde(default)]
     pub numerics: NumericsConfig,
+    /// The lab's test system (seating, machine compliance) added to the platen travel.
+    #[serde(default)]
+    pub test_system: TestSystemConfig,
 }
 
 /// The disc specimen and its packing.
@@ -179,6 +182,32 @@ pub struct BondConfig {
     /// Reading of ALPHA: `local` or `dashpot` (default: local).
     #[serde(default = "d_bond_damping")]
     pub damping: BondDamping,
+    /// IDIST, scatter of the bond strengths: 0 = one value, 1 = Gaussian (PBN_S, PBS_S the
+    /// means, `strength_cov` the spread), 2 = Weibull (PBN_S, PBS_S the scales,
+    /// `weibull_modulus` the shape); one factor per bond on both strengths, drawn from the
+    /// seed (default: 0).
+    #[serde(default)]
+    pub idist: i32,
+    /// Coefficient of variation of the bond strengths with IDIST 1 (default: 0).
+    #[serde(default)]
+    pub strength_cov: f64,
+    /// Weibull shape of the bond strengths with IDIST 2 (default: 0).
+    #[serde(default)]
+    pub weibull_modulus: f64,
+    /// Size scaling of the strengths, (size_reference_mm / D)^n (Weibull weakest link;
+    /// default: 0, none).
+    #[serde(default)]
+    pub size_exponent: f64,
+    /// Diameter at which the size scaling is 1 [mm] (default: 50).
+    #[serde(default = "d_size_ref")]
+    pub size_reference_mm: f64,
+    /// Rate dependence of the strengths, 1 + C ln(loading.lab_rate_kn_s /
+    /// rate_reference_kn_s) (default: 0, none).
+    #[serde(default)]
+    pub rate_coefficient: f64,
+    /// Lab loading rate at which the rate factor is 1 [kN/s] (default: 0.0067).
+    #[serde(default = "d_rate_ref")]
+    pub rate_reference_kn_s: f64,
 }
 
 /// `*CONTROL_DISCRETE_ELEMENT`: contacts between unbonded (or broken) pairs.
@@ -283,6 +312,26 @@ pub struct LoadingConfig {
     /// can form [mm] (default: 0.3).
     #[serde(default = "d_post_split")]
     pub post_split_mm: f64,
+    /// The lab loading rate this run stands for [kN/s], read only by
+    /// `bond.rate_coefficient` (default: `bond.rate_reference_kn_s`).
+    #[serde(default)]
+    pub lab_rate_kn_s: Option<f64>,
+}
+
+/// The lab's test system between the rock and the displacement reading: what a
+/// displacement measured at the crosshead adds to the platen travel (default: nothing).
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct TestSystemConfig {
+    /// Seating (microcrack and contact closure, the "toe"): u_c (1 - exp(-F / F_c)) [mm].
+    #[serde(default)]
+    pub closure_mm: f64,
+    /// The force F_c over which the seating closes [kN].
+    #[serde(default)]
+    pub closure_kn: f64,
+    /// Machine and platen compliance 1 / k_m, a series spring [mm/kN].
+    #[serde(default)]
+    pub compliance_mm_per_kn: f64,
 }
 
 /// Explicit time stepping.
@@ -317,6 +366,12 @@ fn d_thickness() -> f64 {
 }
 fn d_height_ratio() -> f64 {
     2.0
+}
+fn d_size_ref() -> f64 {
+    50.0
+}
+fn d_rate_ref() -> f64 {
+    0.0067
 }
 fn d_rmin() -> f64 {
     1.75
@@ -467,6 +522,7 @@ impl Default for LoadingConfig {
             until_split: true,
             sample_mm: d_sample(),
             post_split_mm: d_post_split(),
+            lab_rate_kn_s: None,
         }
     }
 }

@@ -41,10 +41,22 @@ pub fn cards(c: &Config, sid: i64) -> String {
         int(sid),
         int(2),
         int(1),
-        int(0),
+        int(b.idist as i64),
         int(0),
         int(0)
     );
+    match b.idist {
+        1 => {
+            let _ = writeln!(s, "$ bpmcal: IDIST 1 with a CoV of {} on PBN_S and PBS_S, one factor per bond; the card carrying the spread is not in the stored schema", b.strength_cov);
+        }
+        2 => {
+            let _ = writeln!(s, "$ bpmcal: IDIST 2 with Weibull shape {} on PBN_S and PBS_S (the scales), one factor per bond; the card carrying the shape is not in the stored schema", b.weibull_modulus);
+        }
+        _ => {}
+    }
+    if b.size_exponent != 0.0 || b.rate_coefficient != 0.0 {
+        s.push_str("$ bpmcal: PBN_S and PBS_S below are before the size and rate factors, which are no LS-DYNA fields\n");
+    }
     s.push_str(
         "$      PBN       PBS      PBNS      PBSS       SFA     ALPHA    BENDSF    MAXGAP\n",
     );
@@ -151,6 +163,9 @@ pub fn read(path: &Path, base: &Config) -> Result<Config> {
             };
         if kw.starts_with("*DEFINE_DE_BOND") && !kw.starts_with("*DEFINE_DE_BOND_OVERRIDE") {
             let cards = data(2)?;
+            if let Some(card1) = cards.first() {
+                c.bond.idist = num(card1, 3, "IDIST", 0.0)? as i32;
+            }
             let card = cards.get(1).ok_or_else(|| Error::Csv {
                 path: path.to_path_buf(),
                 line: None,

@@ -5,6 +5,9 @@
 //! splitting load, taken before the cut (once split, the halves carry load only by crushing
 //! at the platens, which is no tensile strength). With `until_split` the run goes on
 //! `post_split_mm` past the cut, so that secondary cracks and branches can form.
+//!
+//! Displacements in the curve and at the peak are what the lab would read: the platen
+//! travel plus the `test_system` terms (seating, machine compliance; zero by default).
 
 use crate::engine::packing::{self, PackingStats};
 use crate::engine::world::World;
@@ -136,7 +139,13 @@ pub fn run_on(
         th,
         until_split: model.loading.until_split,
     };
-    let run = loading::drive(model, &mut w, &mut disc, progress)?;
+    let mut run = loading::drive(model, &mut w, &mut disc, progress)?;
+    // The lab reads the displacement through its test system: seating and compliance.
+    let ts = model.test_system;
+    for s in &mut run.curve {
+        s.displacement = ts.reading(s.displacement, s.force());
+    }
+    run.first_drop = run.first_drop.map(|(f, u)| (f, ts.reading(u, f)));
     let (d, t) = (model.diameter(), model.thickness);
     let failure = classify(&w, th);
     let n = w.particles.len();
