@@ -19,6 +19,7 @@
 pub mod bench;
 pub mod calibration;
 pub mod checks;
+pub mod diagnose;
 pub mod engine;
 pub mod error;
 pub mod io;

@@ -93,6 +93,25 @@ enum Command {
         #[arg(long)]
         resume: bool,
     },
+    /// Diagnose a dataset: calibrate the base model, show what it gets wrong beside its seed
+    /// noise, test the named causes (seating, compliance, heterogeneity, size, rate,
+    /// ucs_bts_ratio), fit the winner's extension and measure its gain.
+    Diagnose {
+        /// Lab dataset folder (with dataset.toml).
+        lab_dir: PathBuf,
+        /// Campaign config of the base calibration (default: as `calibrate`).
+        #[arg(long)]
+        config: Option<PathBuf>,
+        /// Output folder (default: out/<dataset folder>-diagnosis).
+        #[arg(long)]
+        out: Option<PathBuf>,
+        /// Print one JSON object on stdout.
+        #[arg(long)]
+        json: bool,
+        /// Continue an interrupted diagnosis from its base calibration's ledger.
+        #[arg(long)]
+        resume: bool,
+    },
     /// Run the study's four trials on several seeds and set them beside its Table 3.
     Paper {
         /// Output folder (default: out/paper).
@@ -201,6 +220,13 @@ fn main() -> ExitCode {
             json,
             resume,
         } => calibrate(&lab_dir, config, out, json, resume),
+        Command::Diagnose {
+            lab_dir,
+            config,
+            out,
+            json,
+            resume,
+        } => diagnose(&lab_dir, config, out, json, resume),
         Command::Paper {
             out,
             json,
@@ -433,18 +459,9 @@ fn calibrate(
     json: bool,
     resume: bool,
 ) -> Result<()> {
-    use bpmcal::calibration::{self, Campaign};
+    use bpmcal::calibration;
     let dataset = bpmcal::io::lab::Dataset::load(lab)?;
-    let (campaign, template) = match &config {
-        Some(p) => Campaign::load(p)?,
-        None => {
-            let path = PathBuf::from("calibration/trials/trial3.toml");
-            (
-                Campaign::default_for(path.clone()),
-                Config::from_toml(TRIAL3, &path)?,
-            )
-        }
-    };
+    let (campaign, template) = campaign(config.as_deref())?;
     let name = lab
         .file_name()
         .map(|s| s.to_string_lossy().into_owned())
@@ -520,6 +537,67 @@ fn calibrate(
         println!("outputs in {}", dir.display());
     }
     Ok(())
+}
+
+fn diagnose(
+    lab: &Path,
+    config: Option<PathBuf>,
+    out: Option<PathBuf>,
+    json: bool,
+    resume: bool,
+) -> Result<()> {
+    use bpmcal::diagnose::{self, report, Options};
+    let dataset = bpmcal::io::lab::Dataset::load(lab)?;
+    let (campaign, template) = campaign(config.as_deref())?;
+    let name = lab
+        .file_name()
+        .map(|s| s.to_string_lossy().into_owned())
+        .unwrap_or_else(|| "dataset".into());
+    let dir = out.unwrap_or_else(|| PathBuf::from("out").join(format!("{name}-diagnosis")));
+    let ledger = bpmcal::calibration::ledger::Ledger::open(&dir.join("ledger.jsonl"), resume)?;
+    eprintln!("diagnose {name}: base calibration ({} simulations at most), then the noise floor and the causes", campaign.max_simulations);
+    let on_eval = Arc::new(|e: &bpmcal::calibration::Evaluation| {
+        eprintln!(
+            "candidate {:>3}: {:5.2} MPa, {:.3} mm, {:<16} cost {:.3}",
+            e.index,
+            e.strength.0,
+            e.displacement.0,
+            e.mode.label(),
+            e.cost
+        );
+    });
+    let d = diagnose::diagnose(
+        &dataset,
+        &campaign,
+        &template,
+        bpmcal::calibration::brazil_simulator(),
+        ledger,
+        &Options::default(),
+        on_eval,
+    )?;
+    report::write(&dir, &d)?;
+    if json {
+        println!("{}", report::json(&d));
+    } else {
+        println!("{}", report::summary_md(&d));
+        println!("outputs in {}", dir.display());
+    }
+    Ok(())
+}
+
+/// The campaign at `path`, or the default one (trial 3, the five study parameters free).
+fn campaign(path: Option<&Path>) -> Result<(bpmcal::calibration::Campaign, Config)> {
+    use bpmcal::calibration::Campaign;
+    match path {
+        Some(p) => Campaign::load(p),
+        None => {
+            let path = PathBuf::from("calibration/trials/trial3.toml");
+            Ok((
+                Campaign::default_for(path.clone()),
+                Config::from_toml(TRIAL3, &path)?,
+            ))
+        }
+    }
 }
 
 /// What the calibration's progress line shows.

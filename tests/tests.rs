@@ -2,6 +2,7 @@
 mod brazil;
 mod calibration;
 mod cli;
+mod diagnose;
 mod extensions;
 mod field;
 mod paper;

@@ -143,6 +143,26 @@ impl Platen {
             .sum()
     }
 
+    /// Force-weighted mean overlap of the particles touching it [m]: how far the platen has
+    /// sunk into its contact springs.
+    pub fn indentation(&self, p: &Particles) -> Real {
+        let (mut fd, mut f) = (0.0, 0.0);
+        for &i in &self.candidates {
+            let i = i as usize;
+            let delta = p.radius[i] - self.side * (p.pos[i].y - self.y);
+            if delta > 0.0 {
+                let fi = self.params[i].kn * delta;
+                fd += fi * delta;
+                f += fi;
+            }
+        }
+        if f > 0.0 {
+            fd / f
+        } else {
+            0.0
+        }
+    }
+
     /// Largest normal and largest tangential stiffness over particles [N/m].
     pub fn max_k(&self) -> (Real, Real) {
         self.params

@@ -76,6 +76,7 @@ pub fn summary_json(m: &Measurements) -> serde_json::Value {
         "force_imbalance_at_peak": m.force_imbalance_at_peak,
         "kinetic_ratio_at_peak": m.kinetic_ratio_at_peak,
         "platen_contacts_at_peak": m.platen_contacts_at_peak,
+        "platen_indentation_at_peak_mm": m.platen_indentation_at_peak / MM,
         "contact_width_at_peak_mm": [m.contact_width_at_peak[0] / MM, m.contact_width_at_peak[1] / MM],
         "stop_reason": m.stop,
         "post_peak": m.post_peak,

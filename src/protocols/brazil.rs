@@ -43,6 +43,9 @@ pub struct Measurements {
     pub platen_contacts_at_peak: [usize; 2],
     /// Width (x-extent of touching particle centres) of the top and bottom contact zones at the peak [m].
     pub contact_width_at_peak: [Real; 2],
+    /// Platen travel taken up by the platen contact springs at the peak [m]; the rest of the
+    /// travel is the disc's own shortening.
+    pub platen_indentation_at_peak: Real,
     /// Bonds at the start.
     pub bonds: usize,
     /// Bonds broken by the peak.
@@ -158,6 +161,7 @@ pub fn run_on(
         kinetic_ratio_at_peak: run.at_peak.kinetic_ratio,
         platen_contacts_at_peak: run.at_peak.platen_contacts,
         contact_width_at_peak: run.at_peak.contact_width,
+        platen_indentation_at_peak: run.at_peak.indentation,
         bonds: w.bonds_created,
         bonds_broken_at_peak: run.bonds_broken_at_peak,
         first_break: w.cracks.first().map(|c| c.displacement),

@@ -85,6 +85,8 @@ pub struct AtPeak {
     pub platen_contacts: [usize; 2],
     /// x-extent of the touching particle centres at the top and bottom platens [m].
     pub contact_width: [Real; 2],
+    /// Platen travel taken up by the contact springs of both platens [m].
+    pub indentation: Real,
 }
 
 /// A loaded run: the curve, the protocol's gauges, and what the driver found in them.
@@ -215,6 +217,11 @@ pub fn drive<T: Protocol>(
                     w.platens[1].span.1 - w.platens[1].span.0,
                     w.platens[0].span.1 - w.platens[0].span.0,
                 ],
+                indentation: w
+                    .platens
+                    .iter()
+                    .map(|pl| pl.indentation(&w.particles))
+                    .sum(),
             };
             below = 0;
         } else if f < l.stop_fraction * peak {

@@ -1,0 +1,199 @@
+//! Synthetic lab datasets built by the simulator itself, with one hidden effect and
+//! measurement noise: the ground truth `diagnose` is tested against.
+//!
+//! Specimens span ±30 % in diameter (thickness D/2) and loading rates of 0.002-0.2 kN/s,
+//! arranged so that diameter and rate are uncorrelated. Each is one packing seed of the base
+//! config, changed by the effect; its curve, strength and displacement at peak get Gaussian
+//! noise (force 0.5 %, strength 1 %, displacement 2 µm). `[material]` carries the gauge E,
+//! ν and UCS of the base config's compression test (the UCS scaled by the `ucs_bts_ratio`
+//! effect).
+
+use crate::error::{Error, Result};
+use crate::io::config::Config;
+use crate::io::lab::Dataset;
+use crate::io::output::write_atomic;
+use crate::math::{GPA, MM, MPA};
+use crate::model::Model;
+use crate::protocols::{brazil, ucs};
+use crate::rng::Rng;
+use std::fmt::Write as _;
+use std::path::Path;
+
+/// A hidden effect and its magnitude.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum Effect {
+    /// Nothing hidden.
+    None,
+    /// A toe: closure [mm] over a force [kN].
+    Seating(f64, f64),
+    /// A series spring [mm/kN].
+    Compliance(f64),
+    /// Specimen-to-specimen strength scatter (CoV of a per-specimen factor on the bond strengths).
+    Heterogeneity(f64),
+    /// Bond strengths scale as (D_ref / D)^n.
+    Size(f64),
+    /// Bond strengths scale as 1 + C ln(rate / 0.02 kN/s).
+    Rate(f64),
+    /// The lab UCS is this factor times the model's.
+    UcsBts(f64),
+}
+
+impl Effect {
+    /// The cause `diagnose` should name.
+    pub fn cause(self) -> &'static str {
+        match self {
+            Effect::None => "none",
+            Effect::Seating(..) => "seating",
+            Effect::Compliance(_) => "compliance",
+            Effect::Heterogeneity(_) => "heterogeneity",
+            Effect::Size(_) => "size",
+            Effect::Rate(_) => "rate",
+            Effect::UcsBts(_) => "ucs_bts_ratio",
+        }
+    }
+
+    /// The effect of cause `name` at strength `u` in [0, 1], for discs of about `peak_kn` peak
+    /// force and `peak_mm` displacement at peak. The ranges start near the detection limit of
+    /// 6 specimens of the test disc (about 3 noise standard errors: seed sd 0.03 mm of a
+    /// curve's intercept, 0.015 mm/kN of its slope, 7 % of the strength) and end well above.
+    pub fn at(name: &str, u: f64, peak_kn: f64, peak_mm: f64) -> Option<Effect> {
+        let lerp = |a: f64, b: f64| a + u * (b - a);
+        Some(match name {
+            "none" => Effect::None,
+            "seating" => Effect::Seating(lerp(0.1, 0.4) * peak_mm, 0.15 * peak_kn),
+            "compliance" => Effect::Compliance(lerp(0.15, 0.6) * peak_mm / peak_kn),
+            "heterogeneity" => Effect::Heterogeneity(lerp(0.18, 0.4)),
+            "size" => Effect::Size(lerp(0.8, 1.6)),
+            "rate" => Effect::Rate(lerp(0.06, 0.15)),
+            "ucs_bts_ratio" => Effect::UcsBts(lerp(1.4, 2.5)),
+            _ => return None,
+        })
+    }
+}
+
+/// Every cause `diagnose` tests, and `none`.
+pub const CAUSES: [&str; 7] = [
+    "none",
+    "seating",
+    "compliance",
+    "heterogeneity",
+    "size",
+    "rate",
+    "ucs_bts_ratio",
+];
+
+/// How to build a dataset.
+#[derive(Clone, Debug)]
+pub struct Plan {
+    /// The true model.
+    pub base: Config,
+    /// The hidden effect.
+    pub effect: Effect,
+    /// Number of specimens (at least 3).
+    pub specimens: usize,
+    /// Seed of the packings and the noise.
+    pub seed: u64,
+}
+
+const RATES: [f64; 3] = [0.002, 0.02, 0.2];
+/// Rate index of each specimen (cycled), uncorrelated with its diameter rank.
+const RATE_ORDER: [usize; 6] = [1, 2, 0, 0, 2, 1];
+
+/// Writes the dataset of `plan` into `dir` (dataset.toml, specimens.csv, curves/) and loads it.
+pub fn write(plan: &Plan, dir: &Path) -> Result<Dataset> {
+    if plan.specimens < 3 {
+        return Err(Error::invalid(
+            "specimens",
+            "a synthetic dataset needs at least 3",
+        ));
+    }
+    let mut rng = Rng::new(plan.seed ^ 0x5eed_da7a);
+    let n = plan.specimens;
+    let d0 = plan.base.specimen.diameter_mm;
+    let configs: Vec<Config> = (0..n)
+        .map(|i| {
+            let mut c = plan.base.clone();
+            let d = d0 * (0.7 + 0.6 * i as f64 / (n - 1) as f64);
+            c.specimen.diameter_mm = d;
+            c.specimen.thickness_mm = 0.5 * d;
+            c.loading.lab_rate_kn_s = Some(RATES[RATE_ORDER[i % 6]]);
+            c.seed = 1000 + 100 * plan.seed + i as u64;
+            match plan.effect {
+                Effect::Seating(mm, kn) => {
+                    c.test_system.closure_mm = mm;
+                    c.test_system.closure_kn = kn;
+                }
+                Effect::Compliance(k) => c.test_system.compliance_mm_per_kn = k,
+                Effect::Heterogeneity(cov) => {
+                    let f = (1.0 + cov * rng.normal()).max(0.3);
+                    c.bond.pbn_s *= f;
+                    c.bond.pbs_s *= f;
+                }
+                Effect::Size(e) => {
+                    c.bond.size_exponent = e;
+                    c.bond.size_reference_mm = d0;
+                }
+                Effect::Rate(k) => {
+                    c.bond.rate_coefficient = k;
+                    c.bond.rate_reference_kn_s = RATES[1];
+                }
+                Effect::None | Effect::UcsBts(_) => {}
+            }
+            c
+        })
+        .collect();
+    let refs: Vec<&Config> = configs.iter().collect();
+    let runs = brazil::run_configs(&refs, &|| {});
+    let mut cylinder = plan.base.clone();
+    cylinder.seed = 500 + plan.seed;
+    let (u, _) = ucs::run(&Model::from_config(&cylinder)?, |_| {})?;
+    let ucs_factor = match plan.effect {
+        Effect::UcsBts(f) => f,
+        _ => 1.0,
+    };
+    std::fs::create_dir_all(dir.join("curves")).map_err(|e| Error::io(dir, e))?;
+    let mut rows = String::from(
+        "id,diameter_mm,thickness_mm,curve,loading_rate_kn_s,tensile_strength_mpa,peak_displacement_mm,failure_mode\n",
+    );
+    for (i, (c, r)) in configs.iter().zip(runs).enumerate() {
+        let m = r?;
+        let stop = (m.peak_index + m.peak_index / 10 + 1).min(m.curve.len());
+        let step = (stop / 60).max(1);
+        let mut curve = String::from("displacement_mm,force_kn\n");
+        for s in m.curve[..stop].iter().step_by(step) {
+            let _ = writeln!(
+                curve,
+                "{:.6},{:.6}",
+                s.displacement / MM + 0.002 * rng.normal(),
+                s.force() / 1e3 * (1.0 + 0.005 * rng.normal())
+            );
+        }
+        let name = format!("curves/s{}.csv", i + 1);
+        write_atomic(&dir.join(&name), curve.as_bytes())?;
+        let _ = writeln!(
+            rows,
+            "s{},{:.3},{:.3},{},{},{:.4},{:.4},{}",
+            i + 1,
+            c.specimen.diameter_mm,
+            c.specimen.thickness_mm,
+            name,
+            c.loading.lab_rate_kn_s.unwrap_or(RATES[1]),
+            m.tensile_strength_mpa() * (1.0 + 0.01 * rng.normal()),
+            m.peak_displacement_mm() + 0.002 * rng.normal(),
+            m.failure.mode.label()
+        );
+    }
+    write_atomic(&dir.join("specimens.csv"), rows.as_bytes())?;
+    let toml = format!(
+        "# Synthetic: {} specimens of the simulator, hidden effect {:?} (seed {}).\nversion = 1\nname = \"synthetic-{}\"\n\n[material]\nyoungs_modulus_gpa = {:.4}\npoisson_ratio = {:.4}\nucs_mpa = {:.4}\n",
+        n,
+        plan.effect,
+        plan.seed,
+        plan.effect.cause(),
+        u.youngs_modulus_tangent / GPA,
+        u.poisson_ratio,
+        u.ucs / MPA * ucs_factor
+    );
+    write_atomic(&dir.join("dataset.toml"), toml.as_bytes())?;
+    Dataset::load(dir)
+}

@@ -1,0 +1,153 @@
+//! Diagnosis on synthetic datasets built by the simulator with one hidden effect, its
+//! magnitude drawn from a seeded generator between barely detectable and strong, and
+//! measurement noise: the diagnosis must name the effect, and `none` on clean data.
+
+use bpmcal::calibration::{self, ledger::Ledger, Campaign};
+use bpmcal::diagnose::{self, synthetic, Diagnosis, Options, Status};
+use bpmcal::rng::Rng;
+use std::path::{Path, PathBuf};
+use std::sync::Arc;
+
+fn scratch(name: &str) -> PathBuf {
+    let d = std::env::temp_dir().join(format!("bpmcal-diagnose-{name}-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&d);
+    d
+}
+
+/// Builds the dataset of `cause` at strength `u` and diagnoses it.
+pub fn case(cause: &str, u: f64, seed: u64) -> Diagnosis {
+    let (campaign, template) =
+        Campaign::load(Path::new("tests/data/diagnose_campaign.toml")).unwrap();
+    // The small disc peaks near 7 kN at about 1 mm.
+    let effect = synthetic::Effect::at(cause, u, 7.0, 1.0).unwrap();
+    let dir = scratch(&format!("{cause}-{seed}"));
+    let plan = synthetic::Plan {
+        base: template.clone(),
+        effect,
+        specimens: 6,
+        seed,
+    };
+    let ds = synthetic::write(&plan, &dir).unwrap();
+    let d = diagnose::diagnose(
+        &ds,
+        &campaign,
+        &template,
+        calibration::brazil_simulator(),
+        Ledger::memory(),
+        &Options::default(),
+        Arc::new(|_| {}),
+    )
+    .unwrap();
+    let _ = std::fs::remove_dir_all(&dir);
+    d
+}
+
+fn summary(d: &Diagnosis) -> String {
+    d.causes
+        .iter()
+        .map(|c| {
+            format!(
+                "{} {:?} {:?} [{}]",
+                c.name,
+                c.status,
+                c.score.map(|s| (s * 10.0).round() / 10.0),
+                c.note
+            )
+        })
+        .collect::<Vec<_>>()
+        .join("; ")
+}
+
+/// The magnitude of a case: drawn in [0, 1] from the test's seeded generator.
+fn magnitude(seed: u64) -> f64 {
+    Rng::new(seed).uniform()
+}
+
+macro_rules! named {
+    ($test:ident, $cause:expr, $seed:expr) => {
+        #[test]
+        fn $test() {
+            let u = magnitude($seed);
+            let d = case($cause, u, $seed);
+            assert_eq!(d.cause, $cause, "magnitude {u:.2}: {}", summary(&d));
+            let j = diagnose::report::json(&d);
+            assert_eq!(j["cause"], $cause);
+            let tested = j["causes_tested"].as_array().expect("causes_tested");
+            assert_eq!(tested.len(), 6, "{j}");
+            assert!(tested
+                .iter()
+                .all(|c| c["name"].is_string() && c["status"].is_string()));
+            assert!(
+                j["extension_params"].is_object() && j.get("gain").is_some(),
+                "{j}"
+            );
+            if $cause != "none" {
+                let g = d.gain.as_ref().expect("a named cause has a measured gain");
+                assert!(g.error_after < g.error_before, "gain {g:?}");
+                assert!(!d.extension_params.is_empty() || $cause == "ucs_bts_ratio");
+            } else {
+                assert!(
+                    d.causes.iter().all(|c| c.status != Status::Supported),
+                    "{}",
+                    summary(&d)
+                );
+            }
+        }
+    };
+}
+
+named!(clean_data_comes_back_none, "none", 1);
+named!(a_hidden_toe_is_named_seating, "seating", 2);
+named!(a_hidden_series_spring_is_named_compliance, "compliance", 3);
+named!(
+    hidden_specimen_scatter_is_named_heterogeneity,
+    "heterogeneity",
+    4
+);
+named!(a_hidden_size_trend_is_named_size, "size", 5);
+named!(a_hidden_rate_trend_is_named_rate, "rate", 6);
+named!(
+    a_hidden_strength_ratio_is_named_ucs_bts_ratio,
+    "ucs_bts_ratio",
+    7
+);
+
+/// The larger study behind the README's confusion matrix: every cause at `STUDY` magnitudes
+/// spread over its range, each on its own seed. Run with
+/// `cargo test --release --test tests diagnose::study -- --ignored --nocapture`.
+#[test]
+#[ignore]
+fn study() {
+    const STUDY: usize = 4;
+    let mut rows = Vec::new();
+    for (ci, cause) in synthetic::CAUSES.iter().enumerate() {
+        for k in 0..STUDY {
+            let u = (k as f64 + 0.5) / STUDY as f64;
+            let seed = 100 + (ci * STUDY + k) as u64;
+            let d = case(cause, u, seed);
+            eprintln!(
+                "{cause} u {u:.2} seed {seed}: named {} ({})",
+                d.cause,
+                summary(&d)
+            );
+            rows.push((cause.to_string(), d.cause.clone()));
+        }
+    }
+    let names = synthetic::CAUSES;
+    println!("| hidden \\ named | {} |", names.join(" | "));
+    println!("|---|{}", "---|".repeat(names.len()));
+    for h in names {
+        let counts: Vec<String> = names
+            .iter()
+            .map(|n| {
+                rows.iter()
+                    .filter(|r| r.0 == h && r.1 == *n)
+                    .count()
+                    .to_string()
+            })
+            .collect();
+        println!("| {h} | {} |", counts.join(" | "));
+    }
+    let hits = rows.iter().filter(|r| r.0 == r.1).count();
+    println!("named correctly: {hits} of {}", rows.len());
+}
