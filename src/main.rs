@@ -112,6 +112,27 @@ enum Command {
         #[arg(long)]
         resume: bool,
     },
+    /// Write a synthetic lab dataset built by the simulator, with one hidden effect
+    /// (none, seating, compliance, heterogeneity, size, rate, ucs_bts_ratio).
+    Synthesize {
+        /// The hidden cause.
+        cause: String,
+        /// True model config (its diameter is the middle specimen's).
+        #[arg(long)]
+        config: PathBuf,
+        /// Magnitude in [0, 1] of the cause's range (README, diagnose section).
+        #[arg(long, default_value_t = 0.5)]
+        magnitude: f64,
+        /// Number of specimens (at least 3).
+        #[arg(long, default_value_t = 6)]
+        specimens: usize,
+        /// Seed of the packings and the noise.
+        #[arg(long, default_value_t = 1)]
+        seed: u64,
+        /// Output dataset folder.
+        #[arg(long)]
+        out: PathBuf,
+    },
     /// Run the study's four trials on several seeds and set them beside its Table 3.
     Paper {
         /// Output folder (default: out/paper).
@@ -227,6 +248,14 @@ fn main() -> ExitCode {
             json,
             resume,
         } => diagnose(&lab_dir, config, out, json, resume),
+        Command::Synthesize {
+            cause,
+            config,
+            magnitude,
+            specimens,
+            seed,
+            out,
+        } => synthesize(&cause, &config, magnitude, specimens, seed, &out),
         Command::Paper {
             out,
             json,
@@ -582,6 +611,58 @@ fn diagnose(
         println!("{}", report::summary_md(&d));
         println!("outputs in {}", dir.display());
     }
+    Ok(())
+}
+
+fn synthesize(
+    cause: &str,
+    config: &Path,
+    magnitude: f64,
+    specimens: usize,
+    seed: u64,
+    out: &Path,
+) -> Result<()> {
+    use bpmcal::diagnose::synthetic::{self, Effect, Plan};
+    if !(0.0..=1.0).contains(&magnitude) {
+        return Err(bpmcal::Error::invalid(
+            "--magnitude",
+            format!("must be in [0, 1], got {magnitude}"),
+        ));
+    }
+    let (base, m) = load(config, None)?;
+    // The effect's scale: the true model's own peak on its first specimen seed.
+    let (r, _) = brazil::run(&m, |_| {})?;
+    let effect = Effect::at(
+        cause,
+        magnitude,
+        r.peak_force_kn(),
+        r.peak_displacement_mm(),
+    )
+    .ok_or_else(|| {
+        bpmcal::Error::invalid(
+            "cause",
+            format!(
+                "must be one of {}, got {cause:?}",
+                synthetic::CAUSES.join(", ")
+            ),
+        )
+    })?;
+    let ds = synthetic::write(
+        &Plan {
+            base,
+            effect,
+            specimens,
+            seed,
+        },
+        out,
+    )?;
+    println!(
+        "{}: {} specimens, hidden {:?}, in {}",
+        ds.name,
+        ds.specimens.len(),
+        effect,
+        out.display()
+    );
     Ok(())
 }
 

@@ -54,6 +54,22 @@ fn bad_configs_name_the_file_the_key_and_the_accepted_range() {
             "[loading]\nstop_fraction = 1.5\n",
             &["loading.stop_fraction", "(0, 1)"],
         ),
+        (
+            "idist.toml",
+            "idist = 3\n",
+            &["bond.idist", "0 (none), 1 (Gaussian) or 2 (Weibull)"],
+        ),
+        ("cov.toml", "idist = 1\n", &["bond.strength_cov", "(0, 1]"]),
+        (
+            "height.toml",
+            "[specimen]\nucs_height_ratio = 9.0\n",
+            &["specimen.ucs_height_ratio", "[0.5, 4]"],
+        ),
+        (
+            "closure.toml",
+            "[test_system]\nclosure_mm = 0.2\n",
+            &["test_system.closure_kn", "> 0 kN"],
+        ),
     ];
     for (name, extra, needles) in cases {
         let p = scratch(name, &format!("{GOOD}{extra}"));
@@ -249,4 +265,35 @@ fn paper_readings_ranks_the_combinations_and_confirms_the_nearest_on_all_four_tr
     assert_eq!(names, ["trial1", "trial2", "trial3", "trial4"]);
     assert!(j["readings"][0]["accepted"].is_boolean());
     assert!(out.join("readings.svg").exists());
+}
+
+#[test]
+fn simulate_ucs_prints_the_moduli_and_the_strength() {
+    let dir = std::env::temp_dir().join(format!("bpmcal-cli-ucs-{}", std::process::id()));
+    let (code, out, err) = bpmcal(&[
+        "simulate",
+        "tests/data/tiny_disc.toml",
+        "--test",
+        "ucs",
+        "--json",
+        "--out",
+        dir.to_str().unwrap(),
+    ]);
+    assert_eq!(code, 0, "{err}");
+    let j: serde_json::Value = serde_json::from_str(&out).expect("one JSON object");
+    for k in [
+        "ucs_mpa",
+        "youngs_modulus_gpa",
+        "poisson_ratio",
+        "particles",
+        "bonds",
+        "steps",
+        "wall_s",
+    ] {
+        assert!(j[k].as_f64().is_some_and(f64::is_finite), "{k}: {j}");
+    }
+    assert!(j["ucs_mpa"].as_f64().unwrap() > 0.0);
+    let curve = std::fs::read_to_string(dir.join("curve.csv")).unwrap();
+    assert!(curve.starts_with("axial_strain,stress_mpa,lateral_strain,"));
+    let _ = std::fs::remove_dir_all(&dir);
 }

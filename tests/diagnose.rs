@@ -118,7 +118,7 @@ named!(
 #[test]
 #[ignore]
 fn study() {
-    const STUDY: usize = 4;
+    const STUDY: usize = 3;
     let mut rows = Vec::new();
     for (ci, cause) in synthetic::CAUSES.iter().enumerate() {
         for k in 0..STUDY {

@@ -238,4 +238,21 @@ mod tests {
         assert_eq!(back.bond, base.bond);
         assert_eq!(back.contact, base.contact);
     }
+
+    #[test]
+    fn idist_is_written_and_read_back() {
+        let mut c = Config::from_toml("version = 1\n[bond]\npbn = 20.76\npbn_s = 30.0\npbs_s = 20.0\nsfa = 1.35\nmaxgap = -1.35\nidist = 2\nweibull_modulus = 5.0\n", Path::new("t.toml")).unwrap();
+        let k = cards(&c, 1);
+        assert!(
+            k.contains("         1         2         1         2         0         0"),
+            "{k}"
+        );
+        assert!(k.contains("IDIST 2 with Weibull shape 5"), "{k}");
+        let dir = std::env::temp_dir().join(format!("bpmcal-k-idist-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let p = dir.join("deck.k");
+        std::fs::write(&p, &k).unwrap();
+        c.bond.idist = 0;
+        assert_eq!(read(&p, &c).unwrap().bond.idist, 2);
+    }
 }
