@@ -30,6 +30,9 @@ pub enum Key {
     /// `contact.normk`.
     #[serde(rename = "contact.normk")]
     Normk,
+    /// `bond.strengths`: PBN_S [MPa], with PBS_S moved in proportion (their ratio held).
+    #[serde(rename = "bond.strengths")]
+    Strengths,
 }
 
 impl Key {
@@ -43,6 +46,7 @@ impl Key {
             Key::Maxgap => "bond.maxgap",
             Key::Pbs => "bond.pbs",
             Key::Normk => "contact.normk",
+            Key::Strengths => "bond.strengths",
         }
     }
 
@@ -56,6 +60,7 @@ impl Key {
             Key::Maxgap => "MAXGAP",
             Key::Pbs => "PBS",
             Key::Normk => "NORMK",
+            Key::Strengths => "PBN_S (PBS_S / PBN_S held)",
         }
     }
 
@@ -69,6 +74,7 @@ impl Key {
             Key::Maxgap => c.bond.maxgap,
             Key::Pbs => c.bond.pbs,
             Key::Normk => c.contact.normk,
+            Key::Strengths => c.bond.pbn_s,
         }
     }
 
@@ -82,6 +88,12 @@ impl Key {
             Key::Maxgap => c.bond.maxgap = v,
             Key::Pbs => c.bond.pbs = v,
             Key::Normk => c.contact.normk = v,
+            Key::Strengths => {
+                if c.bond.pbn_s > 0.0 {
+                    c.bond.pbs_s *= v / c.bond.pbn_s;
+                }
+                c.bond.pbn_s = v;
+            }
         }
     }
 }
@@ -312,6 +324,13 @@ impl Campaign {
             }
             if self.free[..k].iter().any(|g| g.key == f.key) {
                 return Err(Error::invalid(key, "is listed twice"));
+            }
+            let strength = |k: Key| matches!(k, Key::PbnS | Key::PbsS);
+            if self.free.iter().any(|g| g.key == Key::Strengths) && strength(f.key) {
+                return Err(Error::invalid(
+                    key,
+                    "cannot be free beside bond.strengths, which moves PBN_S and PBS_S together",
+                ));
             }
         }
         Ok(())

@@ -370,7 +370,7 @@ pub fn search(obj: Objective, campaign: &Campaign) -> Result<Search> {
                     break;
                 }
                 for (f, u) in obj.free.iter().zip(u0.iter_mut()) {
-                    if matches!(f.key, Key::PbnS | Key::PbsS) {
+                    if matches!(f.key, Key::PbnS | Key::PbsS | Key::Strengths) {
                         *u = f.coord(f.value(*u) * ratio).clamp(0.0, 1.0);
                     }
                 }

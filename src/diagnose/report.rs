@@ -128,7 +128,11 @@ pub fn summary_md(d: &Diagnosis) -> String {
             r.model_indentation_mm
         );
     }
-    s.push_str("\n## Causes tested (supported when ΔAIC < −5)\n\n| cause | status | ΔAIC | fitted | what the data showed |\n|---|---|---|---|---|\n");
+    let _ = write!(
+        s,
+        "\n## Causes tested (supported when ΔAIC < {})\n\n| cause | status | ΔAIC | fitted | what the data showed |\n|---|---|---|---|---|\n",
+        super::causes::SUPPORT
+    );
     for c in &d.causes {
         let fitted = c.fit.as_ref().map_or("–".into(), |f| {
             f.params
