@@ -241,7 +241,14 @@ mod tests {
         let s = scatter(&noisy);
         assert!(s.delta_aic < SUPPORT, "{s:?}");
         assert!((s.params[0].1 - 0.1).abs() < 0.01, "τ {:?}", s.params);
-        assert!(trend(&noisy, "b").delta_aic > SUPPORT);
+        // The alternation leans a little with x (it starts low and ends high), so a trend
+        // explains part of it too (Δχ² = 0.5² / 82.5 / 1e-4 = 30); the scatter explains more.
+        let t = trend(&noisy, "b");
+        assert!(
+            (t.delta_aic - (2.0 - 0.25 / 82.5 / 1e-4)).abs() < 1e-6,
+            "{t:?}"
+        );
+        assert!(s.delta_aic < t.delta_aic, "scatter {s:?}, trend {t:?}");
         // Within the noise: nothing supported.
         let clean: Vec<Residual> = (1..=10)
             .map(|k| Residual {

@@ -358,7 +358,7 @@ fn line(curve: &[(f64, f64)], f_ref: f64) -> Option<(f64, f64)> {
 }
 
 /// The rising part of a lab curve, up to its largest force.
-fn rising(curve: &[(f64, f64)]) -> &[(f64, f64)] {
+pub(crate) fn rising(curve: &[(f64, f64)]) -> &[(f64, f64)] {
     let k = curve
         .iter()
         .enumerate()

@@ -1,7 +1,7 @@
 //! What a diagnosis leaves behind: `summary.md`, `diagnosis.json`, `calibrated.toml` (the
 //! base calibration with the winning extension), `lsdyna.k`, and the plots `strengths.svg`
-//! (lab and model strength against diameter) and `curves.svg` (lab curves beside the base
-//! and extended model's, where curves exist).
+//! (lab and model strength against diameter) and `curves.svg` (up to three lab curves beside
+//! the base and extended model's, to their peaks, where curves exist).
 
 use super::{Diagnosis, Status};
 use crate::error::Result;
@@ -210,9 +210,10 @@ pub fn write(dir: &Path, d: &Diagnosis) -> Result<()> {
         false,
     )?;
     let mut curves = Vec::new();
-    for r in &d.rows {
+    // Three specimens stay readable; the lab curves up to their peak, like the model's.
+    for r in d.rows.iter().filter(|r| r.lab_curve.is_some()).take(3) {
         if let Some(c) = &r.lab_curve {
-            curves.push((format!("{} lab", r.id), c.clone()));
+            curves.push((format!("{} lab", r.id), super::rising(c).to_vec()));
             curves.push((format!("{} base", r.id), r.model_curve.clone()));
             if let Some(e) = &r.extended_curve {
                 curves.push((format!("{} {}", r.id, d.cause), e.clone()));
