@@ -549,7 +549,6 @@ impl Covariates {
 }
 
 /// Tests every cause on the residuals of `sims`.
-#[allow(clippy::too_many_arguments)]
 fn test_causes(
     ds: &Dataset,
     discs: &[Disc],

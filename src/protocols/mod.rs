@@ -1,5 +1,6 @@
-//! Laboratory tests run on the engine: the Brazilian disc (`brazil`) and the field check of
-//! its elastic stress (`field`), the failure classification of a disc (`failure`).
+//! Laboratory tests run on the engine: the platen driver they share (`loading`), the
+//! Brazilian disc (`brazil`) with its failure classification (`failure`) and the field check
+//! of its elastic stress (`field`), and unconfined compression (`ucs`).
 
 pub mod brazil;
 pub mod failure;
