@@ -263,6 +263,17 @@ fn bad_lab_data_and_campaigns_get_clear_errors() {
         "{e}"
     );
 
+    std::fs::write(
+        d.join("specimens.csv"),
+        "id,diameter_mm,thickness_mm,curve,tensile_strength_mpa\nA,50,25,,0\n",
+    )
+    .unwrap();
+    let e = Dataset::load(&d).unwrap_err().to_string();
+    assert!(
+        e.contains("specimens.csv") && e.contains("tensile_strength_mpa") && e.contains("> 0 MPa"),
+        "{e}"
+    );
+
     std::fs::remove_file(d.join("specimens.csv")).unwrap();
     std::fs::write(
         d.join("dataset.toml"),

@@ -233,6 +233,20 @@ impl Dataset {
                             .in_file(&sfile));
                     }
                 }
+                // Optional measured values feed logarithms and ratios: positive or absent.
+                for (v, k, unit) in [
+                    (row.loading_rate_kn_s, "loading_rate_kn_s", "kN/s"),
+                    (row.tensile_strength_mpa, "tensile_strength_mpa", "MPa"),
+                    (row.peak_displacement_mm, "peak_displacement_mm", "mm"),
+                ] {
+                    if let Some(v) = v.filter(|v| !(*v > 0.0 && v.is_finite())) {
+                        return Err(Error::invalid(
+                            key(k),
+                            format!("must be > 0 {unit} or empty, got {v}"),
+                        )
+                        .in_file(&sfile));
+                    }
+                }
                 let curve = match row
                     .curve
                     .as_deref()
