@@ -302,12 +302,17 @@ fn bar(len: u64, what: &str) -> ProgressBar {
     pb
 }
 
-fn run_with_bar(m: &Model, label: &str) -> Result<(Measurements, bpmcal::engine::world::World)> {
+/// Runs one test of `m` (`brazil::run` or `ucs::run`) with a progress bar of its platen travel.
+fn with_bar<T>(
+    m: &Model,
+    label: &str,
+    run: impl FnOnce(&Model, &mut dyn FnMut(brazil::Progress)) -> Result<T>,
+) -> Result<T> {
     let pb = bar(
         (m.loading.max_displacement * 1e6) as u64,
         &format!("{label} travel um"),
     );
-    let r = brazil::run(m, |p| {
+    let r = run(m, &mut |p| {
         pb.set_position((p.displacement * 1e6) as u64);
         pb.set_message(format!(
             "F {:.2} kN, peak {:.2} kN",
@@ -332,7 +337,7 @@ fn simulate(path: &Path, seed: Option<u64>, out: Option<PathBuf>, json: bool) ->
     let (c, m) = load(path, seed)?;
     let stem = stem(path);
     let dir = out.unwrap_or_else(|| PathBuf::from("out").join(&stem));
-    let (r, w) = run_with_bar(&m, &stem)?;
+    let (r, w) = with_bar(&m, &stem, |m, p| brazil::run(m, p))?;
     output::write_run(&dir, &w, &r, &format!("{stem} (seed {})", c.seed))?;
     output::write_atomic(&dir.join("config.toml"), c.to_toml().as_bytes())?;
     if json {
@@ -351,19 +356,7 @@ fn simulate_ucs(path: &Path, seed: Option<u64>, out: Option<PathBuf>, json: bool
     let (c, m) = load(path, seed)?;
     let stem = format!("{}_ucs", stem(path));
     let dir = out.unwrap_or_else(|| PathBuf::from("out").join(&stem));
-    let pb = bar(
-        (m.loading.max_displacement * 1e6) as u64,
-        &format!("{stem} travel um"),
-    );
-    let (r, w) = ucs::run(&m, |p| {
-        pb.set_position((p.displacement * 1e6) as u64);
-        pb.set_message(format!(
-            "F {:.1} kN, peak {:.1} kN",
-            p.force / 1e3,
-            p.peak / 1e3
-        ));
-    })?;
-    pb.finish_and_clear();
+    let (r, w) = with_bar(&m, &stem, |m, p| ucs::run(m, p))?;
     let title = format!("{stem} (seed {})", c.seed);
     output::write_ucs_run(&dir, &w, &r, &title)?;
     output::write_atomic(&dir.join("config.toml"), c.to_toml().as_bytes())?;

@@ -750,37 +750,27 @@ pub fn diagnose(
     // 1. E sets PBN.
     let modulus = match ds.material.youngs_modulus_gpa {
         Some(lab) => {
-            let before = compress(&template, &opts.ucs_seeds)?;
-            let e0 = mean_sd(
-                &before
-                    .iter()
-                    .map(|r| r.youngs_modulus_tangent / GPA)
-                    .collect::<Vec<_>>(),
-            )
-            .0;
+            // Mean of a measure over the compression runs.
+            let mean = |runs: &[ucs::Compression], g: &dyn Fn(&ucs::Compression) -> f64| {
+                mean_sd(&runs.iter().map(g).collect::<Vec<_>>()).0
+            };
+            let e = |r: &ucs::Compression| r.youngs_modulus_tangent / GPA;
+            let mut runs = compress(&template, &opts.ucs_seeds)?;
+            let e0 = mean(&runs, &e);
             let pbn0 = template.bond.pbn;
-            let (mut e1, mut runs) = (e0, before);
+            let mut e1 = e0;
             if e0 > 0.0 && (e0 / lab - 1.0).abs() > 0.5 * opts.tolerance {
                 template.bond.pbn = pbn0 * lab / e0;
                 runs = compress(&template, &opts.ucs_seeds)?;
-                e1 = mean_sd(
-                    &runs
-                        .iter()
-                        .map(|r| r.youngs_modulus_tangent / GPA)
-                        .collect::<Vec<_>>(),
-                )
-                .0;
+                e1 = mean(&runs, &e);
             }
             campaign.free.retain(|f| f.key != Key::Pbn);
-            let mean = |g: &dyn Fn(&ucs::Compression) -> f64| {
-                mean_sd(&runs.iter().map(g).collect::<Vec<_>>()).0
-            };
             Some(Modulus {
                 lab_gpa: lab,
                 model_gpa: (e0, e1),
                 pbn_gpa: (pbn0, template.bond.pbn),
-                poisson: (mean(&|r| r.poisson_ratio), ds.material.poisson_ratio),
-                platen_gpa: mean(&|r| r.youngs_modulus_platen / GPA),
+                poisson: (mean(&runs, &|r| r.poisson_ratio), ds.material.poisson_ratio),
+                platen_gpa: mean(&runs, &|r| r.youngs_modulus_platen / GPA),
                 matched: (e1 / lab - 1.0).abs() <= opts.tolerance,
             })
         }
