@@ -8,9 +8,9 @@
 //! error over the seeds. A change is shown when its mean is outside about two standard
 //! errors; it is bounded by |mean| + 2 SE either way.
 
-use crate::calibration::mean_sd;
 use crate::error::{Error, Result};
 use crate::io::config::Config;
+use crate::math::mean_sd;
 use crate::protocols::brazil::Measurements;
 use std::fmt::Write;
 

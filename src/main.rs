@@ -93,6 +93,38 @@ enum Command {
         #[arg(long)]
         resume: bool,
     },
+    /// Calibrate every dataset folder under LAB_ROOT (each with its campaign
+    /// CAMPAIGNS/<folder>.toml, or the default), or merge shard outputs; summary in
+    /// batch.{json,csv,md}. Exit 0: all targets met; 1: some not met or a regression; 2: error.
+    Batch {
+        /// Folder of dataset folders (each with dataset.toml).
+        #[arg(required_unless_present = "merge")]
+        lab_root: Option<PathBuf>,
+        /// Folder of the campaigns paired by name: CAMPAIGNS/<dataset folder>.toml.
+        #[arg(long, default_value = "calibration")]
+        campaigns: PathBuf,
+        /// Run only shard K of N (e.g. 2/4): a dataset's shard is a hash of its folder name.
+        #[arg(long)]
+        shard: Option<String>,
+        /// Merge the batch.json of these shard output folders instead of calibrating.
+        #[arg(long, num_args = 1.., conflicts_with = "lab_root")]
+        merge: Vec<PathBuf>,
+        /// Output folder (default: out/batch); each dataset's outputs in OUT/<folder>/.
+        #[arg(long)]
+        out: Option<PathBuf>,
+        /// A stored batch.json: fail (exit 1) when a status, parameter or measure moved.
+        #[arg(long)]
+        baseline: Option<PathBuf>,
+        /// Relative change of a parameter or measure allowed against the baseline.
+        #[arg(long, default_value_t = 0.02)]
+        tolerance: f64,
+        /// Continue interrupted calibrations from their ledgers.
+        #[arg(long)]
+        resume: bool,
+        /// Print the summary as one JSON object on stdout.
+        #[arg(long)]
+        json: bool,
+    },
     /// Diagnose a dataset: calibrate the base model, show what it gets wrong beside its seed
     /// noise, test the named causes (seating, compliance, heterogeneity, size, rate,
     /// ucs_bts_ratio), fit the winner's extension and measure its gain.
@@ -197,8 +229,42 @@ enum Command {
 }
 
 fn main() -> ExitCode {
-    let cli = Cli::parse();
-    let result = match cli.command {
+    let result = match Cli::parse().command {
+        Command::Batch {
+            lab_root,
+            campaigns,
+            shard,
+            merge,
+            out,
+            baseline,
+            tolerance,
+            resume,
+            json,
+        } => batch(
+            lab_root.as_deref(),
+            &campaigns,
+            shard.as_deref(),
+            &merge,
+            out,
+            baseline.as_deref(),
+            tolerance,
+            resume,
+            json,
+        ),
+        command => run(command).map(|()| 0),
+    };
+    match result {
+        Ok(code) => ExitCode::from(code),
+        Err(e) => {
+            eprintln!("error: {e}");
+            ExitCode::from(2)
+        }
+    }
+}
+
+/// Every command but `batch`, which has its own exit codes.
+fn run(command: Command) -> Result<()> {
+    match command {
         Command::Simulate {
             config,
             test,
@@ -265,13 +331,7 @@ fn main() -> ExitCode {
         } => paper(out, json, seeds, readings, confirm),
         Command::ImportK { deck, base } => import_k(&deck, base),
         Command::Export { config, seed, out } => export(&config, seed, &out),
-    };
-    match result {
-        Ok(()) => ExitCode::SUCCESS,
-        Err(e) => {
-            eprintln!("error: {e}");
-            ExitCode::from(2)
-        }
+        Command::Batch { .. } => unreachable!("dispatched in main"),
     }
 }
 
@@ -337,7 +397,7 @@ fn simulate(path: &Path, seed: Option<u64>, out: Option<PathBuf>, json: bool) ->
     let (c, m) = load(path, seed)?;
     let stem = stem(path);
     let dir = out.unwrap_or_else(|| PathBuf::from("out").join(&stem));
-    let (r, w) = with_bar(&m, &stem, |m, p| brazil::run(m, p))?;
+    let (r, w) = with_bar(&m, &stem, |m, p| brazil::run(m, p)).map_err(|e| e.in_file(path))?;
     output::write_run(&dir, &w, &r, &format!("{stem} (seed {})", c.seed))?;
     output::write_atomic(&dir.join("config.toml"), c.to_toml().as_bytes())?;
     if json {
@@ -356,7 +416,7 @@ fn simulate_ucs(path: &Path, seed: Option<u64>, out: Option<PathBuf>, json: bool
     let (c, m) = load(path, seed)?;
     let stem = format!("{}_ucs", stem(path));
     let dir = out.unwrap_or_else(|| PathBuf::from("out").join(&stem));
-    let (r, w) = with_bar(&m, &stem, |m, p| ucs::run(m, p))?;
+    let (r, w) = with_bar(&m, &stem, |m, p| ucs::run(m, p)).map_err(|e| e.in_file(path))?;
     let title = format!("{stem} (seed {})", c.seed);
     output::write_ucs_run(&dir, &w, &r, &title)?;
     output::write_atomic(&dir.join("config.toml"), c.to_toml().as_bytes())?;
@@ -471,9 +531,6 @@ fn bench_scaling(path: &Path, radii: &[f64], steps: u64, json: bool) -> Result<(
     Ok(())
 }
 
-/// Trial 3 of the study, the default calibration template, built into the binary.
-const TRIAL3: &str = include_str!("../calibration/trials/trial3.toml");
-
 fn calibrate(
     lab: &Path,
     config: Option<PathBuf>,
@@ -481,22 +538,13 @@ fn calibrate(
     json: bool,
     resume: bool,
 ) -> Result<()> {
-    use bpmcal::calibration;
-    let dataset = bpmcal::io::lab::Dataset::load(lab)?;
-    let (campaign, template) = campaign(config.as_deref())?;
+    use bpmcal::calibration::{job, report, Evaluation, Watch};
+    let (campaign, _) = job::campaign(config.as_deref())?;
     let name = lab
         .file_name()
         .map(|s| s.to_string_lossy().into_owned())
         .unwrap_or_else(|| "calibration".into());
     let dir = out.unwrap_or_else(|| PathBuf::from("out").join(name));
-    let ledger = bpmcal::calibration::ledger::Ledger::open(&dir.join("ledger.jsonl"), resume)?;
-    if resume {
-        eprintln!(
-            "resuming: {} finished simulations in {}",
-            ledger.len(),
-            dir.join("ledger.jsonl").display()
-        );
-    }
     let pb = ProgressBar::new(campaign.max_simulations as u64);
     pb.set_style(
         ProgressStyle::with_template("{elapsed:>4} {bar:20} {pos}/{len} runs {msg}")
@@ -511,7 +559,7 @@ fn calibrate(
         travel: std::collections::BTreeMap::new(),
     }));
     let (pb_run, state_run) = (pb.clone(), state.clone());
-    let watch: calibration::Watch = Arc::new(move |id, travel| {
+    let watch: Watch = Arc::new(move |id, travel| {
         let mut s = state_run.lock().expect("progress");
         match travel {
             Some(mm) => s.travel.insert(id, mm),
@@ -520,19 +568,12 @@ fn calibrate(
         pb_run.set_message(s.line());
     });
     let (pb_eval, state_eval) = (pb.clone(), state.clone());
-    let on_eval = Arc::new(move |e: &calibration::Evaluation| {
+    let on_eval = Arc::new(move |e: &Evaluation| {
         let mut s = state_eval.lock().expect("progress");
         s.best = s.best.min(e.cost);
         s.meet += e.meets as usize;
         pb_eval.inc(seeds);
-        let line = format!(
-            "candidate {:>3}: {:5.2} MPa, {:.3} mm, {:<16} cost {:.3}",
-            e.index,
-            e.strength.0,
-            e.displacement.0,
-            e.mode.label(),
-            e.cost
-        );
+        let line = candidate_line(e);
         // Without a terminal the bar is hidden; the candidate lines still go to the log.
         if pb_eval.is_hidden() {
             eprintln!("{line}");
@@ -541,24 +582,125 @@ fn calibrate(
         }
         pb_eval.set_message(s.line());
     });
-    let outcome = calibration::calibrate(
-        &dataset,
-        &campaign,
-        &template,
-        calibration::watched_simulator(watch),
-        ledger,
-        on_eval,
+    let outcome = job::run(
+        lab,
+        config.as_deref(),
+        &dir,
+        resume,
+        &job::Hooks { watch, on_eval },
     )?;
     pb.finish_and_clear();
-    let best_run = brazil::run(&Model::from_config(&outcome.best_config)?, |_| {}).ok();
-    bpmcal::calibration::report::write(&dir, &outcome, best_run.as_ref().map(|r| &r.0))?;
+    if resume {
+        eprintln!(
+            "resumed: {} of {} simulations replayed from {}",
+            outcome.replayed,
+            outcome.simulations,
+            job::ledger_path(&dir).display()
+        );
+    }
     if json {
-        println!("{}", bpmcal::calibration::report::outcome_json(&outcome));
+        println!("{}", report::outcome_json(&outcome));
     } else {
-        println!("{}", bpmcal::calibration::report::summary_md(&outcome));
+        println!("{}", report::summary_md(&outcome));
         println!("outputs in {}", dir.display());
     }
     Ok(())
+}
+
+/// One line per candidate for the log: its targeted measures, mode and cost.
+fn candidate_line(e: &bpmcal::calibration::Evaluation) -> String {
+    let values: Vec<String> = e.stats.iter().map(|(m, (x, _))| m.show(*x)).collect();
+    format!(
+        "candidate {:>3}: {}, {:<16} cost {:.3}",
+        e.index,
+        values.join(", "),
+        e.mode.label(),
+        e.cost
+    )
+}
+
+#[allow(clippy::too_many_arguments)]
+fn batch(
+    root: Option<&Path>,
+    campaigns: &Path,
+    shard: Option<&str>,
+    merge: &[PathBuf],
+    out: Option<PathBuf>,
+    baseline: Option<&Path>,
+    tolerance: f64,
+    resume: bool,
+    json: bool,
+) -> Result<u8> {
+    use bpmcal::calibration::{batch, job::Hooks};
+    if !(tolerance.is_finite() && tolerance >= 0.0) {
+        return Err(bpmcal::Error::invalid(
+            "--tolerance",
+            format!("must be a relative change >= 0, got {tolerance}"),
+        ));
+    }
+    let dir = out.unwrap_or_else(|| PathBuf::from("out/batch"));
+    let summary = if merge.is_empty() {
+        let root = root.expect("clap requires LAB_ROOT without --merge");
+        let shard = shard.map_or(Ok(batch::Shard::ALL), batch::Shard::parse)?;
+        let entries = batch::discover(root, campaigns)?;
+        let mine = entries.iter().filter(|e| shard.holds(&e.name)).count();
+        eprintln!(
+            "batch {}: shard {shard}, {mine} of {} datasets",
+            root.display(),
+            entries.len()
+        );
+        let hooks = |name: &str| {
+            let name = name.to_string();
+            eprintln!("{name}: calibrating");
+            Hooks {
+                watch: Arc::new(|_, _| {}),
+                on_eval: Arc::new(move |e: &bpmcal::calibration::Evaluation| {
+                    eprintln!("{name}: {}", candidate_line(e))
+                }),
+            }
+        };
+        let done = |r: &batch::Row| {
+            eprintln!(
+                "{}: {:?} after {} simulations, {:.0} s{}",
+                r.dataset,
+                r.status,
+                r.simulations,
+                r.wall_s,
+                r.error.as_ref().map_or(String::new(), |e| format!(": {e}"))
+            )
+        };
+        batch::run(&entries, shard, &dir, resume, &hooks, &done)
+    } else {
+        if shard.is_some() {
+            return Err(bpmcal::Error::invalid(
+                "--shard",
+                "cannot be given with --merge (a merge covers every shard)",
+            ));
+        }
+        let parts = merge
+            .iter()
+            .map(|d| Ok((d.clone(), batch::read(&batch::summary_path(d))?)))
+            .collect::<Result<Vec<_>>>()?;
+        batch::merge(&parts)?
+    };
+    let regressions = match baseline {
+        Some(b) => Some(batch::compare(&summary, &batch::read(b)?, tolerance)),
+        None => None,
+    };
+    batch::write(&dir, &summary, regressions.as_deref())?;
+    if json {
+        println!(
+            "{}",
+            serde_json::json!({ "summary": summary, "regressions": regressions })
+        );
+    } else {
+        println!("{}", batch::markdown(&summary, regressions.as_deref()));
+        println!("outputs in {}", dir.display());
+    }
+    Ok(batch::exit_code(
+        &summary,
+        regressions.as_deref().unwrap_or(&[]),
+    ))
 }
 
 fn diagnose(
@@ -570,29 +712,25 @@ fn diagnose(
 ) -> Result<()> {
     use bpmcal::diagnose::{self, report, Options};
     let dataset = bpmcal::io::lab::Dataset::load(lab)?;
-    let (campaign, template) = campaign(config.as_deref())?;
+    let (campaign, template) = bpmcal::calibration::job::campaign(config.as_deref())?;
     let name = lab
         .file_name()
         .map(|s| s.to_string_lossy().into_owned())
         .unwrap_or_else(|| "dataset".into());
     let dir = out.unwrap_or_else(|| PathBuf::from("out").join(format!("{name}-diagnosis")));
-    let ledger = bpmcal::calibration::ledger::Ledger::open(&dir.join("ledger.jsonl"), resume)?;
+    let ledger = bpmcal::calibration::ledger::Ledger::open(
+        &bpmcal::calibration::job::ledger_path(&dir),
+        resume,
+    )?;
     eprintln!("diagnose {name}: base calibration ({} simulations at most), then the noise floor and the causes", campaign.max_simulations);
     let on_eval = Arc::new(|e: &bpmcal::calibration::Evaluation| {
-        eprintln!(
-            "candidate {:>3}: {:5.2} MPa, {:.3} mm, {:<16} cost {:.3}",
-            e.index,
-            e.strength.0,
-            e.displacement.0,
-            e.mode.label(),
-            e.cost
-        );
+        eprintln!("{}", candidate_line(e));
     });
     let d = diagnose::diagnose(
         &dataset,
         &campaign,
         &template,
-        bpmcal::calibration::brazil_simulator(),
+        bpmcal::calibration::simulator(),
         ledger,
         &Options::default(),
         on_eval,
@@ -657,21 +795,6 @@ fn synthesize(
         out.display()
     );
     Ok(())
-}
-
-/// The campaign at `path`, or the default one (trial 3, the five study parameters free).
-fn campaign(path: Option<&Path>) -> Result<(bpmcal::calibration::Campaign, Config)> {
-    use bpmcal::calibration::Campaign;
-    match path {
-        Some(p) => Campaign::load(p),
-        None => {
-            let path = PathBuf::from("calibration/trials/trial3.toml");
-            Ok((
-                Campaign::default_for(path.clone()),
-                Config::from_toml(TRIAL3, &path)?,
-            ))
-        }
-    }
 }
 
 /// What the calibration's progress line shows.
@@ -770,7 +893,7 @@ fn export(path: &Path, seed: Option<u64>, out: &Path) -> Result<()> {
 fn import_k(deck: &Path, base: Option<PathBuf>) -> Result<()> {
     let base = match &base {
         Some(p) => Config::load(p)?,
-        None => Config::from_toml(TRIAL3, Path::new("calibration/trials/trial3.toml"))?,
+        None => bpmcal::calibration::job::trial3()?,
     };
     print!("{}", bpmcal::io::keyword::read(deck, &base)?.to_toml());
     Ok(())

@@ -28,3 +28,18 @@ pub fn series(a: Real, b: Real) -> Real {
 pub fn into_plane(v: Vec3, n: Vec3) -> Vec3 {
     v - n * v.dot(&n)
 }
+
+/// Mean and sample standard deviation ((0, 0) when empty, sd 0 for one value).
+pub fn mean_sd(x: &[f64]) -> (f64, f64) {
+    let n = x.len() as f64;
+    if x.is_empty() {
+        return (0.0, 0.0);
+    }
+    let m = x.iter().sum::<f64>() / n;
+    let sd = if x.len() > 1 {
+        (x.iter().map(|v| (v - m) * (v - m)).sum::<f64>() / (n - 1.0)).sqrt()
+    } else {
+        0.0
+    };
+    (m, sd)
+}

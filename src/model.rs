@@ -5,6 +5,7 @@
 use crate::error::{Error, Result};
 use crate::io::config::{BondDamping, BondLength, BondRadius, Config, GapRule, PlatenStiffness};
 use crate::math::{Real, GPA, G_CM3, KN, MM, MPA};
+use std::f64::consts::PI;
 
 /// Validated simulation parameters, SI units.
 #[derive(Clone, Debug)]
@@ -149,6 +150,9 @@ impl BondParams {
 /// LS-DYNA's default MAXGAP, a ratio of the smaller radius: pairs this close count as touching.
 pub const TOUCHING: Real = 1e-4;
 
+/// Largest specimen built, in particles (about 2.5 GB; the largest benchmark is 68 000).
+pub const MAX_PARTICLES: Real = 5e5;
+
 /// Contact parameters in SI.
 #[derive(Clone, Debug)]
 pub struct ContactParams {
@@ -263,6 +267,20 @@ impl Model {
             s.ucs_height_ratio,
             "in [0.5, 4] (ISRM: 2-3)",
         )?;
+        // The larger specimen of the two tests, the compression cylinder or the disc.
+        let r_mean = 0.5 * (s.r_min_mm + s.r_max_mm);
+        let length = s.thickness_mm.max(s.ucs_height_ratio * s.diameter_mm);
+        let particles = s.packing_density * 0.25 * PI * s.diameter_mm.powi(2) * length
+            / (4.0 / 3.0 * PI * r_mean.powi(3));
+        if particles > MAX_PARTICLES {
+            return Err(Error::invalid(
+                "specimen",
+                format!(
+                    "would hold about {particles:.1e} particles (D {} mm, length {length} mm, radii {}-{} mm); at most {MAX_PARTICLES:.0e}: use larger particles or a smaller specimen",
+                    s.diameter_mm, s.r_min_mm, s.r_max_mm
+                ),
+            ));
+        }
         let layers = match &s.layers {
             None => None,
             Some(l) => {

@@ -10,9 +10,9 @@
 //! ±25 %, every trial's most frequent mode is central or central-multiple, and trial 2 is the
 //! strongest and trial 4 the weakest.
 
-use crate::calibration::mean_sd;
 use crate::error::{Error, Result};
 use crate::io::config::Config;
+use crate::math::mean_sd;
 use crate::model::Model;
 use crate::protocols::brazil::{self, Measurements};
 use crate::protocols::failure::FailureMode;

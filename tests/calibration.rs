@@ -1,10 +1,11 @@
 //! The calibrator: identity tests (it recovers parameters from targets the simulator itself
 //! produced), the ledger's resume, and clear errors for bad lab data and campaigns.
 
-use bpmcal::calibration::ledger::{Ledger, RunSummary};
-use bpmcal::calibration::{self, Campaign, FreeParam, Key, Scale, Simulator};
+use bpmcal::calibration::ledger::Ledger;
+use bpmcal::calibration::{self, Campaign, FreeParam, Key, RunSummary, Scale, Simulator};
 use bpmcal::io::lab::Dataset;
 use bpmcal::protocols::failure::FailureMode;
+use bpmcal::protocols::measure::{Measure, Test};
 use bpmcal::Config;
 use std::path::{Path, PathBuf};
 use std::sync::atomic::{AtomicUsize, Ordering};
@@ -16,15 +17,27 @@ fn template() -> Config {
 
 /// Analytic stand-in: strength ∝ PBN_S SFA², displacement grows with strength and softens
 /// with PBN; ±1 % seed noise; central-multiple above a strength ratio PBS_S / PBN_S of 0.5.
+/// A compression test, when asked for, gives E = 2.3 PBN, UCS = 6 x strength, ν = 0.2.
 fn standin(calls: Arc<AtomicUsize>) -> Simulator {
-    Arc::new(move |c: &Config| {
+    Arc::new(move |c: &Config, tests: &[Test]| {
         calls.fetch_add(1, Ordering::SeqCst);
         let noise = 1.0 + 0.01 * (((c.seed * 7919) % 13) as f64 / 6.0 - 1.0);
         let b = &c.bond;
         let s = 0.33 * b.pbn_s * (b.sfa / 1.35).powi(2) * noise;
+        let mut values = std::collections::BTreeMap::from([
+            (Measure::TensileStrength, s),
+            (
+                Measure::PeakDisplacement,
+                0.1 * s * (20.76 / b.pbn).sqrt() * noise,
+            ),
+        ]);
+        if tests.contains(&Test::Ucs) {
+            values.insert(Measure::YoungsModulus, 2.3 * b.pbn * noise);
+            values.insert(Measure::Ucs, 6.0 * s);
+            values.insert(Measure::PoissonRatio, 0.2);
+        }
         RunSummary {
-            tensile_strength_mpa: s,
-            peak_displacement_mm: 0.1 * s * (20.76 / b.pbn).sqrt() * noise,
+            values,
             failure_mode: if b.pbs_s / b.pbn_s > 0.5 {
                 FailureMode::CentralMultiple
             } else {
@@ -83,8 +96,8 @@ fn recovers_known_parameters_from_targets_the_standin_produced() {
     let mut truth = template();
     truth.bond.pbn = 12.0;
     truth.bond.pbn_s = 40.0;
-    let r = sim(&truth);
-    let (s, d) = (r.tensile_strength_mpa, r.peak_displacement_mm);
+    let r = sim(&truth, &[Test::Brazil]);
+    let (s, d) = (r.strength(), r.displacement());
     let ds = dataset(
         &scratch("identity"),
         [0.96 * s, 1.04 * s],
@@ -167,11 +180,11 @@ fn an_interrupted_calibration_resumes_without_redoing_a_run_and_ends_the_same() 
     let inner = standin(Arc::new(AtomicUsize::new(0)));
     let dying: Simulator = {
         let n = n.clone();
-        Arc::new(move |c: &Config| {
+        Arc::new(move |c: &Config, t: &[Test]| {
             if n.fetch_add(1, Ordering::SeqCst) >= 10 {
                 panic!("killed");
             }
-            inner(c)
+            inner(c, t)
         })
     };
     let campaign2 = campaign.clone();
@@ -247,10 +260,13 @@ fn bad_lab_data_and_campaigns_get_clear_errors() {
     )
     .unwrap();
     let ok = Dataset::load(&d).unwrap();
-    let s = ok.targets.tensile_strength_mpa.unwrap();
+    let s = ok.targets.range(Measure::TensileStrength).unwrap();
     // 2 P / (pi D t) = 2 x 19 kN / (pi x 50 x 25 mm^2) = 9.677 MPa, derived from the curve.
     assert!((s[0] - 9.677).abs() < 1e-3 && s[0] == s[1], "{s:?}");
-    assert_eq!(ok.targets.peak_displacement_mm, Some([0.5, 0.5]));
+    assert_eq!(
+        ok.targets.range(Measure::PeakDisplacement),
+        Some([0.5, 0.5])
+    );
 
     std::fs::write(
         d.join("specimens.csv"),
@@ -333,22 +349,17 @@ fn bad_lab_data_and_campaigns_get_clear_errors() {
 fn recovers_the_bond_strength_of_a_small_real_disc_from_its_own_results() {
     // Targets from the simulator itself at PBN_S = 10 MPa (seeds 1, 2); the search starts at 20.
     let truth = Config::load(Path::new("tests/data/small_disc.toml")).unwrap();
-    let sim = calibration::brazil_simulator();
+    let sim = calibration::simulator();
     let runs: Vec<RunSummary> = [1, 2]
         .iter()
         .map(|&s| {
             let mut c = truth.clone();
             c.seed = s;
-            sim(&c)
+            sim(&c, &[Test::Brazil])
         })
         .collect();
     assert!(runs.iter().all(|r| r.error.is_none()), "{runs:?}");
-    let (m, sd) = calibration::mean_sd(
-        &runs
-            .iter()
-            .map(|r| r.tensile_strength_mpa)
-            .collect::<Vec<_>>(),
-    );
+    let (m, sd) = bpmcal::math::mean_sd(&runs.iter().map(|r| r.strength()).collect::<Vec<_>>());
     let half = (0.1 * m).max(3.0 * sd);
     let dir = scratch("real-disc");
     std::fs::create_dir_all(&dir).unwrap();
@@ -388,19 +399,141 @@ fn recovers_the_bond_strength_of_a_small_real_disc_from_its_own_results() {
     let text = o.best_config.to_toml();
     let back = Config::from_toml(&text, Path::new("best.toml")).unwrap();
     assert_eq!(back, o.best_config);
-    let again = calibration::brazil_simulator()(&back);
-    assert_eq!(
-        again.tensile_strength_mpa.to_bits(),
-        o.best.runs[0].tensile_strength_mpa.to_bits()
-    );
-    assert_eq!(
-        again.peak_displacement_mm.to_bits(),
-        o.best.runs[0].peak_displacement_mm.to_bits()
-    );
+    let again = calibration::simulator()(&back, &[Test::Brazil]);
+    assert_eq!(again.values, o.best.runs[0].values);
     assert!(o.best.meets, "best {:?}", o.best);
     assert!(
         (o.best.params[0] / 10.0 - 1.0).abs() < 0.15,
         "PBN_S {} (truth 10)",
         o.best.params[0]
+    );
+}
+
+fn material_dataset(dir: &Path, material: &str) -> Result<Dataset, String> {
+    std::fs::create_dir_all(dir).unwrap();
+    std::fs::write(
+        dir.join("dataset.toml"),
+        format!("version = 1\nname = \"m\"\n[material]\n{material}\n[targets]\ntensile_strength_mpa = [12.0, 14.0]\nfailure_mode = \"central-multiple\"\n"),
+    )
+    .unwrap();
+    Dataset::load(dir).map_err(|e| e.to_string())
+}
+
+#[test]
+fn material_values_named_as_targets_become_ranges_and_the_rest_stay_informative() {
+    let dir = scratch("material");
+    let ds = material_dataset(
+        &dir,
+        "youngs_modulus_gpa = 27.6\npoisson_ratio = 0.25\nucs_mpa = 80.0\ntargets = [\"youngs_modulus_gpa\"]\ntolerance = 0.05",
+    )
+    .unwrap();
+    let e = ds.targets.get(Measure::YoungsModulus).unwrap();
+    assert!((e.range[0] - 26.22).abs() < 1e-9 && (e.range[1] - 28.98).abs() < 1e-9);
+    assert_eq!(ds.targets.tests(), vec![Test::Brazil, Test::Ucs]);
+    assert_eq!(
+        ds.informative(),
+        vec![(Measure::PoissonRatio, 0.25), (Measure::Ucs, 80.0)]
+    );
+    // Without `targets`, every material value is informative and no compression test runs.
+    let plain = material_dataset(&dir, "youngs_modulus_gpa = 27.6").unwrap();
+    assert_eq!(plain.targets.tests(), vec![Test::Brazil]);
+    assert_eq!(plain.informative(), vec![(Measure::YoungsModulus, 27.6)]);
+    for (material, needle) in [
+        (
+            "targets = [\"youngs_modulus_gpa\"]",
+            "which [material] does not give",
+        ),
+        (
+            "ucs_mpa = 80.0\ntargets = [\"ucs\"]",
+            "must be one of youngs_modulus_gpa, poisson_ratio, ucs_mpa",
+        ),
+        (
+            "ucs_mpa = 80.0\ntargets = [\"tensile_strength_mpa\"]",
+            "must be one of",
+        ),
+        (
+            "ucs_mpa = 80.0\ntargets = [\"ucs_mpa\", \"ucs_mpa\"]",
+            "twice",
+        ),
+        (
+            "ucs_mpa = 80.0\ntargets = [\"ucs_mpa\"]\ntolerance = 1.5",
+            "material.tolerance",
+        ),
+        ("ucs_mpa = -3.0\ntargets = [\"ucs_mpa\"]", "must be > 0"),
+    ] {
+        let e = material_dataset(&dir, material).unwrap_err();
+        assert!(
+            e.contains(needle) && e.contains("dataset.toml"),
+            "{material}: {e}"
+        );
+    }
+}
+
+#[test]
+fn a_modulus_target_runs_the_compression_test_and_pins_the_bond_stiffness() {
+    // Strength alone leaves PBN free; E = 27.6 GPa ± 5 % pins it at 12 GPa in the stand-in.
+    let dir = scratch("modulus");
+    let ds = material_dataset(
+        &dir,
+        "youngs_modulus_gpa = 27.6\nucs_mpa = 80.0\ntargets = [\"youngs_modulus_gpa\"]\ntolerance = 0.05",
+    )
+    .unwrap();
+    let o = calibration::calibrate(
+        &ds,
+        &two_free(),
+        &template(),
+        standin(Arc::new(AtomicUsize::new(0))),
+        Ledger::memory(),
+        Arc::new(|_| {}),
+    )
+    .unwrap();
+    assert!(o.best.meets, "stop {:?}, best {:?}", o.stop, o.best);
+    let e = o.best.stat(Measure::YoungsModulus).0;
+    assert!((e / 27.6 - 1.0).abs() < 0.05, "E {e}");
+    assert!(
+        (o.best.params[0] / 12.0 - 1.0).abs() < 0.06,
+        "PBN {}",
+        o.best.params[0]
+    );
+    let md = calibration::report::summary_md(&o);
+    assert!(
+        md.contains("Young's modulus (GPa) | 26.22-28.98 (material ± tolerance)"),
+        "{md}"
+    );
+    assert!(md.contains("UCS: lab 80.00 MPa; model"), "{md}");
+    let j = calibration::report::outcome_json(&o);
+    assert!(
+        j["youngs_modulus_gpa"].as_f64().is_some()
+            && j["validation"]["ucs_mpa_mean"].as_f64().is_some()
+    );
+    assert_eq!(j["informative"]["ucs_mpa"], 80.0);
+    assert!(calibration::report::history_csv(&o).starts_with("evaluation,bond.pbn,bond.pbn_s,tensile_strength_mpa,tensile_strength_mpa_sd,peak_displacement_mm,peak_displacement_mm_sd,youngs_modulus_gpa,"));
+}
+
+#[test]
+fn the_real_simulator_runs_both_tests_on_one_config_as_the_protocols_do() {
+    let c = Config::load(Path::new("tests/data/tiny_disc.toml")).unwrap();
+    let r = calibration::simulator()(&c, &[Test::Brazil, Test::Ucs]);
+    assert!(r.error.is_none(), "{r:?}");
+    let m = bpmcal::Model::from_config(&c).unwrap();
+    let (b, _) = bpmcal::protocols::brazil::run(&m, |_| {}).unwrap();
+    let (u, _) = bpmcal::protocols::ucs::run(&m, |_| {}).unwrap();
+    assert_eq!(
+        r.get(Measure::TensileStrength),
+        Some(b.tensile_strength_mpa())
+    );
+    assert_eq!(
+        r.get(Measure::PeakDisplacement),
+        Some(b.peak_displacement_mm())
+    );
+    assert_eq!(r.get(Measure::Ucs), Some(u.ucs_mpa()));
+    assert_eq!(r.get(Measure::YoungsModulus), Some(u.youngs_modulus_gpa()));
+    assert_eq!(r.get(Measure::PoissonRatio), Some(u.poisson_ratio));
+    assert_eq!(r.failure_mode, b.failure.mode);
+    // The ledger keys the two kinds of run apart.
+    let text = c.to_toml();
+    assert_ne!(
+        calibration::ledger::key(&text, &[Test::Brazil]),
+        calibration::ledger::key(&text, &[Test::Brazil, Test::Ucs])
     );
 }

@@ -32,7 +32,7 @@ pub fn case(cause: &str, u: f64, seed: u64) -> Diagnosis {
         &ds,
         &campaign,
         &template,
-        calibration::brazil_simulator(),
+        calibration::simulator(),
         Ledger::memory(),
         &Options::default(),
         Arc::new(|_| {}),

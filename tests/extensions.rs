@@ -2,9 +2,9 @@
 //! scatter of bond strengths, the size and rate factors on the strengths.
 
 use crate::util::{assert_rel, config, model};
-use bpmcal::calibration::mean_sd;
 use bpmcal::engine::packing;
 use bpmcal::engine::world::World;
+use bpmcal::math::mean_sd;
 use bpmcal::math::{Real, KN, MM, MPA};
 
 #[test]

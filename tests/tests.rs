@@ -1,4 +1,5 @@
 //! The integration test binary: one module per topic.
+mod batch;
 mod brazil;
 mod calibration;
 mod cli;
@@ -7,5 +8,6 @@ mod extensions;
 mod field;
 mod paper;
 mod physics;
+mod robustness;
 mod ucs;
 mod util;

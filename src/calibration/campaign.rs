@@ -3,6 +3,7 @@
 
 use crate::error::{Error, Result};
 use crate::io::config::Config;
+use crate::protocols::measure::Measure;
 use serde::{Deserialize, Serialize};
 use std::path::{Path, PathBuf};
 
@@ -146,16 +147,25 @@ impl FreeParam {
     }
 }
 
-/// Weights of the cost terms.
+/// Weights of the cost terms, one per measure (by its name) plus the mode and centring.
 #[derive(Clone, Debug, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct Weights {
     /// Tensile strength range (default: 1).
-    #[serde(default = "w_one")]
-    pub tensile_strength: f64,
+    #[serde(default = "w_one", alias = "tensile_strength")]
+    pub tensile_strength_mpa: f64,
     /// Displacement at peak range (default: 0.5; it depends on contact modelling, model.md 3.7).
-    #[serde(default = "w_half")]
-    pub peak_displacement: f64,
+    #[serde(default = "w_half", alias = "peak_displacement")]
+    pub peak_displacement_mm: f64,
+    /// Young's modulus range, when a target (default: 1).
+    #[serde(default = "w_one")]
+    pub youngs_modulus_gpa: f64,
+    /// Poisson's ratio range, when a target (default: 1).
+    #[serde(default = "w_one")]
+    pub poisson_ratio: f64,
+    /// UCS range, when a target (default: 1).
+    #[serde(default = "w_one")]
+    pub ucs_mpa: f64,
     /// Failure mode (default: 1).
     #[serde(default = "w_one")]
     pub failure_mode: f64,
@@ -174,11 +184,27 @@ fn w_centre() -> f64 {
     0.05
 }
 
+impl Weights {
+    /// The weight of a measure's range.
+    pub fn of(&self, m: Measure) -> f64 {
+        match m {
+            Measure::TensileStrength => self.tensile_strength_mpa,
+            Measure::PeakDisplacement => self.peak_displacement_mm,
+            Measure::YoungsModulus => self.youngs_modulus_gpa,
+            Measure::PoissonRatio => self.poisson_ratio,
+            Measure::Ucs => self.ucs_mpa,
+        }
+    }
+}
+
 impl Default for Weights {
     fn default() -> Self {
         Weights {
-            tensile_strength: 1.0,
-            peak_displacement: 0.5,
+            tensile_strength_mpa: 1.0,
+            peak_displacement_mm: 0.5,
+            youngs_modulus_gpa: 1.0,
+            poisson_ratio: 1.0,
+            ucs_mpa: 1.0,
             failure_mode: 1.0,
             centring: 0.05,
         }
@@ -288,6 +314,19 @@ impl Campaign {
                 "validation_seeds",
                 "must not repeat a search seed (they are held out)",
             ));
+        }
+        let w = &self.weights;
+        for (v, k) in Measure::ALL
+            .iter()
+            .map(|m| (w.of(*m), m.name()))
+            .chain([(w.failure_mode, "failure_mode"), (w.centring, "centring")])
+        {
+            if !(v.is_finite() && v >= 0.0) {
+                return Err(Error::invalid(
+                    format!("weights.{k}"),
+                    format!("must be a finite number >= 0, got {v}"),
+                ));
+            }
         }
         if self.free.is_empty() {
             return Err(Error::invalid(

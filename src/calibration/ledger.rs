@@ -2,31 +2,13 @@
 //! the complete config (seed included). Written and flushed as each run finishes, so an
 //! interrupted calibration loses nothing; `--resume` replays it and redoes no finished run.
 
+use super::simulator::RunSummary;
 use crate::error::{Error, Result};
-use crate::protocols::failure::FailureMode;
+use crate::protocols::measure::Test;
 use serde::{Deserialize, Serialize};
 use std::collections::HashMap;
 use std::io::Write;
 use std::path::{Path, PathBuf};
-
-/// What the calibration keeps of one simulation.
-#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
-pub struct RunSummary {
-    /// Tensile strength [MPa].
-    pub tensile_strength_mpa: f64,
-    /// Displacement at peak [mm].
-    pub peak_displacement_mm: f64,
-    /// Failure mode.
-    pub failure_mode: FailureMode,
-    /// Crushing at a platen.
-    pub crushing: bool,
-    /// The force dropped after the peak.
-    pub post_peak: bool,
-    /// Why the run failed (unstable, ...), if it did; then the numbers are zero.
-    pub error: Option<String>,
-    /// Wall time [s].
-    pub wall_s: f64,
-}
 
 #[derive(Serialize, Deserialize)]
 struct Line {
@@ -43,10 +25,16 @@ pub struct Ledger {
     done: HashMap<String, RunSummary>,
 }
 
-/// FNV-1a 64-bit hash of a config's TOML text: stable across runs and versions of Rust.
-pub fn key(config_toml: &str) -> String {
+/// FNV-1a 64-bit hash of a config's TOML text and the tests run on it (a Brazilian test
+/// alone hashes the text only): stable across runs and versions of Rust.
+pub fn key(config_toml: &str, tests: &[Test]) -> String {
+    let mut text = config_toml.to_string();
+    if tests != [Test::Brazil] {
+        let names: Vec<String> = tests.iter().map(|t| format!("{t:?}")).collect();
+        text.push_str(&format!("\n# tests: {}\n", names.join(", ")));
+    }
     let mut h: u64 = 0xcbf2_9ce4_8422_2325;
-    for b in config_toml.bytes() {
+    for b in text.bytes() {
         h ^= b as u64;
         h = h.wrapping_mul(0x0100_0000_01b3);
     }
@@ -69,6 +57,16 @@ impl Ledger {
         if path.exists() {
             if resume {
                 let text = std::fs::read_to_string(path).map_err(|e| Error::io(path, e))?;
+                // A run killed while writing leaves a torn last line: cut it off, so the next
+                // record starts on a line of its own.
+                if !text.is_empty() && !text.ends_with('\n') {
+                    let keep = text.rfind('\n').map_or(0, |i| i + 1);
+                    std::fs::OpenOptions::new()
+                        .write(true)
+                        .open(path)
+                        .and_then(|f| f.set_len(keep as u64))
+                        .map_err(|e| Error::io(path, e))?;
+                }
                 for l in text.lines() {
                     if let Ok(line) = serde_json::from_str::<Line>(l) {
                         done.insert(line.key, line.result);

@@ -1,40 +1,47 @@
 //! Calibration reports: the best config, history CSV, markdown summary, plots, LS-DYNA cards
 //! and the public JSON object of `calibrate --json`.
 
-use crate::calibration::Outcome;
+use crate::calibration::{Key, Outcome};
 use crate::error::Result;
 use crate::io::keyword;
+use crate::io::lab::Source;
 use crate::io::output::{self, write_atomic};
 use crate::protocols::brazil::Measurements;
+use crate::protocols::measure::Measure;
 use serde_json::json;
+use std::collections::BTreeMap;
 use std::fmt::Write as _;
 use std::path::Path;
 
-/// The public JSON object of `calibrate --json`.
+/// The measures a calibration's runs report: those of every test its targets need.
+fn measured(o: &Outcome) -> Vec<Measure> {
+    let tests = o.targets.tests();
+    Measure::ALL
+        .into_iter()
+        .filter(|m| tests.contains(&m.test()))
+        .collect()
+}
+
+/// A range bound as written, without the float noise of a computed tolerance.
+fn short(x: f64) -> String {
+    format!("{}", (x * 1e6).round() / 1e6)
+}
+
+/// The public JSON object of `calibrate --json`: each measure's mean and sd under its name
+/// (`tensile_strength_mpa`, `tensile_strength_mpa_sd`, ...), on the search and held-out seeds.
 pub fn outcome_json(o: &Outcome) -> serde_json::Value {
-    let p = |k: &str| {
+    let p = |k: Key| {
         o.free
             .iter()
-            .position(|f| f.key.name() == k)
-            .map(|i| o.best.params[i])
-            .unwrap_or_else(|| match k {
-                "bond.pbn" => o.best_config.bond.pbn,
-                "bond.pbn_s" => o.best_config.bond.pbn_s,
-                "bond.pbs_s" => o.best_config.bond.pbs_s,
-                "bond.sfa" => o.best_config.bond.sfa,
-                _ => o.best_config.bond.maxgap,
-            })
+            .position(|f| f.key == k)
+            .map_or_else(|| k.get(&o.best_config), |i| o.best.params[i])
     };
     let v = &o.validation;
-    json!({
+    let mut j = json!({
         "dataset": o.dataset,
         "meets_targets": o.best.meets && v.meets_targets,
         "meets_targets_search": o.best.meets,
-        "params": {"pbn": p("bond.pbn"), "pbn_s": p("bond.pbn_s"), "pbs_s": p("bond.pbs_s"), "sfa": p("bond.sfa"), "maxgap": p("bond.maxgap")},
-        "tensile_strength_mpa": o.best.strength.0,
-        "tensile_strength_mpa_sd": o.best.strength.1,
-        "peak_displacement_mm": o.best.displacement.0,
-        "peak_displacement_mm_sd": o.best.displacement.1,
+        "params": {"pbn": p(Key::Pbn), "pbn_s": p(Key::PbnS), "pbs_s": p(Key::PbsS), "sfa": p(Key::Sfa), "maxgap": p(Key::Maxgap)},
         "failure_mode": o.best.mode.label(),
         "cost": o.best.cost,
         "evaluations": o.history.len(),
@@ -43,18 +50,23 @@ pub fn outcome_json(o: &Outcome) -> serde_json::Value {
         "wall_s": o.wall_s,
         "stop_reason": o.stop,
         "targets": o.targets,
+        "informative": o.informative.iter().map(|(m, x)| (m.name(), *x)).collect::<BTreeMap<_, _>>(),
         "validation": {
             "seeds": v.seeds,
-            "tensile_strength_mpa_mean": v.tensile_strength_mpa_mean,
-            "tensile_strength_mpa_sd": v.tensile_strength_mpa_sd,
-            "peak_displacement_mm_mean": v.peak_displacement_mm_mean,
-            "peak_displacement_mm_sd": v.peak_displacement_mm_sd,
             "modes": v.runs.iter().map(|r| r.failure_mode.label()).collect::<Vec<_>>(),
             "meets_targets": v.meets_targets,
         },
         "in_band_sets": o.history.iter().filter(|e| e.meets).map(|e| &e.params).collect::<Vec<_>>(),
         "sensitivity": o.sensitivity,
-    })
+    });
+    for m in measured(o) {
+        let (b, h) = (o.best.stat(m), v.stat(m));
+        j[m.name()] = json!(b.0);
+        j[format!("{}_sd", m.name())] = json!(b.1);
+        j["validation"][format!("{}_mean", m.name())] = json!(h.0);
+        j["validation"][format!("{}_sd", m.name())] = json!(h.1);
+    }
+    j
 }
 
 /// `history.csv`: one row per candidate.
@@ -63,31 +75,23 @@ pub fn history_csv(o: &Outcome) -> String {
     for f in &o.free {
         let _ = write!(s, "{},", f.key.name());
     }
-    s.push_str("tensile_strength_mpa,tensile_strength_sd,peak_displacement_mm,peak_displacement_sd,failure_mode,failed_runs,cost,meets_targets\n");
+    for m in measured(o) {
+        let _ = write!(s, "{0},{0}_sd,", m.name());
+    }
+    s.push_str("failure_mode,failed_runs,cost,meets_targets\n");
     for e in &o.history {
         let _ = write!(s, "{},", e.index);
         for v in &e.params {
             let _ = write!(s, "{v},");
         }
+        for m in measured(o) {
+            let (x, sd) = e.stat(m);
+            let _ = write!(s, "{x:.4},{sd:.4},");
+        }
         let failed = e.runs.iter().filter(|r| r.error.is_some()).count();
-        let _ = writeln!(
-            s,
-            "{:.4},{:.4},{:.4},{:.4},{},{},{:.6},{}",
-            e.strength.0,
-            e.strength.1,
-            e.displacement.0,
-            e.displacement.1,
-            e.mode.label(),
-            failed,
-            e.cost,
-            e.meets
-        );
+        let _ = writeln!(s, "{},{},{:.6},{}", e.mode.label(), failed, e.cost, e.meets);
     }
     s
-}
-
-fn range(r: Option<[f64; 2]>) -> String {
-    r.map_or("-".into(), |[a, b]| format!("{a}-{b}"))
 }
 
 /// `summary.md`.
@@ -99,24 +103,28 @@ pub fn summary_md(o: &Outcome) -> String {
         if met { "Targets met, also on held-out seeds" } else if o.best.meets { "Targets met on the search seeds but not on the held-out seeds" } else { "Targets not met" },
         o.history.len(), o.simulations, o.replayed, o.wall_s, o.stop);
     s.push_str("| target | lab | best (search seeds, mean ± sd) | held-out seeds (mean ± sd) |\n|---|---|---|---|\n");
-    let _ = writeln!(
-        s,
-        "| tensile strength (MPa) | {} | {:.2} ± {:.2} | {:.2} ± {:.2} |",
-        range(o.targets.tensile_strength_mpa),
-        o.best.strength.0,
-        o.best.strength.1,
-        v.tensile_strength_mpa_mean,
-        v.tensile_strength_mpa_sd
-    );
-    let _ = writeln!(
-        s,
-        "| displacement at peak (mm) | {} | {:.3} ± {:.3} | {:.3} ± {:.3} |",
-        range(o.targets.peak_displacement_mm),
-        o.best.displacement.0,
-        o.best.displacement.1,
-        v.peak_displacement_mm_mean,
-        v.peak_displacement_mm_sd
-    );
+    for t in &o.targets.ranges {
+        let m = t.measure;
+        let ((b, bs), (h, hs)) = (o.best.stat(m), v.stat(m));
+        let d = m.digits();
+        let unit = if m.unit().is_empty() {
+            String::new()
+        } else {
+            format!(" ({})", m.unit())
+        };
+        let from = match t.source {
+            Source::Targets => "",
+            Source::Material => " (material ± tolerance)",
+            Source::Specimens => " (specimen range)",
+        };
+        let _ = writeln!(
+            s,
+            "| {}{unit} | {}-{}{from} | {b:.d$} ± {bs:.d$} | {h:.d$} ± {hs:.d$} |",
+            m.label(),
+            short(t.range[0]),
+            short(t.range[1])
+        );
+    }
     let modes: Vec<&str> = v.runs.iter().map(|r| r.failure_mode.label()).collect();
     let _ = writeln!(
         s,
@@ -125,6 +133,17 @@ pub fn summary_md(o: &Outcome) -> String {
         o.best.mode.label(),
         modes.join(", ")
     );
+    if !o.informative.is_empty() {
+        s.push_str("Informative lab values (not targets; name them in `[material] targets` to calibrate to them):\n\n");
+        for (m, x) in &o.informative {
+            let model = o.best.stats.get(m).map_or(
+                "not simulated (no compression test was needed)".to_string(),
+                |(b, _)| format!("model {}", m.show(*b)),
+            );
+            let _ = writeln!(s, "- {}: lab {}; {model}", m.label(), m.show(*x));
+        }
+        s.push('\n');
+    }
     s.push_str("## Best parameters\n\n| field | value | bounds |\n|---|---|---|\n");
     for (f, p) in o.free.iter().zip(&o.best.params) {
         let _ = writeln!(
@@ -150,41 +169,62 @@ pub fn summary_md(o: &Outcome) -> String {
         "\n## In-band parameter sets met during the search ({})\n",
         inband.len()
     );
+    let targeted: Vec<Measure> = o.targets.ranges.iter().map(|t| t.measure).collect();
+    let names = |f: &dyn Fn(Measure) -> String| {
+        targeted
+            .iter()
+            .map(|m| f(*m))
+            .collect::<Vec<_>>()
+            .join(" | ")
+    };
     if !inband.is_empty() {
         let _ = writeln!(
             s,
-            "| # | {} | strength | displacement |",
+            "| # | {} | {} |",
             o.free
                 .iter()
                 .map(|f| f.key.field())
                 .collect::<Vec<_>>()
-                .join(" | ")
+                .join(" | "),
+            names(&|m| m.label().to_string())
         );
-        let _ = writeln!(s, "|---|{}---|---|", "---|".repeat(o.free.len()));
+        let _ = writeln!(
+            s,
+            "|---|{}{}",
+            "---|".repeat(o.free.len()),
+            "---|".repeat(targeted.len())
+        );
         for e in inband {
             let _ = writeln!(
                 s,
-                "| {} | {} | {:.2} | {:.3} |",
+                "| {} | {} | {} |",
                 e.index,
                 e.params
                     .iter()
                     .map(|p| format!("{p:.4}"))
                     .collect::<Vec<_>>()
                     .join(" | "),
-                e.strength.0,
-                e.displacement.0
+                names(&|m| format!("{:.*}", m.digits(), e.stat(m).0))
             );
         }
     }
     if let Some(sens) = &o.sensitivity {
-        s.push_str("\n## Sensitivity (change of each target over the parameter's whole range, least squares over all candidates)\n\n| field | strength (MPa) | displacement (mm) | pinned down by the data |\n|---|---|---|---|\n");
+        let _ = writeln!(
+            s,
+            "\n## Sensitivity (change of each target over the parameter's whole range, least squares over all candidates)\n\n| field | {} | pinned down by the data |\n|---|{}---|",
+            names(&|m| if m.unit().is_empty() { m.label().to_string() } else { format!("{} ({})", m.label(), m.unit()) }),
+            "---|".repeat(targeted.len())
+        );
         for x in sens {
             let _ = writeln!(
                 s,
-                "| {} | {:+.2} | {:+.3} | {} |",
+                "| {} | {} | {} |",
                 x.key,
-                x.strength_mpa,
-                x.displacement_mm,
+                names(&|m| format!(
+                    "{:+.*}",
+                    m.digits(),
+                    x.effects.get(&m).copied().unwrap_or(0.0)
+                )),
                 if x.unidentified {
                     "no (effect below seed spread)"
                 } else {
@@ -193,8 +233,7 @@ pub fn summary_md(o: &Outcome) -> String {
             );
         }
         let _ = writeln!(s, "\n{} free parameters against {} scalar targets and a mode: at least {} combinations of them are left free by these data.",
-            o.free.len(), [o.targets.tensile_strength_mpa.is_some(), o.targets.peak_displacement_mm.is_some()].iter().filter(|b| **b).count(),
-            o.free.len().saturating_sub(2));
+            o.free.len(), targeted.len(), o.free.len().saturating_sub(targeted.len()));
     }
     s
 }
@@ -203,32 +242,41 @@ pub fn summary_md(o: &Outcome) -> String {
 pub fn unmet(o: &Outcome) -> Vec<String> {
     let mut out = Vec::new();
     let e = &o.best;
-    if let Some([lo, hi]) = o.targets.tensile_strength_mpa {
-        if (e.strength.0 - 0.5 * (lo + hi)).abs() + e.strength.1 > 0.5 * (hi - lo) {
-            out.push(format!("tensile strength {:.2} ± {:.2} MPa is not inside {lo}-{hi} MPa beyond the seed spread", e.strength.0, e.strength.1));
-        }
-    }
-    if let Some([lo, hi]) = o.targets.peak_displacement_mm {
-        if (e.displacement.0 - 0.5 * (lo + hi)).abs() + e.displacement.1 > 0.5 * (hi - lo) {
-            out.push(format!("displacement at peak {:.3} ± {:.3} mm is not inside {lo}-{hi} mm beyond the seed spread", e.displacement.0, e.displacement.1));
+    for t in &o.targets.ranges {
+        let (x, sd) = e.stat(t.measure);
+        if !t.holds(x, sd) {
+            let m = t.measure;
+            out.push(format!(
+                "{} {} ± {} is not inside {}-{}{} beyond the seed spread",
+                m.label(),
+                m.show(x),
+                m.show(sd),
+                short(t.range[0]),
+                short(t.range[1]),
+                if m.unit().is_empty() {
+                    String::new()
+                } else {
+                    format!(" {}", m.unit())
+                }
+            ));
         }
     }
     if let (Some([slo, _]), Some([_, dhi])) = (
-        o.targets.tensile_strength_mpa,
-        o.targets.peak_displacement_mm,
+        o.targets.range(Measure::TensileStrength),
+        o.targets.range(Measure::PeakDisplacement),
     ) {
         // Where the two ranges pull against each other, say what the search saw.
         let strong: Vec<f64> = o
             .history
             .iter()
-            .filter(|c| c.strength.0 >= slo)
-            .map(|c| c.displacement.0)
+            .filter(|c| c.strength().0 >= slo)
+            .map(|c| c.displacement().0)
             .collect();
         let short: Vec<f64> = o
             .history
             .iter()
-            .filter(|c| c.displacement.0 <= dhi)
-            .map(|c| c.strength.0)
+            .filter(|c| c.displacement().0 <= dhi)
+            .map(|c| c.strength().0)
             .collect();
         if !strong.is_empty() && !short.is_empty() && strong.iter().all(|d| *d > dhi) {
             out.push(format!(
@@ -316,8 +364,8 @@ pub fn write(dir: &Path, o: &Outcome, best_run: Option<&Measurements>) -> Result
     if let Some(m) = best_run {
         let band = o
             .targets
-            .tensile_strength_mpa
-            .zip(o.targets.peak_displacement_mm);
+            .range(Measure::TensileStrength)
+            .zip(o.targets.range(Measure::PeakDisplacement));
         output::curves_svg(
             &dir.join("best_curve.svg"),
             &format!("{}: best set against the lab ranges", o.dataset),

@@ -17,12 +17,13 @@ pub mod causes;
 pub mod report;
 pub mod synthetic;
 
-use crate::calibration::{self, ledger::Ledger, mean_sd, Campaign, Key, Simulator};
+use crate::calibration::{self, ledger::Ledger, Campaign, Key, Simulator};
 use crate::error::{Error, Result};
 use crate::io::config::Config;
 use crate::io::lab::Dataset;
-use crate::math::{GPA, MM, MPA};
+use crate::math::{mean_sd, GPA, MM, MPA};
 use crate::model::Model;
+use crate::protocols::measure::{Measure, Test};
 use crate::protocols::{brazil, ucs};
 use causes::{Fit, Residual, SUPPORT};
 use serde::Serialize;
@@ -46,8 +47,6 @@ pub struct Options {
     pub noise_seeds: Vec<u64>,
     /// Seeds of the compression tests.
     pub ucs_seeds: Vec<u64>,
-    /// Relative tolerance on the dataset's E and UCS (one standard deviation).
-    pub tolerance: f64,
 }
 
 impl Default for Options {
@@ -55,7 +54,6 @@ impl Default for Options {
         Options {
             noise_seeds: vec![11, 12, 13],
             ucs_seeds: vec![11, 12],
-            tolerance: 0.1,
         }
     }
 }
@@ -556,7 +554,6 @@ fn test_causes(
     modulus: Option<&Modulus>,
     compression: Option<&Compression>,
     ucs_spread: f64,
-    opts: &Options,
 ) -> Vec<Cause> {
     let cov = Covariates::of(discs);
     let curves = curve_features(discs, sims);
@@ -621,7 +618,7 @@ fn test_causes(
         );
         tested("heterogeneity", f, note)
     } else {
-        match (ds.targets.tensile_strength_mpa, ds.tests.as_ref().and_then(|t| t.count)) {
+        match (ds.targets.range(Measure::TensileStrength), ds.tests.as_ref().and_then(|t| t.count)) {
             (Some([lo, hi]), Some(n)) if d2(n as usize).is_some() && hi > lo => {
                 let s = (hi - lo) / d2(n as usize).unwrap_or(1.0) / (0.5 * (lo + hi));
                 let logs: Vec<f64> = sims[0].strength.iter().map(|x| x.ln()).collect();
@@ -690,7 +687,7 @@ fn test_causes(
             let d = Residual {
                 x: 0.0,
                 r: (lab / c.model_ratio).ln(),
-                var: ucs_spread + bts_var + opts.tolerance.powi(2),
+                var: ucs_spread + bts_var + ds.material.tolerance().powi(2),
             };
             let f = causes::ratio(d);
             let note = format!(
@@ -759,7 +756,7 @@ pub fn diagnose(
             let e0 = mean(&runs, &e);
             let pbn0 = template.bond.pbn;
             let mut e1 = e0;
-            if e0 > 0.0 && (e0 / lab - 1.0).abs() > 0.5 * opts.tolerance {
+            if e0 > 0.0 && (e0 / lab - 1.0).abs() > 0.5 * ds.material.tolerance() {
                 template.bond.pbn = pbn0 * lab / e0;
                 runs = compress(&template, &opts.ucs_seeds)?;
                 e1 = mean(&runs, &e);
@@ -771,7 +768,7 @@ pub fn diagnose(
                 pbn_gpa: (pbn0, template.bond.pbn),
                 poisson: (mean(&runs, &|r| r.poisson_ratio), ds.material.poisson_ratio),
                 platen_gpa: mean(&runs, &|r| r.youngs_modulus_platen / GPA),
-                matched: (e1 / lab - 1.0).abs() <= opts.tolerance,
+                matched: (e1 / lab - 1.0).abs() <= ds.material.tolerance(),
             })
         }
         None => None,
@@ -782,8 +779,15 @@ pub fn diagnose(
             "has no parameter left to calibrate once E sets PBN",
         ));
     }
-    // 2. The base calibration.
-    let outcome = calibration::calibrate(ds, &campaign, &template, simulator, ledger, on_eval)?;
+    // 2. The base calibration, on the Brazilian targets: E has set PBN in step 1, and the
+    // compression values are the residuals step 4 tests, not ranges to fit away.
+    let mut brazilian = ds.clone();
+    brazilian
+        .targets
+        .ranges
+        .retain(|t| t.measure.test() == Test::Brazil);
+    let outcome =
+        calibration::calibrate(&brazilian, &campaign, &template, simulator, ledger, on_eval)?;
     let base = outcome.best_config.clone();
     // 3. Every disc on the noise seeds.
     let discs = discs(ds, &base);
@@ -799,7 +803,7 @@ pub fn diagnose(
         let runs = compress(&base, &opts.ucs_seeds)?;
         let u: Vec<f64> = runs.iter().map(|r| r.ucs / MPA).collect();
         let logs: Vec<f64> = u.iter().map(|x| x.ln()).collect();
-        let lab_bts = ds.targets.tensile_strength_mpa.map(|[a, b]| {
+        let lab_bts = ds.targets.range(Measure::TensileStrength).map(|[a, b]| {
             let given: Vec<f64> = ds
                 .specimens
                 .iter()
@@ -832,7 +836,6 @@ pub fn diagnose(
         modulus.as_ref(),
         compression.as_ref(),
         ucs_spread,
-        opts,
     );
     let winner = causes
         .iter()
@@ -874,7 +877,6 @@ pub fn diagnose(
                 modulus.as_ref(),
                 compression.as_ref(),
                 ucs_spread,
-                opts,
             );
             let refit = again
                 .iter()

@@ -2,15 +2,20 @@
 //! This is the only place lab units are read; everything stays in the lab's units (MPa, mm, kN).
 //!
 //! `dataset.toml`: `name`, `[material]` (optional `density_g_cm3`, `youngs_modulus_gpa`,
-//! `poisson_ratio`, `ucs_mpa`), `[targets]` (optional ranges `tensile_strength_mpa`,
-//! `peak_displacement_mm`, and `failure_mode`). `specimens.csv`: columns
-//! `id,diameter_mm,thickness_mm,curve` plus optional `loading_rate_kn_s`,
+//! `poisson_ratio`, `ucs_mpa`; `targets`, the names of those values a calibration must meet,
+//! within `tolerance`, default 0.1 = ±10 %; the others are informative), `[targets]`
+//! (optional ranges of any measure: `tensile_strength_mpa`, `peak_displacement_mm`,
+//! `youngs_modulus_gpa`, `poisson_ratio`, `ucs_mpa`; and `failure_mode`). `specimens.csv`:
+//! columns `id,diameter_mm,thickness_mm,curve` plus optional `loading_rate_kn_s`,
 //! `tensile_strength_mpa`, `peak_displacement_mm`, `failure_mode`; `curve` (may be empty) is a
-//! path relative to the dataset to a CSV with header `displacement_mm,force_kn`. Targets not
-//! given in `[targets]` are derived from the specimens (range = min..max over specimens).
+//! path relative to the dataset to a CSV with header `displacement_mm,force_kn` (at least 3
+//! points, displacement not decreasing up to the peak force, which is above 0). Ids are unique and non-empty,
+//! sizes in (0, 1000] mm, unknown columns refused. Brazilian targets not given in `[targets]`
+//! are derived from the specimens (range = min..max).
 
 use crate::error::{Error, Result};
 use crate::protocols::failure::FailureMode;
+use crate::protocols::measure::{Measure, Test};
 use serde::{Deserialize, Serialize};
 use std::f64::consts::PI;
 use std::path::{Path, PathBuf};
@@ -45,7 +50,7 @@ pub struct Tests {
     pub loading_rate_kn_s: Option<f64>,
 }
 
-/// Lab material properties (informative; the model's own values live in its config).
+/// Lab material properties: informative unless named in `targets`.
 #[derive(Clone, Debug, Default, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct Material {
@@ -57,25 +62,136 @@ pub struct Material {
     pub poisson_ratio: Option<f64>,
     /// Uniaxial compressive strength [MPa].
     pub ucs_mpa: Option<f64>,
+    /// Names of the values above that a calibration must meet (each needs a compression test).
+    #[serde(default)]
+    pub targets: Vec<String>,
+    /// Relative tolerance of those targets (default 0.1 = ±10 %).
+    pub tolerance: Option<f64>,
+}
+
+impl Material {
+    /// The value of a compression-test measure, if given.
+    pub fn value(&self, m: Measure) -> Option<f64> {
+        match m {
+            Measure::YoungsModulus => self.youngs_modulus_gpa,
+            Measure::PoissonRatio => self.poisson_ratio,
+            Measure::Ucs => self.ucs_mpa,
+            Measure::TensileStrength | Measure::PeakDisplacement => None,
+        }
+    }
+
+    /// The relative tolerance of its targets.
+    pub fn tolerance(&self) -> f64 {
+        self.tolerance.unwrap_or(0.1)
+    }
 }
 
 #[derive(Clone, Debug, Default, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 struct TargetsFile {
-    tensile_strength_mpa: Option<[f64; 2]>,
-    peak_displacement_mm: Option<[f64; 2]>,
+    tensile_strength_mpa: Option<Vec<f64>>,
+    peak_displacement_mm: Option<Vec<f64>>,
+    youngs_modulus_gpa: Option<Vec<f64>>,
+    poisson_ratio: Option<Vec<f64>>,
+    ucs_mpa: Option<Vec<f64>>,
     failure_mode: Option<String>,
 }
 
-/// What a calibration aims at.
-#[derive(Clone, Debug, Default, Serialize)]
+impl TargetsFile {
+    fn range(&self, m: Measure) -> Option<&[f64]> {
+        match m {
+            Measure::TensileStrength => self.tensile_strength_mpa.as_deref(),
+            Measure::PeakDisplacement => self.peak_displacement_mm.as_deref(),
+            Measure::YoungsModulus => self.youngs_modulus_gpa.as_deref(),
+            Measure::PoissonRatio => self.poisson_ratio.as_deref(),
+            Measure::Ucs => self.ucs_mpa.as_deref(),
+        }
+    }
+}
+
+/// Where a target range came from.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize)]
+#[serde(rename_all = "lowercase")]
+pub enum Source {
+    /// `[targets]`.
+    Targets,
+    /// A `[material]` value ± its tolerance.
+    Material,
+    /// min..max over the specimens.
+    Specimens,
+}
+
+/// A range a measure must fall in.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize)]
+pub struct Target {
+    /// What is measured.
+    pub measure: Measure,
+    /// [low, high], in the measure's unit.
+    pub range: [f64; 2],
+    /// Where the range came from.
+    pub source: Source,
+}
+
+impl Target {
+    /// Centre of the range.
+    pub fn centre(&self) -> f64 {
+        0.5 * (self.range[0] + self.range[1])
+    }
+
+    /// Half-width of the range.
+    pub fn half(&self) -> f64 {
+        0.5 * (self.range[1] - self.range[0])
+    }
+
+    /// The in-band rule: the mean lies inside the range by at least the seed spread,
+    /// |mean − centre| + sd ≤ half-width.
+    pub fn holds(&self, mean: f64, sd: f64) -> bool {
+        (mean - self.centre()).abs() + sd <= self.half()
+    }
+}
+
+/// What a calibration aims at: ranges of named measures, and a failure mode.
+#[derive(Clone, Debug, Default)]
 pub struct Targets {
-    /// Tensile strength range [MPa].
-    pub tensile_strength_mpa: Option<[f64; 2]>,
-    /// Platen displacement at peak range [mm].
-    pub peak_displacement_mm: Option<[f64; 2]>,
+    /// Ranges, in `Measure` order.
+    pub ranges: Vec<Target>,
     /// Failure mode.
     pub failure_mode: Option<FailureMode>,
+}
+
+impl Targets {
+    /// The target of `m`, if any.
+    pub fn get(&self, m: Measure) -> Option<&Target> {
+        self.ranges.iter().find(|t| t.measure == m)
+    }
+
+    /// The range of `m`, if any.
+    pub fn range(&self, m: Measure) -> Option<[f64; 2]> {
+        self.get(m).map(|t| t.range)
+    }
+
+    /// The tests a candidate must run: always the Brazilian one, and compression when a
+    /// compression measure is a target.
+    pub fn tests(&self) -> Vec<Test> {
+        let mut t = vec![Test::Brazil];
+        if self.ranges.iter().any(|r| r.measure.test() == Test::Ucs) {
+            t.push(Test::Ucs);
+        }
+        t
+    }
+}
+
+impl Serialize for Targets {
+    /// One key per measure (`tensile_strength_mpa: [lo, hi]`, ...), plus `failure_mode`.
+    fn serialize<S: serde::Serializer>(&self, s: S) -> std::result::Result<S::Ok, S::Error> {
+        use serde::ser::SerializeMap;
+        let mut map = s.serialize_map(None)?;
+        for t in &self.ranges {
+            map.serialize_entry(t.measure.name(), &t.range)?;
+        }
+        map.serialize_entry("failure_mode", &self.failure_mode)?;
+        map.end()
+    }
 }
 
 /// One tested disc.
@@ -116,6 +232,18 @@ pub struct Dataset {
     pub tests: Option<Tests>,
 }
 
+/// The columns `specimens.csv` may have.
+const COLUMNS: [&str; 8] = [
+    "id",
+    "diameter_mm",
+    "thickness_mm",
+    "curve",
+    "loading_rate_kn_s",
+    "tensile_strength_mpa",
+    "peak_displacement_mm",
+    "failure_mode",
+];
+
 #[derive(Deserialize)]
 struct Row {
     id: String,
@@ -139,10 +267,13 @@ fn mode(s: &str, file: &Path, key: &str) -> Result<FailureMode> {
     })
 }
 
-fn range(r: [f64; 2], key: &str, file: &Path) -> Result<[f64; 2]> {
-    if r[0].is_finite() && r[1].is_finite() && r[0] > 0.0 && r[0] <= r[1] {
-        Ok(r)
-    } else {
+fn range(r: &[f64], key: &str, file: &Path) -> Result<[f64; 2]> {
+    if let [lo, hi] = *r {
+        if lo.is_finite() && hi.is_finite() && lo > 0.0 && lo <= hi {
+            return Ok([lo, hi]);
+        }
+    }
+    {
         Err(Error::invalid(
             key,
             format!("must be a range [low, high] with 0 < low <= high, got {r:?}"),
@@ -176,7 +307,7 @@ pub fn read_curve(path: &Path) -> Result<Vec<(f64, f64)>> {
             })
     };
     let (cd, cf) = (col("displacement_mm")?, col("force_kn")?);
-    let mut out = Vec::new();
+    let (mut out, mut lines) = (Vec::new(), Vec::new());
     for rec in r.records() {
         let rec = rec.map_err(|e| csv_err(path, &e))?;
         let line = rec.position().map(|p| p.line());
@@ -194,6 +325,21 @@ pub fn read_curve(path: &Path) -> Result<Vec<(f64, f64)>> {
                 })
         };
         out.push((num(cd, "displacement_mm")?, num(cf, "force_kn")?));
+        lines.push(line);
+    }
+    // Up to the peak force the platen only advances; after it a machine reading may spring
+    // back as the load falls.
+    let peak = (0..out.len()).fold(0, |b, i| if out[i].1 > out[b].1 { i } else { b });
+    if let Some(i) = (1..=peak).find(|&i| out[i].0 < out[i - 1].0) {
+        return Err(Error::Csv {
+            path: path.to_path_buf(),
+            line: lines[i],
+            message: format!(
+                "`displacement_mm` must not decrease before the peak force: {} after {}",
+                out[i].0,
+                out[i - 1].0
+            ),
+        });
     }
     if out.len() < 3 {
         return Err(Error::Csv {
@@ -202,10 +348,26 @@ pub fn read_curve(path: &Path) -> Result<Vec<(f64, f64)>> {
             message: "a curve needs at least 3 points".into(),
         });
     }
+    if !out.iter().any(|p| p.1 > 0.0) {
+        return Err(Error::Csv {
+            path: path.to_path_buf(),
+            line: None,
+            message: "the force never rises above 0 kN: the peak force must be > 0".into(),
+        });
+    }
     Ok(out)
 }
 
 impl Dataset {
+    /// `[material]` values given but not targets: reported beside the model, not fitted.
+    pub fn informative(&self) -> Vec<(Measure, f64)> {
+        Measure::ALL
+            .into_iter()
+            .filter(|m| self.targets.get(*m).is_none())
+            .filter_map(|m| self.material.value(m).map(|v| (m, v)))
+            .collect()
+    }
+
     /// Loads the dataset in folder `dir`.
     pub fn load(dir: &Path) -> Result<Dataset> {
         let file = dir.join("dataset.toml");
@@ -221,16 +383,66 @@ impl Dataset {
         let sfile = dir.join("specimens.csv");
         if sfile.exists() {
             let mut r = csv::Reader::from_path(&sfile).map_err(|e| csv_err(&sfile, &e))?;
-            for row in r.deserialize::<Row>() {
-                let row = row.map_err(|e| csv_err(&sfile, &e))?;
+            let header = r.headers().map_err(|e| csv_err(&sfile, &e))?.clone();
+            let at = |line: u64, message: String| Error::Csv {
+                path: sfile.clone(),
+                line: Some(line),
+                message,
+            };
+            if header.iter().all(|h| h.trim().is_empty()) {
+                return Err(at(
+                    1,
+                    format!("no header: expected the columns {}", COLUMNS.join(",")),
+                ));
+            }
+            if let Some(c) = header.iter().find(|h| !COLUMNS.contains(&h.trim())) {
+                return Err(at(
+                    1,
+                    format!(
+                        "unknown column `{c}`; accepted columns: {}",
+                        COLUMNS.join(", ")
+                    ),
+                ));
+            }
+            let mut ids = std::collections::HashSet::new();
+            for rec in r.records() {
+                let rec = rec.map_err(|e| csv_err(&sfile, &e))?;
+                let line = rec.position().map_or(0, |p| p.line());
+                let row: Row = rec.deserialize(Some(&header)).map_err(|e| {
+                    // Name the column a bad field is in.
+                    let column = match e.kind() {
+                        csv::ErrorKind::Deserialize { err, .. } => err
+                            .field()
+                            .and_then(|i| header.get(i as usize))
+                            .map(|c| format!("column `{c}`: "))
+                            .unwrap_or_default(),
+                        _ => String::new(),
+                    };
+                    at(line, format!("{column}{e}"))
+                })?;
+                if row.id.trim().is_empty() {
+                    return Err(at(
+                        line,
+                        "`id` is empty: every specimen needs a name".into(),
+                    ));
+                }
                 let key = |k: &str| format!("specimens.csv row {}: {k}", row.id);
+                if !ids.insert(row.id.clone()) {
+                    return Err(
+                        Error::invalid(key("id"), "is given twice: ids must be unique")
+                            .in_file(&sfile),
+                    );
+                }
                 for (v, k) in [
                     (row.diameter_mm, "diameter_mm"),
                     (row.thickness_mm, "thickness_mm"),
                 ] {
-                    if !(v > 0.0 && v.is_finite()) {
-                        return Err(Error::invalid(key(k), format!("must be > 0 mm, got {v}"))
-                            .in_file(&sfile));
+                    if !(v > 0.0 && v <= 1000.0) {
+                        return Err(Error::invalid(
+                            key(k),
+                            format!("must be > 0 mm and at most 1000 mm, got {v}"),
+                        )
+                        .in_file(&sfile));
                     }
                 }
                 // Optional measured values feed logarithms and ratios: positive or absent.
@@ -253,7 +465,9 @@ impl Dataset {
                     .map(str::trim)
                     .filter(|s| !s.is_empty())
                 {
-                    Some(c) => Some(read_curve(&dir.join(c))?),
+                    Some(c) => Some(read_curve(&dir.join(c)).map_err(|e| {
+                        Error::invalid(key("curve"), format!("{c:?}: {e}")).in_file(&sfile)
+                    })?),
                     None => None,
                 };
                 let peak = curve.as_ref().map(|c| {
@@ -280,38 +494,16 @@ impl Dataset {
                     failure_mode,
                 });
             }
+            if specimens.is_empty() {
+                return Err(Error::Csv {
+                    path: sfile.clone(),
+                    line: None,
+                    message: "has a header but no specimen rows (remove the file, or add rows)"
+                        .into(),
+                });
+            }
         }
-        let span = |f: &dyn Fn(&Specimen) -> Option<f64>| {
-            let v: Vec<f64> = specimens.iter().filter_map(f).collect();
-            (!v.is_empty()).then(|| {
-                [
-                    v.iter().cloned().fold(f64::INFINITY, f64::min),
-                    v.iter().cloned().fold(0.0, f64::max),
-                ]
-            })
-        };
-        let t = &d.targets;
-        let targets = Targets {
-            tensile_strength_mpa: match t.tensile_strength_mpa {
-                Some(r) => Some(range(r, "targets.tensile_strength_mpa", &file)?),
-                None => span(&|s| s.tensile_strength_mpa),
-            },
-            peak_displacement_mm: match t.peak_displacement_mm {
-                Some(r) => Some(range(r, "targets.peak_displacement_mm", &file)?),
-                None => span(&|s| s.peak_displacement_mm),
-            },
-            failure_mode: match &t.failure_mode {
-                Some(s) => Some(mode(s, &file, "targets.failure_mode")?),
-                None => FailureMode::most_frequent(specimens.iter().filter_map(|s| s.failure_mode)),
-            },
-        };
-        if targets.tensile_strength_mpa.is_none() {
-            return Err(Error::invalid(
-                "targets.tensile_strength_mpa",
-                "is needed: give it in [targets] or give specimens with strengths or curves",
-            )
-            .in_file(&file));
-        }
+        let targets = targets(&d, &specimens, &file)?;
         Ok(Dataset {
             name: d.name,
             dir: dir.to_path_buf(),
@@ -321,4 +513,103 @@ impl Dataset {
             tests: d.tests,
         })
     }
+}
+
+/// The dataset's targets: `[targets]` ranges, `[material]` values named in its `targets`
+/// (± tolerance), and Brazilian ranges from the specimens where `[targets]` gives none.
+fn targets(d: &DatasetFile, specimens: &[Specimen], file: &Path) -> Result<Targets> {
+    let material = &d.material;
+    let tol = material.tolerance();
+    if !(tol > 0.0 && tol < 1.0) {
+        return Err(Error::invalid(
+            "material.tolerance",
+            format!("must be in (0, 1) (a fraction: 0.1 = ±10 %), got {tol}"),
+        )
+        .in_file(file));
+    }
+    for (k, name) in material.targets.iter().enumerate() {
+        let key = format!("material.targets[{k}]");
+        let m = Measure::parse(name)
+            .filter(|m| m.test() == Test::Ucs)
+            .ok_or_else(|| {
+                Error::invalid(
+                    &key,
+                    format!(
+                        "must be one of youngs_modulus_gpa, poisson_ratio, ucs_mpa, got {name:?}"
+                    ),
+                )
+                .in_file(file)
+            })?;
+        if material.value(m).is_none() {
+            return Err(Error::invalid(
+                &key,
+                format!("names {name}, which [material] does not give"),
+            )
+            .in_file(file));
+        }
+        if d.targets.range(m).is_some() {
+            return Err(Error::invalid(
+                &key,
+                format!("names {name}, which [targets] already gives as a range"),
+            )
+            .in_file(file));
+        }
+        if material.targets[..k].contains(name) {
+            return Err(Error::invalid(&key, format!("lists {name} twice")).in_file(file));
+        }
+    }
+    let span = |f: &dyn Fn(&Specimen) -> Option<f64>| {
+        let v: Vec<f64> = specimens.iter().filter_map(f).collect();
+        (!v.is_empty()).then(|| {
+            [
+                v.iter().cloned().fold(f64::INFINITY, f64::min),
+                v.iter().cloned().fold(0.0, f64::max),
+            ]
+        })
+    };
+    let mut ranges = Vec::new();
+    for m in Measure::ALL {
+        let target = |range, source| Target {
+            measure: m,
+            range,
+            source,
+        };
+        if let Some(r) = d.targets.range(m) {
+            ranges.push(target(
+                range(r, &format!("targets.{}", m.name()), file)?,
+                Source::Targets,
+            ));
+        } else if material.targets.iter().any(|n| n == m.name()) {
+            let v = material.value(m).expect("checked above");
+            if !(v > 0.0 && v.is_finite()) {
+                return Err(Error::invalid(
+                    format!("material.{}", m.name()),
+                    format!("must be > 0 to be a target, got {v}"),
+                )
+                .in_file(file));
+            }
+            ranges.push(target([v * (1.0 - tol), v * (1.0 + tol)], Source::Material));
+        } else if let Some(r) = match m {
+            Measure::TensileStrength => span(&|s| s.tensile_strength_mpa),
+            Measure::PeakDisplacement => span(&|s| s.peak_displacement_mm),
+            _ => None,
+        } {
+            ranges.push(target(r, Source::Specimens));
+        }
+    }
+    let targets = Targets {
+        ranges,
+        failure_mode: match &d.targets.failure_mode {
+            Some(s) => Some(mode(s, file, "targets.failure_mode")?),
+            None => FailureMode::most_frequent(specimens.iter().filter_map(|s| s.failure_mode)),
+        },
+    };
+    if targets.get(Measure::TensileStrength).is_none() {
+        return Err(Error::invalid(
+            "targets.tensile_strength_mpa",
+            "is needed: give it in [targets] or give specimens with strengths or curves",
+        )
+        .in_file(file));
+    }
+    Ok(targets)
 }

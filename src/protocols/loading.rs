@@ -11,7 +11,7 @@
 //! of the peak for 5 samples. Either way it stops at `max_displacement_mm`.
 
 use crate::engine::world::World;
-use crate::error::Result;
+use crate::error::{Error, Result};
 use crate::math::Real;
 use crate::model::Model;
 use serde::Serialize;
@@ -124,6 +124,10 @@ impl<P> Loaded<P> {
     }
 }
 
+/// Most steps a test may need to reach its travel limit: 100 times the slowest test here
+/// (4 x 10^5 steps at 0.125 m/s); beyond it a setting is absurd, not a run to wait for.
+const MAX_STEPS: Real = 5e7;
+
 const SMOOTH: usize = 5;
 const HOLD: usize = 5;
 const CUT_CHECK: usize = 10;
@@ -162,6 +166,17 @@ pub fn drive<T: Protocol>(
     mut progress: impl FnMut(Progress),
 ) -> Result<Loaded<T::Probe>> {
     let l = &model.loading;
+    let steps = (l.max_displacement + l.ramp) / (l.velocity * w.dt);
+    if steps.is_nan() || steps > MAX_STEPS {
+        return Err(Error::invalid(
+            "numerics",
+            format!(
+                "the stable time step {:.2e} s needs about {steps:.1e} steps for {:.2} mm of platen travel, more than {MAX_STEPS:.0e}: a stiffness (bond.pbn, contact.normk, the platen) is far too high for the particles' mass, or the platen far too slow",
+                w.dt,
+                (l.max_displacement + l.ramp) / crate::math::MM
+            ),
+        ));
+    }
     let per_sample = ((l.sample / (l.velocity * w.dt)).round() as u64).max(1);
     let t_ramp = if l.ramp > 0.0 {
         2.0 * l.ramp / l.velocity

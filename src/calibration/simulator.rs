@@ -1,0 +1,123 @@
+//! The simulator a calibration calls: a config and the tests its targets need in, one
+//! `RunSummary` of named measures out. Tests swap in a stand-in.
+
+use crate::error::Error;
+use crate::io::config::Config;
+use crate::math::MM;
+use crate::model::Model;
+use crate::protocols::failure::FailureMode;
+use crate::protocols::measure::{Measure, Test};
+use crate::protocols::{brazil, ucs};
+use serde::{Deserialize, Serialize};
+use std::collections::BTreeMap;
+use std::sync::atomic::{AtomicU64, Ordering};
+use std::sync::Arc;
+
+/// What the calibration keeps of one simulation (one config and seed, every test it needed).
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct RunSummary {
+    /// Measured values by name, in the lab's units.
+    pub values: BTreeMap<Measure, f64>,
+    /// Brazilian failure mode.
+    pub failure_mode: FailureMode,
+    /// Brazilian disc crushed at a platen.
+    pub crushing: bool,
+    /// Every test's force dropped after its peak (otherwise its strength is a lower bound).
+    pub post_peak: bool,
+    /// Why the run failed (unstable, ...), if it did; then there are no values.
+    pub error: Option<String>,
+    /// Wall time [s].
+    pub wall_s: f64,
+}
+
+impl RunSummary {
+    /// A failed run and its reason.
+    pub fn failed(reason: String, wall_s: f64) -> RunSummary {
+        RunSummary {
+            values: BTreeMap::new(),
+            failure_mode: FailureMode::None,
+            crushing: false,
+            post_peak: false,
+            error: Some(reason),
+            wall_s,
+        }
+    }
+
+    /// The value of `m`, if measured.
+    pub fn get(&self, m: Measure) -> Option<f64> {
+        self.values.get(&m).copied()
+    }
+
+    /// Brazilian tensile strength [MPa] (0 when not measured).
+    pub fn strength(&self) -> f64 {
+        self.get(Measure::TensileStrength).unwrap_or(0.0)
+    }
+
+    /// Displacement at the Brazilian peak [mm] (0 when not measured).
+    pub fn displacement(&self) -> f64 {
+        self.get(Measure::PeakDisplacement).unwrap_or(0.0)
+    }
+}
+
+/// The simulator the objective calls.
+pub type Simulator = Arc<dyn Fn(&Config, &[Test]) -> RunSummary + Send + Sync>;
+
+/// Travel of the simulations in flight, for a progress display: `watch(id, Some(mm))` as a
+/// run advances, `watch(id, None)` when it ends; ids are distinct per run.
+pub type Watch = Arc<dyn Fn(u64, Option<f64>) + Send + Sync>;
+
+/// The real simulator; an error becomes a summary with its reason.
+pub fn simulator() -> Simulator {
+    watched(Arc::new(|_, _| {}))
+}
+
+/// [`simulator`], reporting the platen travel of each run to `watch`.
+pub fn watched(watch: Watch) -> Simulator {
+    let next = Arc::new(AtomicU64::new(0));
+    Arc::new(move |c: &Config, tests: &[Test]| {
+        let id = next.fetch_add(1, Ordering::Relaxed);
+        let t = std::time::Instant::now();
+        let result = Model::from_config(c).and_then(|m| {
+            let mut s = RunSummary {
+                values: BTreeMap::new(),
+                failure_mode: FailureMode::None,
+                crushing: false,
+                post_peak: true,
+                error: None,
+                wall_s: 0.0,
+            };
+            for test in tests {
+                let seen = |d: f64| watch(id, Some(d / MM));
+                match test {
+                    Test::Brazil => {
+                        let (r, _) = brazil::run(&m, |p| seen(p.displacement))?;
+                        s.values
+                            .insert(Measure::TensileStrength, r.tensile_strength_mpa());
+                        s.values
+                            .insert(Measure::PeakDisplacement, r.peak_displacement_mm());
+                        s.failure_mode = r.failure.mode;
+                        s.crushing = r.failure.crushing;
+                        s.post_peak &= r.post_peak;
+                    }
+                    Test::Ucs => {
+                        let (r, _) = ucs::run(&m, |p| seen(p.displacement))?;
+                        s.values.insert(Measure::Ucs, r.ucs_mpa());
+                        s.values
+                            .insert(Measure::YoungsModulus, r.youngs_modulus_gpa());
+                        s.values.insert(Measure::PoissonRatio, r.poisson_ratio);
+                        s.post_peak &= r.post_peak;
+                    }
+                }
+            }
+            Ok::<_, Error>(s)
+        });
+        watch(id, None);
+        match result {
+            Ok(mut s) => {
+                s.wall_s = t.elapsed().as_secs_f64();
+                s
+            }
+            Err(e) => RunSummary::failed(e.to_string(), t.elapsed().as_secs_f64()),
+        }
+    })
+}

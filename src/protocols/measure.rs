@@ -1,0 +1,124 @@
+//! What the lab tests measure, by name: the keys that targets, run summaries, scores and
+//! reports share, in the lab's units.
+
+use serde::{Deserialize, Serialize};
+
+/// A lab test the simulator can run.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, PartialOrd, Ord, Hash, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum Test {
+    /// Brazilian (indirect tensile) disc test.
+    Brazil,
+    /// Unconfined compression of a cylinder.
+    Ucs,
+}
+
+/// A scalar result of a lab test.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, PartialOrd, Ord, Hash, Serialize, Deserialize)]
+pub enum Measure {
+    /// Brazilian tensile strength 2P/(π D t) [MPa].
+    #[serde(rename = "tensile_strength_mpa")]
+    TensileStrength,
+    /// Platen displacement at the Brazilian peak [mm].
+    #[serde(rename = "peak_displacement_mm")]
+    PeakDisplacement,
+    /// Tangent Young's modulus at 50 % of the compressive peak [GPa].
+    #[serde(rename = "youngs_modulus_gpa")]
+    YoungsModulus,
+    /// Poisson's ratio over the same window.
+    #[serde(rename = "poisson_ratio")]
+    PoissonRatio,
+    /// Uniaxial compressive strength [MPa].
+    #[serde(rename = "ucs_mpa")]
+    Ucs,
+}
+
+impl Measure {
+    /// Every measure, Brazilian first.
+    pub const ALL: [Measure; 5] = [
+        Measure::TensileStrength,
+        Measure::PeakDisplacement,
+        Measure::YoungsModulus,
+        Measure::PoissonRatio,
+        Measure::Ucs,
+    ];
+
+    /// The key in datasets, summaries and JSON.
+    pub fn name(self) -> &'static str {
+        match self {
+            Measure::TensileStrength => "tensile_strength_mpa",
+            Measure::PeakDisplacement => "peak_displacement_mm",
+            Measure::YoungsModulus => "youngs_modulus_gpa",
+            Measure::PoissonRatio => "poisson_ratio",
+            Measure::Ucs => "ucs_mpa",
+        }
+    }
+
+    /// The measure named `s`, if any.
+    pub fn parse(s: &str) -> Option<Measure> {
+        Measure::ALL.into_iter().find(|m| m.name() == s)
+    }
+
+    /// Words for reports.
+    pub fn label(self) -> &'static str {
+        match self {
+            Measure::TensileStrength => "tensile strength",
+            Measure::PeakDisplacement => "displacement at peak",
+            Measure::YoungsModulus => "Young's modulus",
+            Measure::PoissonRatio => "Poisson's ratio",
+            Measure::Ucs => "UCS",
+        }
+    }
+
+    /// Unit, as the lab gives it ("" for a ratio).
+    pub fn unit(self) -> &'static str {
+        match self {
+            Measure::TensileStrength | Measure::Ucs => "MPa",
+            Measure::PeakDisplacement => "mm",
+            Measure::YoungsModulus => "GPa",
+            Measure::PoissonRatio => "",
+        }
+    }
+
+    /// Decimals shown in reports.
+    pub fn digits(self) -> usize {
+        match self {
+            Measure::PeakDisplacement | Measure::PoissonRatio => 3,
+            _ => 2,
+        }
+    }
+
+    /// The test that measures it.
+    pub fn test(self) -> Test {
+        match self {
+            Measure::TensileStrength | Measure::PeakDisplacement => Test::Brazil,
+            _ => Test::Ucs,
+        }
+    }
+
+    /// `x` with its unit, at the report precision.
+    pub fn show(self, x: f64) -> String {
+        let u = self.unit();
+        let sep = if u.is_empty() { "" } else { " " };
+        format!("{x:.*}{sep}{u}", self.digits())
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn names_parse_back_and_serde_agrees() {
+        for m in Measure::ALL {
+            assert_eq!(Measure::parse(m.name()), Some(m));
+            assert_eq!(
+                serde_json::to_string(&m).unwrap(),
+                format!("\"{}\"", m.name())
+            );
+        }
+        assert_eq!(Measure::parse("tensile_strength"), None);
+        assert_eq!(Measure::Ucs.show(87.956), "87.96 MPa");
+        assert_eq!(Measure::PoissonRatio.show(0.25), "0.250");
+    }
+}
