@@ -113,17 +113,21 @@ named!(
 );
 
 /// The larger study behind the README's confusion matrix: every cause at `STUDY` magnitudes
-/// spread over its range, each on its own seed. Run with
+/// spread over its range, each on its own seed (from 100, or `BPMCAL_STUDY_SEED`). Run with
 /// `cargo test --release --test tests diagnose::study -- --ignored --nocapture`.
 #[test]
 #[ignore]
 fn study() {
     const STUDY: usize = 3;
+    let base: u64 = std::env::var("BPMCAL_STUDY_SEED")
+        .ok()
+        .and_then(|s| s.parse().ok())
+        .unwrap_or(100);
     let mut rows = Vec::new();
     for (ci, cause) in synthetic::CAUSES.iter().enumerate() {
         for k in 0..STUDY {
             let u = (k as f64 + 0.5) / STUDY as f64;
-            let seed = 100 + (ci * STUDY + k) as u64;
+            let seed = base + (ci * STUDY + k) as u64;
             let d = case(cause, u, seed);
             eprintln!(
                 "{cause} u {u:.2} seed {seed}: named {} ({})",

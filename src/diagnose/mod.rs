@@ -432,53 +432,60 @@ fn curve_features(discs: &[Disc], sims: &[Sims]) -> CurveFeatures {
     }
 }
 
+/// Seed variance of a measure at each disc: c / (D² t), inverse to its particle count at
+/// fixed radii, with c pooled over the discs. A disc's own two or three seeds give too rough
+/// a variance to weigh its residual by, and one pooled value across diameters misjudges the
+/// small discs, whose seed scatter is about twice that of discs 1.4 times larger.
+fn seed_variances(discs: &[Disc], sims: &[Sims], values: impl Fn(&Sims) -> Vec<f64>) -> Vec<f64> {
+    let size = |d: &Disc| d.d * d.d * d.t;
+    let c = discs
+        .iter()
+        .zip(sims)
+        .map(|(d, s)| mean_sd(&values(s)).1.powi(2) * size(d))
+        .sum::<f64>()
+        / discs.len().max(1) as f64;
+    discs.iter().map(|d| c / size(d)).collect()
+}
+
 /// Displacement residuals at the peaks (x = lab peak force [kN], r [mm]).
 fn peak_residuals(discs: &[Disc], sims: &[Sims]) -> Vec<Residual> {
+    let vars = seed_variances(discs, sims, |s| s.displacement.clone());
     discs
         .iter()
         .zip(sims)
-        .filter_map(|(disc, s)| {
+        .zip(vars)
+        .filter_map(|((disc, s), var)| {
             let lab = disc.lab?;
             let (u, st) = (lab.peak_displacement_mm?, lab.tensile_strength_mpa?);
-            let (m, sd) = mean_sd(&s.displacement);
             let k = s.displacement.len() as f64;
             Some(Residual {
                 x: st * PI * disc.d * disc.t / 2.0 / 1e3,
-                r: u - m,
-                var: sd * sd * (1.0 + 1.0 / k) + DISPLACEMENT_FLOOR_MM.powi(2),
+                r: u - mean_sd(&s.displacement).0,
+                var: var * (1.0 + 1.0 / k) + DISPLACEMENT_FLOOR_MM.powi(2),
             })
         })
         .collect()
 }
 
-/// Strength log-residuals ln(lab / model) with a covariate, and the pooled seed variance.
+/// Strength log-residuals ln(lab / model) with a covariate, and the seed variance by size.
 fn strength_residuals(
     discs: &[Disc],
     sims: &[Sims],
     covariate: impl Fn(&Disc) -> Option<f64>,
 ) -> Vec<Residual> {
-    let pooled = {
-        let vars: Vec<f64> = sims
-            .iter()
-            .map(|s| {
-                mean_sd(&s.strength.iter().map(|x| x.ln()).collect::<Vec<_>>())
-                    .1
-                    .powi(2)
-            })
-            .collect();
-        vars.iter().sum::<f64>() / vars.len().max(1) as f64
-    };
+    let logs = |s: &Sims| s.strength.iter().map(|y| y.ln()).collect::<Vec<_>>();
+    let vars = seed_variances(discs, sims, logs);
     discs
         .iter()
         .zip(sims)
-        .filter_map(|(disc, s)| {
+        .zip(vars)
+        .filter_map(|((disc, s), var)| {
             let x = disc.lab?.tensile_strength_mpa?;
-            let logs: Vec<f64> = s.strength.iter().map(|y| y.ln()).collect();
-            let k = logs.len() as f64;
+            let k = s.strength.len() as f64;
             Some(Residual {
                 x: covariate(disc)?,
-                r: x.ln() - mean_sd(&logs).0,
-                var: pooled * (1.0 + 1.0 / k) + STRENGTH_FLOOR.powi(2),
+                r: x.ln() - mean_sd(&logs(s)).0,
+                var: var * (1.0 + 1.0 / k) + STRENGTH_FLOOR.powi(2),
             })
         })
         .collect()
