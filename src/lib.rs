@@ -6,14 +6,16 @@
 //! `io::config` (TOML) → `model` (validated, SI) → `engine` (specimen: `packing`, `bonds`;
 //! time stepping: `world` with `laws`, `contacts`, `platens`, `integrate`, `stability`) →
 //! `protocols` (lab tests on the engine through one `loading` driver: `brazil` with its
-//! `failure` mode and elastic `field`, and `ucs`)
+//! `failure` mode and elastic `field`, and `ucs`; `measure` names what they measure)
 //! → `io::output` (files, plots); `paper` runs the study's trials and ranks the open
 //! readings of its fields; `checks` and `bench` judge the numerics and time them.
 //!
-//! Calibration: `io::lab` (dataset, targets) + `calibration::campaign` (free parameters,
-//! seeds, budget) → `calibration` (argmin Nelder-Mead over an `Objective` that runs seeds in
-//! parallel and keeps every run in the `calibration::ledger`) → `calibration::report` (best
-//! config, history, summary, plots, `io::keyword` cards) → `diagnose` (the base model's
+//! Calibration: `io::lab` (dataset, named targets) + `calibration::campaign` (free
+//! parameters, seeds, budget) → `calibration` (argmin Nelder-Mead over an `Objective` that
+//! runs the tests its targets need on seeds in parallel and keeps every run in the
+//! `calibration::ledger`) → `calibration::report` (best config, history, summary, plots,
+//! `io::keyword` cards); `calibration::job` is one dataset end to end, `calibration::batch`
+//! many in shards with a merge and a baseline → `diagnose` (the base model's
 //! residuals beside its seed noise, six named causes scored by AIC, the winner's extension
 //! rerun; `diagnose::synthetic` builds datasets with a hidden effect to test it).
 #![warn(missing_docs)]
