@@ -735,6 +735,44 @@ fn run(case: &Case, root: &Path) -> Result<(), String> {
     }
 }
 
+/// Shard summaries a merge must refuse.
+fn summary_cases() -> Vec<Case> {
+    let ok = r#"{"version":1,"shard":{"k":1,"n":2},"datasets":["a"],"rows":[]}"#;
+    [
+        (
+            "merge-not-json",
+            "{rows: none".to_string(),
+            vec!["batch summary"],
+        ),
+        (
+            "merge-version",
+            ok.replace(r#""version":1"#, r#""version":2"#),
+            vec!["version", "must be 1"],
+        ),
+        (
+            "merge-shard-zero",
+            ok.replace(r#""k":1"#, r#""k":0"#),
+            vec!["shard", "1 <= k <= n"],
+        ),
+        (
+            "merge-missing-field",
+            ok.replace(r#","datasets":["a"]"#, ""),
+            vec!["missing field", "datasets"],
+        ),
+    ]
+    .into_iter()
+    .map(|(name, text, needles)| Case {
+        name: name.into(),
+        files: vec![("s/batch.json".into(), text.into_bytes())],
+        args: ["batch", "--merge", "s", "--out", "o"]
+            .map(String::from)
+            .to_vec(),
+        names: "batch.json".into(),
+        needles: needles.iter().map(|n| n.to_string()).collect(),
+    })
+    .collect()
+}
+
 #[test]
 fn every_malformed_input_is_refused_with_file_key_and_accepted_range() {
     let root = std::env::temp_dir().join(format!("bpmcal-bad-{}", std::process::id()));
@@ -742,6 +780,7 @@ fn every_malformed_input_is_refused_with_file_key_and_accepted_range() {
         .into_iter()
         .chain(dataset_cases())
         .chain(campaign_cases())
+        .chain(summary_cases())
         .collect();
     assert!(cases.len() >= 200, "only {} cases", cases.len());
     let failures: Vec<String> = cases.iter().filter_map(|c| run(c, &root).err()).collect();

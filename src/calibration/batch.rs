@@ -264,6 +264,12 @@ pub fn read(path: &Path) -> Result<Summary> {
     if s.version != 1 {
         return Err(Error::invalid("version", "must be 1").in_file(path));
     }
+    if s.shard.k == 0 || s.shard.k > s.shard.n {
+        return Err(
+            Error::invalid("shard", format!("must have 1 <= k <= n, got {}", s.shard))
+                .in_file(path),
+        );
+    }
     Ok(s)
 }
 
