@@ -539,7 +539,7 @@ fn calibrate(
     resume: bool,
 ) -> Result<()> {
     use bpmcal::calibration::{job, report, Evaluation, Watch};
-    let (campaign, _) = job::campaign(config.as_deref())?;
+    let (campaign, template) = job::campaign(config.as_deref())?;
     let name = lab
         .file_name()
         .map(|s| s.to_string_lossy().into_owned())
@@ -584,7 +584,8 @@ fn calibrate(
     });
     let outcome = job::run(
         lab,
-        config.as_deref(),
+        &campaign,
+        &template,
         &dir,
         resume,
         &job::Hooks { watch, on_eval },

@@ -8,6 +8,7 @@
 //! which other datasets exist.
 
 use super::job::{self, Hooks};
+use super::ledger::fnv1a;
 use super::Outcome;
 use crate::error::{Error, Result};
 use crate::io::output::write_atomic;
@@ -50,12 +51,7 @@ impl Shard {
 
     /// Whether the dataset named `name` is in this shard.
     pub fn holds(&self, name: &str) -> bool {
-        let mut h: u64 = 0xcbf2_9ce4_8422_2325;
-        for b in name.bytes() {
-            h ^= b as u64;
-            h = h.wrapping_mul(0x0100_0000_01b3);
-        }
-        (h % self.n as u64) as usize == self.k - 1
+        (fnv1a(name) % self.n as u64) as usize == self.k - 1
     }
 }
 
@@ -155,7 +151,7 @@ impl Row {
         Row {
             dataset: entry.name.clone(),
             campaign: campaign_name(entry),
-            status: if o.best.meets && o.validation.meets_targets {
+            status: if o.meets() {
                 Status::Met
             } else {
                 Status::NotMet
@@ -230,13 +226,17 @@ pub fn run(
     let mut rows = Vec::new();
     for entry in entries.iter().filter(|e| shard.holds(&e.name)) {
         let t = std::time::Instant::now();
-        let row = match job::run(
-            &entry.dir,
-            entry.campaign.as_deref(),
-            &out.join(&entry.name),
-            resume,
-            &hooks(&entry.name),
-        ) {
+        let calibrated = job::campaign(entry.campaign.as_deref()).and_then(|(c, template)| {
+            job::run(
+                &entry.dir,
+                &c,
+                &template,
+                &out.join(&entry.name),
+                resume,
+                &hooks(&entry.name),
+            )
+        });
+        let row = match calibrated {
             Ok(o) => Row::of(entry, &o),
             Err(e) => Row::failed(entry, &e, t.elapsed().as_secs_f64()),
         };

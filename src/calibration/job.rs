@@ -58,22 +58,23 @@ impl Hooks {
     }
 }
 
-/// Calibrates the dataset in `lab_dir` with the campaign at `campaign_path` (or the default),
-/// keeping its ledger in `out` (replayed with `resume`) and writing every report there.
+/// Calibrates the dataset in `lab_dir` with `campaign` and its `template` (from
+/// [`campaign`]), keeping its ledger in `out` (replayed with `resume`) and writing every report
+/// there.
 pub fn run(
     lab_dir: &Path,
-    campaign_path: Option<&Path>,
+    campaign: &Campaign,
+    template: &Config,
     out: &Path,
     resume: bool,
     hooks: &Hooks,
 ) -> Result<Outcome> {
     let dataset = Dataset::load(lab_dir)?;
-    let (campaign, template) = campaign(campaign_path)?;
     let ledger = Ledger::open(&ledger_path(out), resume)?;
     let outcome = calibrate(
         &dataset,
-        &campaign,
-        &template,
+        campaign,
+        template,
         watched(hooks.watch.clone()),
         ledger,
         hooks.on_eval.clone(),

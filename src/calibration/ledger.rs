@@ -25,20 +25,25 @@ pub struct Ledger {
     done: HashMap<String, RunSummary>,
 }
 
-/// FNV-1a 64-bit hash of a config's TOML text and the tests run on it (a Brazilian test
-/// alone hashes the text only): stable across runs and versions of Rust.
+/// FNV-1a 64-bit hash: stable across runs, machines and versions of Rust.
+pub fn fnv1a(text: &str) -> u64 {
+    let mut h: u64 = 0xcbf2_9ce4_8422_2325;
+    for b in text.bytes() {
+        h ^= b as u64;
+        h = h.wrapping_mul(0x0100_0000_01b3);
+    }
+    h
+}
+
+/// The ledger key of a run: [`fnv1a`] of the config's TOML text and the tests run on it (a
+/// Brazilian test alone hashes the text only).
 pub fn key(config_toml: &str, tests: &[Test]) -> String {
     let mut text = config_toml.to_string();
     if tests != [Test::Brazil] {
         let names: Vec<String> = tests.iter().map(|t| format!("{t:?}")).collect();
         text.push_str(&format!("\n# tests: {}\n", names.join(", ")));
     }
-    let mut h: u64 = 0xcbf2_9ce4_8422_2325;
-    for b in text.bytes() {
-        h ^= b as u64;
-        h = h.wrapping_mul(0x0100_0000_01b3);
-    }
-    format!("{h:016x}")
+    format!("{:016x}", fnv1a(&text))
 }
 
 impl Ledger {

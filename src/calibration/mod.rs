@@ -60,6 +60,13 @@ pub struct Outcome {
     pub wall_s: f64,
 }
 
+impl Outcome {
+    /// Every target met beyond the seed spread, on the search and the held-out seeds.
+    pub fn meets(&self) -> bool {
+        self.best.meets && self.validation.meets_targets
+    }
+}
+
 /// Calibrates `template` against `dataset` with `campaign`, `simulator` and `ledger`.
 pub fn calibrate(
     dataset: &Dataset,

@@ -39,7 +39,7 @@ pub fn outcome_json(o: &Outcome) -> serde_json::Value {
     let v = &o.validation;
     let mut j = json!({
         "dataset": o.dataset,
-        "meets_targets": o.best.meets && v.meets_targets,
+        "meets_targets": o.meets(),
         "meets_targets_search": o.best.meets,
         "params": {"pbn": p(Key::Pbn), "pbn_s": p(Key::PbnS), "pbs_s": p(Key::PbsS), "sfa": p(Key::Sfa), "maxgap": p(Key::Maxgap)},
         "failure_mode": o.best.mode.label(),
@@ -79,12 +79,13 @@ pub fn history_csv(o: &Outcome) -> String {
         let _ = write!(s, "{0},{0}_sd,", m.name());
     }
     s.push_str("failure_mode,failed_runs,cost,meets_targets\n");
+    let measured = measured(o);
     for e in &o.history {
         let _ = write!(s, "{},", e.index);
         for v in &e.params {
             let _ = write!(s, "{v},");
         }
-        for m in measured(o) {
+        for &m in &measured {
             let (x, sd) = e.stat(m);
             let _ = write!(s, "{x:.4},{sd:.4},");
         }
@@ -97,7 +98,7 @@ pub fn history_csv(o: &Outcome) -> String {
 /// `summary.md`.
 pub fn summary_md(o: &Outcome) -> String {
     let v = &o.validation;
-    let met = o.best.meets && v.meets_targets;
+    let met = o.meets();
     let mut s = format!("# Calibration of {}\n\n", o.dataset);
     let _ = writeln!(s, "**{}** after {} candidates, {} simulations ({} replayed from the ledger), {:.0} s; stop: {:?}.\n",
         if met { "Targets met, also on held-out seeds" } else if o.best.meets { "Targets met on the search seeds but not on the held-out seeds" } else { "Targets not met" },

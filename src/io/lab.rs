@@ -273,13 +273,11 @@ fn range(r: &[f64], key: &str, file: &Path) -> Result<[f64; 2]> {
             return Ok([lo, hi]);
         }
     }
-    {
-        Err(Error::invalid(
-            key,
-            format!("must be a range [low, high] with 0 < low <= high, got {r:?}"),
-        )
-        .in_file(file))
-    }
+    Err(Error::invalid(
+        key,
+        format!("must be a range [low, high] with 0 < low <= high, got {r:?}"),
+    )
+    .in_file(file))
 }
 
 fn csv_err(path: &Path, e: &csv::Error) -> Error {
