@@ -1,7 +1,9 @@
 //! The numerical check (`bpmcal check`): is the answer independent of the loading speed and
 //! the time step?
 //!
-//! The config is rerun at half the platen speed and at half the time step on the same seeds.
+//! The config is rerun at half the platen speed and at half the time step on the same seeds,
+//! and with each numerical device it uses turned off (the fast elastic branch, rotational
+//! inertia scaling).
 //! One brittle run is chaotic (the last bit of one force moves its peak by percents), so each
 //! change is measured *paired*: per seed, the relative change of the peak force and of the
 //! displacement at peak against the base case on that seed, then their mean and standard
@@ -23,26 +25,34 @@ pub struct Case {
     pub config: Config,
 }
 
-/// The base config and the two halvings.
+/// The base config, the two halvings, and each numerical device the config uses turned off:
+/// the fast elastic branch (one platen speed) and rotational inertia scaling.
 pub fn cases(base: &Config) -> Vec<Case> {
-    let mut half_v = base.clone();
-    half_v.loading.velocity_m_s *= 0.5;
-    let mut half_dt = base.clone();
-    half_dt.numerics.dt_safety *= 0.5;
-    vec![
-        Case {
-            name: "as configured",
-            config: base.clone(),
-        },
-        Case {
-            name: "half platen speed",
-            config: half_v,
-        },
-        Case {
-            name: "half time step",
-            config: half_dt,
-        },
-    ]
+    let case = |name, change: &dyn Fn(&mut Config)| {
+        let mut config = base.clone();
+        change(&mut config);
+        Case { name, config }
+    };
+    let l = &base.loading;
+    let mut out = vec![
+        case("as configured", &|_| {}),
+        case("half platen speed", &|c| {
+            c.loading.velocity_m_s *= 0.5;
+            c.loading.elastic_velocity_m_s = c.loading.elastic_velocity_m_s.map(|v| 0.5 * v);
+        }),
+        case("half time step", &|c| c.numerics.dt_safety *= 0.5),
+    ];
+    if l.elastic_velocity_m_s.is_some_and(|v| v > l.velocity_m_s) {
+        out.push(case("one platen speed", &|c| {
+            c.loading.elastic_velocity_m_s = None
+        }));
+    }
+    if base.numerics.inertia_scale != 1.0 {
+        out.push(case("no inertia scaling", &|c| {
+            c.numerics.inertia_scale = 1.0
+        }));
+    }
+    out
 }
 
 /// Every (case, seed) job, case-major.

@@ -50,7 +50,8 @@ enum Command {
         #[arg(long)]
         json: bool,
     },
-    /// Quasi-static and time-step checks: rerun at half the platen speed and half the step.
+    /// Quasi-static and time-step checks: rerun at half the platen speed and half the step, and
+    /// with each numerical device (fast elastic branch, inertia scaling) turned off.
     Check {
         /// Simulation config (TOML).
         config: PathBuf,

@@ -44,6 +44,8 @@ pub struct Model {
     pub dt_safety: Real,
     /// Verlet skin [m].
     pub skin: Real,
+    /// Rotational inertia scaling factor.
+    pub inertia_scale: Real,
 }
 
 /// Weak layers in SI.
@@ -191,6 +193,8 @@ pub struct PlatenParams {
     pub sfp: Real,
     /// Stiffness rule.
     pub stiffness: PlatenStiffness,
+    /// SOFSCL of the soft rule.
+    pub sofscl: Real,
 }
 
 /// Protocol in SI.
@@ -198,6 +202,10 @@ pub struct PlatenParams {
 pub struct LoadingParams {
     /// Platen speed [m/s].
     pub velocity: Real,
+    /// Platen speed on the elastic branch [m/s], at least `velocity`.
+    pub elastic_velocity: Real,
+    /// Bond failure ratio at which the elastic branch ends.
+    pub slow_at: Real,
     /// Ramp length [m].
     pub ramp: Real,
     /// Post-peak stop fraction.
@@ -486,12 +494,32 @@ impl Model {
             "in [0, 1]",
         )?;
         check(p.sfp > 0.0, "platen.sfp", p.sfp, "> 0")?;
+        check(
+            p.sofscl > 0.0 && p.sofscl <= 1.0,
+            "platen.sofscl",
+            p.sofscl,
+            "in (0, 1]",
+        )?;
         let l = &c.loading;
         check(
             l.velocity_m_s > 0.0 && l.velocity_m_s <= 20.0,
             "loading.velocity_m_s",
             l.velocity_m_s,
             "in (0, 20] m/s",
+        )?;
+        if let Some(v) = l.elastic_velocity_m_s {
+            check(
+                v > 0.0 && v <= 20.0,
+                "loading.elastic_velocity_m_s",
+                v,
+                "in (0, 20] m/s",
+            )?;
+        }
+        check(
+            l.slow_at > 0.0 && l.slow_at <= 1.0,
+            "loading.slow_at",
+            l.slow_at,
+            "in (0, 1]",
         )?;
         check(l.ramp_mm >= 0.0, "loading.ramp_mm", l.ramp_mm, ">= 0 mm")?;
         check(
@@ -524,6 +552,12 @@ impl Model {
             "numerics.dt_safety",
             n.dt_safety,
             "in (0, 1]",
+        )?;
+        check(
+            (1.0..=100.0).contains(&n.inertia_scale),
+            "numerics.inertia_scale",
+            n.inertia_scale,
+            "in [1, 100]",
         )?;
         check(
             n.skin > 0.0 && n.skin <= 1.0,
@@ -603,9 +637,14 @@ impl Model {
                 damp: p.damp,
                 sfp: p.sfp,
                 stiffness: p.stiffness,
+                sofscl: p.sofscl,
             },
             loading: LoadingParams {
                 velocity: l.velocity_m_s,
+                elastic_velocity: l
+                    .elastic_velocity_m_s
+                    .map_or(l.velocity_m_s, |v| v.max(l.velocity_m_s)),
+                slow_at: l.slow_at,
                 ramp: l.ramp_mm * MM,
                 stop_fraction: l.stop_fraction,
                 max_displacement: l.max_displacement_mm * MM,
@@ -619,6 +658,7 @@ impl Model {
                 compliance: ts.compliance_mm_per_kn * MM / KN,
             },
             dt_safety: n.dt_safety,
+            inertia_scale: n.inertia_scale,
             skin: n.skin * s.r_min_mm * MM,
         })
     }
@@ -628,15 +668,21 @@ impl Model {
         self.contact.normk * crate::math::series(self.bulk_modulus * ra, self.bulk_modulus * rb)
     }
 
-    /// Platen normal stiffness against a particle of radius `r` [N/m].
-    pub fn platen_kn(&self, r: Real) -> Real {
+    /// Platen normal stiffness against a particle of radius `r` and mass `m` [N/m]; `step` is
+    /// the reference time step [s] of the soft rule, read by no other.
+    pub fn platen_kn(&self, r: Real, m: Real, step: Real) -> Real {
         let rock = self.bulk_modulus * r;
         let base = match self.platen.stiffness {
-            PlatenStiffness::Steel => crate::math::series(rock, self.platen.bulk_modulus * r),
-            PlatenStiffness::Des => rock,
-            PlatenStiffness::Geometric => (rock * self.platen.bulk_modulus * r).sqrt(),
+            PlatenStiffness::Steel => {
+                self.contact.normk * crate::math::series(rock, self.platen.bulk_modulus * r)
+            }
+            PlatenStiffness::Des => self.contact.normk * rock,
+            PlatenStiffness::Geometric => {
+                self.contact.normk * (rock * self.platen.bulk_modulus * r).sqrt()
+            }
+            PlatenStiffness::Soft => 0.5 * self.platen.sofscl * m / (step * step),
         };
-        self.contact.normk * self.platen.sfp * base
+        self.platen.sfp * base
     }
 
     /// Disc diameter [m].

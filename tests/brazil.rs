@@ -179,3 +179,42 @@ fn a_step_split_over_two_threads_gives_the_bits_of_one_thread() {
     assert_eq!(sequential.0, parallel.0, "same curve to the bit");
     assert_eq!(sequential.2, parallel.2, "same final positions to the bit");
 }
+
+#[test]
+fn the_fast_elastic_branch_ends_before_the_first_break_and_saves_steps() {
+    let run = |factor: f64| {
+        let mut c = small();
+        c.loading.elastic_velocity_m_s = Some(factor * c.loading.velocity_m_s);
+        brazil::run(&Model::from_config(&c).unwrap(), |_| {})
+            .unwrap()
+            .0
+    };
+    let one = run(1.0);
+    assert_eq!(one.slowed_at, 0.0, "one speed: no elastic branch");
+    let drop = |m: &Measurements| m.first_drop.map_or(m.peak_force, |d| d.0);
+    // 4 times the speed is the default's ratio; at 8 times the platen outruns the disc, the
+    // force falls when it slows, and that transient must not pass for the first drop.
+    for factor in [4.0, 8.0] {
+        let fast = run(factor);
+        let first_break = fast.first_break.expect("the disc breaks bonds");
+        assert!(
+            fast.slowed_at > 0.0 && fast.slowed_at < first_break,
+            "x{factor}: slowed at {:.4} mm, first break at {:.4} mm",
+            fast.slowed_at * 1e3,
+            first_break * 1e3
+        );
+        assert!(
+            fast.steps < one.steps,
+            "x{factor}: {} >= {} steps",
+            fast.steps,
+            one.steps
+        );
+        // The first drop is not chaotic (check: paired changes below 1 %), unlike the peak.
+        let change = drop(&fast) / drop(&one) - 1.0;
+        assert!(
+            change.abs() < 0.03,
+            "x{factor}: first drop moved {:.2} %",
+            100.0 * change
+        );
+    }
+}

@@ -5,8 +5,8 @@ use crate::util::{assert_rel, config, model, pair, pin};
 use bpmcal::engine::laws::bond::Mode;
 use bpmcal::engine::particles::Particles;
 use bpmcal::engine::stability::{self, Extra};
-use bpmcal::engine::world::World;
-use bpmcal::io::config::BondDamping;
+use bpmcal::engine::world::{World, TSSFAC};
+use bpmcal::io::config::{BondDamping, PlatenStiffness};
 use bpmcal::math::{Real, Vec3, GPA, MM, MPA};
 use bpmcal::rng::Rng;
 use bpmcal::Config;
@@ -86,6 +86,43 @@ fn a_bond_pulled_apart_breaks_at_strength_times_area() {
         p.fn_
     );
     assert_rel(limit, 603.9, 1e-3, "PBN_S A by hand: 30 MPa x 20.13 mm^2");
+}
+
+#[test]
+fn a_stretched_bond_is_used_to_its_force_over_strength_times_area() {
+    let m = model(&config(|_| {}));
+    let mut w = pair(&m, R, R, 0.0);
+    let area = PI * (1.35 * R).powi(2);
+    let kn = w.bonds.info[0].section.kn;
+    let stretch = 1e-6;
+    w.particles.pos[1].x += stretch;
+    // No shear or moment carried: sigma / PBN_S = K_n stretch / (A PBN_S).
+    assert_rel(
+        w.bonds.utilisation(&w.particles),
+        kn * stretch / (30.0 * MPA * area),
+        1e-9,
+        "failure ratio by hand",
+    );
+    w.particles.pos[1].x -= 2.0 * stretch;
+    assert!(
+        w.bonds.utilisation(&w.particles) <= 0.0,
+        "a compressed bond is not used in tension"
+    );
+}
+
+#[test]
+fn inertia_scaling_multiplies_every_moment_of_inertia() {
+    let m = model(&config(|c| c.numerics.inertia_scale = 3.0));
+    let w = pair(&m, R, 0.9 * R, 0.0);
+    for i in 0..2 {
+        let r = w.particles.radius[i];
+        assert_rel(
+            w.particles.inertia(i),
+            3.0 * 0.4 * w.particles.mass[i] * r * r,
+            1e-12,
+            "I = 3 x 2/5 m r^2",
+        );
+    }
 }
 
 #[test]
@@ -409,6 +446,7 @@ fn a_platen_presses_a_sphere_with_the_steel_rock_spring_and_holds_it_by_friction
         &w.particles,
         -R,
         1.0,
+        w.dt,
     )];
     pin(&mut w, 0);
     // K_rock = 20.76 / 1.5 = 13.84 GPa, K_steel = 200 / 1.2 = 166.7 GPa; k = NORMK (K_r r series K_s r).
@@ -629,6 +667,7 @@ fn a_sphere_spinning_on_a_platen_leaves_the_friction_force_in_the_wall_frame() {
         &w.particles,
         -R,
         1.0,
+        w.dt,
     )];
     pin(&mut w, 0);
     w.particles.vel[0] = Vec3::new(0.0, -0.01, 0.0);
@@ -743,7 +782,72 @@ fn the_geometric_platen_reading_is_normk_times_the_geometric_mean() {
         c.platen.stiffness = bpmcal::io::config::PlatenStiffness::Geometric;
     }));
     let (kr, ks) = (20.76e9 / 1.5 * R, 200e9 / 1.2 * R);
-    assert_rel(m.platen_kn(R), 0.1 * (kr * ks).sqrt(), 1e-12, "ISOFT 1");
+    assert_rel(
+        m.platen_kn(R, 1.0, 1.0),
+        0.1 * (kr * ks).sqrt(),
+        1e-12,
+        "ISOFT 1",
+    );
+}
+
+#[test]
+fn the_soft_platen_reading_is_half_sofscl_mass_over_the_lsdyna_step_squared() {
+    let soft = |c: &mut Config| {
+        c.contact.normk = 0.1;
+        c.platen.stiffness = PlatenStiffness::Soft;
+        c.platen.sfp = 2.0;
+    };
+    // One sphere pressed on the platen: force = SFP 0.5 SOFSCL m / step² times the overlap.
+    let m = model(&config(soft));
+    let p = Particles::new(vec![Vec3::zeros()], vec![R], m.density);
+    let mass = p.mass[0];
+    let mut w = World::free(&m, p);
+    let step = 1e-7;
+    w.platens = vec![bpmcal::engine::platens::Platen::new(
+        &m,
+        &w.particles,
+        -R,
+        1.0,
+        step,
+    )];
+    let kp = 2.0 * 0.5 * 0.1 * mass / (step * step);
+    pin(&mut w, 0);
+    w.particles.vel[0] = Vec3::new(0.0, -0.01, 0.0);
+    for _ in 0..50 {
+        w.step(&m).unwrap();
+    }
+    w.particles.vel[0] = Vec3::zeros();
+    w.step(&m).unwrap();
+    let delta = -w.particles.pos[0].y;
+    assert!(delta > 0.0);
+    assert_rel(
+        w.particles.force[0].y,
+        kp * delta,
+        1e-9,
+        "soft platen force = k delta",
+    );
+    // A loaded disc takes the step as TSSFAC times the bonded disc's critical step, whatever
+    // dt_safety is: halving the run's step leaves the physics alone.
+    let at = |safety: Real| {
+        let m = model(&config(|c| {
+            soft(c);
+            c.numerics.dt_safety = safety;
+        }));
+        let w = World::loaded(&m, cluster(3, 12));
+        let step = TSSFAC * World::critical_step(&m, &w.particles, &w.bonds, &[]);
+        let heaviest = w.particles.mass.iter().copied().fold(0.0, Real::max);
+        assert_rel(
+            w.platens[1].max_k().0,
+            2.0 * 0.5 * 0.1 * heaviest / (step * step),
+            1e-12,
+            "soft platen of a loaded disc",
+        );
+        (w.platens[1].max_k().0, w.dt)
+    };
+    let (k8, dt8) = at(0.8);
+    let (k4, dt4) = at(0.4);
+    assert_eq!(k8, k4, "the soft stiffness does not follow dt_safety");
+    assert_rel(dt4, 0.5 * dt8, 1e-12, "the run's step does");
 }
 
 #[test]

@@ -936,7 +936,8 @@ fn a_calibration_killed_by_sigint_or_sigkill_resumes_to_the_same_result() {
     let sims = expected["simulations"].as_u64().unwrap() as usize;
     assert!(sims >= 20, "{expected}");
 
-    // Kill points drawn from a seeded generator within the straight run's duration.
+    // Kill points drawn from a seeded generator within the straight run: once the ledger holds
+    // that many simulations (polled, so the point does not hang on the machine's speed).
     let mut x: u64 = 0x9e37_79b9_7f4a_7c15;
     let mut draw = || {
         x ^= x << 13;
@@ -944,10 +945,21 @@ fn a_calibration_killed_by_sigint_or_sigkill_resumes_to_the_same_result() {
         x ^= x << 17;
         0.15 + 0.6 * (x % 1000) as f64 / 1000.0
     };
+    let mut points: Vec<usize> = (0..3).map(|_| (draw() * sims as f64) as usize).collect();
+    points.sort();
     let killed = root.join("killed");
+    let done =
+        |d: &Path| std::fs::read_to_string(d.join("ledger.jsonl")).map_or(0, |t| t.lines().count());
     for (k, signal) in ["-INT", "-KILL", "-KILL"].iter().enumerate() {
         let mut child = calibrate(&killed, k > 0).spawn().unwrap();
-        std::thread::sleep(full.mul_f64(draw()));
+        let start = Instant::now();
+        let target = points[k].max(done(&killed) + 1);
+        while done(&killed) < target
+            && child.try_wait().unwrap().is_none()
+            && start.elapsed() < full.mul_f64(10.0)
+        {
+            std::thread::sleep(std::time::Duration::from_millis(5));
+        }
         let _ = Command::new("kill")
             .args([signal.to_string(), child.id().to_string()])
             .status();
@@ -992,9 +1004,17 @@ fn a_curve_may_spring_back_after_its_peak_but_not_before() {
     )
     .unwrap();
     assert_eq!(bpmcal::io::lab::read_curve(&p).unwrap().len(), 4);
+    // Before the peak it may fall back by up to 10 % of the displacement at the peak (a load
+    // drop seen through a compliant machine), not more.
     std::fs::write(
         &p,
-        "displacement_mm,force_kn\n0,0\n0.5,10\n0.45,12\n1.0,20\n",
+        "displacement_mm,force_kn\n0,0\n0.5,10\n0.45,9\n1.0,20\n",
+    )
+    .unwrap();
+    assert_eq!(bpmcal::io::lab::read_curve(&p).unwrap().len(), 4);
+    std::fs::write(
+        &p,
+        "displacement_mm,force_kn\n0,0\n0.5,10\n0.35,9\n1.0,20\n",
     )
     .unwrap();
     let e = bpmcal::io::lab::read_curve(&p).unwrap_err().to_string();

@@ -64,6 +64,22 @@ impl Bonds {
         })
     }
 
+    /// The largest failure ratio over the intact bonds, max(σ/PBN_S, τ/PBS_S) with the
+    /// stresses of the bond law at the current positions and carried moments (0 for bonds that
+    /// cannot break); a bond breaks at 1.
+    pub fn utilisation(&self, p: &Particles) -> Real {
+        (0..self.len())
+            .map(|k| {
+                let (c, s) = (self.core(k), self.state(k));
+                let len = (p.pos[c.j as usize] - p.pos[c.i as usize]).norm();
+                let [f0, f1, f2, f3] = c.fail;
+                let sigma = f0 * c.k[0] * (len - c.l0) + f1 * s.mb.norm();
+                let tau = f2 * s.fs.norm() + f3 * s.mt.abs();
+                sigma.max(tau)
+            })
+            .fold(0.0, Real::max)
+    }
+
     /// Drops the bonds at the increasing indices `gone`, keeping the order of the rest.
     pub fn remove(&mut self, gone: &[usize]) {
         let mut next = gone.iter().peekable();

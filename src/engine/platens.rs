@@ -2,7 +2,7 @@
 //!
 //! The bottom platen is fixed; the top one is driven down. Each particle touching a platen
 //! gets the linear DES contact law (`laws::contact`) with the platen stiffness of
-//! `Model::platen_kn` (steel and rock bulk moduli in series, times NORMK and SFP), the
+//! `Model::platen_kn` (by default steel and rock bulk moduli in series, times NORMK and SFP), the
 //! platen friction and damping, and its own tangential history.
 
 use crate::engine::laws::contact::{self, Params, State};
@@ -36,12 +36,13 @@ pub struct Platen {
 }
 
 impl Platen {
-    /// A platen whose face is at `y`, `side` = +1 (bottom) or -1 (top).
-    pub fn new(model: &Model, p: &Particles, y: Real, side: Real) -> Platen {
+    /// A platen whose face is at `y`, `side` = +1 (bottom) or -1 (top); `step` is the
+    /// reference step of the soft stiffness rule (`Model::platen_kn`).
+    pub fn new(model: &Model, p: &Particles, y: Real, side: Real, step: Real) -> Platen {
         let params = (0..p.len())
             .map(|i| {
                 let r = p.radius[i];
-                let kn = model.platen_kn(r);
+                let kn = model.platen_kn(r, p.mass[i], step);
                 let kt = model.contact.sheark * kn;
                 Params {
                     kn,

@@ -22,7 +22,7 @@ use crate::engine::particles::Particles;
 use crate::engine::platens::Platen;
 use crate::engine::stability;
 use crate::error::Result;
-use crate::io::config::BondDamping;
+use crate::io::config::{BondDamping, PlatenStiffness};
 use crate::math::{Real, Vec3};
 use crate::model::Model;
 use std::time::Instant;
@@ -86,6 +86,9 @@ pub const STAGES: [(Stage, &str); 5] = [
 /// Particles from which a step runs on all threads (see `World::parallel_particles`).
 pub const PARALLEL_PARTICLES: usize = 4096;
 
+/// LS-DYNA's default TSSFAC (`*CONTROL_TIMESTEP`): its step over the critical one.
+pub const TSSFAC: Real = 0.9;
+
 /// Relative motion of `j` over `i` at the point `pos[i] + arm_i` (= `pos[j] + arm_j`).
 #[inline(always)]
 fn kinematics(
@@ -118,9 +121,15 @@ impl World {
         let top = (0..p.len())
             .map(|i| p.pos[i].y + p.radius[i])
             .fold(Real::NEG_INFINITY, Real::max);
+        // The soft platen rule's step: LS-DYNA's TSSFAC times the bonded disc's critical step.
+        let step = if model.platen.stiffness == PlatenStiffness::Soft {
+            TSSFAC * World::critical_step(model, p, &w.bonds, &[])
+        } else {
+            0.0
+        };
         w.platens = vec![
-            Platen::new(model, p, bottom, 1.0),
-            Platen::new(model, p, top, -1.0),
+            Platen::new(model, p, bottom, 1.0, step),
+            Platen::new(model, p, top, -1.0, step),
         ];
         for pl in &mut w.platens {
             pl.gather(&w.particles, model.skin);
@@ -138,6 +147,9 @@ impl World {
 
     /// Bonds `particles` by the MAXGAP rule; no platens, no time step yet.
     fn bonded(model: &Model, mut particles: Particles) -> World {
+        for x in &mut particles.inv_inertia {
+            *x /= model.inertia_scale;
+        }
         let bonds = bonds::create(model, &mut particles);
         let contacts = Contacts::new(model, &particles, bonds.pairs());
         World {
@@ -160,6 +172,12 @@ impl World {
     /// Safety factor times the Verlet limit (`stability`), the platen spring, twelve
     /// contacts and the dashpots included.
     pub fn time_step(model: &Model, p: &Particles, bonds: &Bonds, platens: &[Platen]) -> Real {
+        model.dt_safety * World::critical_step(model, p, bonds, platens)
+    }
+
+    /// The Verlet limit (`stability`) of the bonds, `platens`, twelve contacts and the
+    /// dashpots [s].
+    pub fn critical_step(model: &Model, p: &Particles, bonds: &Bonds, platens: &[Platen]) -> Real {
         let kn = model
             .contact_kn(model.r_min, model.r_min)
             .max(model.contact_kn(model.r_max, model.r_max));
@@ -181,8 +199,7 @@ impl World {
                 model.platen.damp
             }),
         };
-        let limit = stability::limit(p, bonds, extra, model.contact.rotation);
-        model.dt_safety * limit.critical_step()
+        stability::limit(p, bonds, extra, model.contact.rotation).critical_step()
     }
 
     /// Advances one step (see the module doc for the stages).

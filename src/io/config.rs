@@ -252,6 +252,10 @@ pub enum PlatenStiffness {
     Des,
     /// NORMK SFP sqrt(K_rock K_steel) r: the geometric mean of both (LS-DYNA ISOFT = 1).
     Geometric,
+    /// SFP 0.5 SOFSCL m / Δt²: "soft", from the sphere's mass and the time step (LS-DYNA
+    /// ISOFT = 2, read as the soft-constraint penalty of `*CONTACT` SOFT = 1). Δt is
+    /// TSSFAC 0.9 times the critical step of the bonded disc at the start, fixed for the run.
+    Soft,
 }
 
 /// The two rigid, flat steel platens.
@@ -279,9 +283,12 @@ pub struct PlatenConfig {
     /// SFP, scale factor on the platen contact stiffness (default: 1).
     #[serde(default = "d_one")]
     pub sfp: f64,
-    /// Stiffness rule: `steel`, `des` or `geometric` (default: steel).
+    /// Stiffness rule: `steel`, `des`, `geometric` or `soft` (default: steel).
     #[serde(default = "d_platen_stiffness")]
     pub stiffness: PlatenStiffness,
+    /// SOFSCL, scale factor of the `soft` stiffness, 0-1 (default: 0.1, LS-DYNA's).
+    #[serde(default = "d_sofscl")]
+    pub sofscl: f64,
 }
 
 /// Test protocol.
@@ -291,6 +298,15 @@ pub struct LoadingConfig {
     /// Top platen speed [m/s] (default: 0.25, shown quasi-static in the README).
     #[serde(default = "d_velocity")]
     pub velocity_m_s: f64,
+    /// A numerical device, off by default: the top platen speed on the elastic branch [m/s],
+    /// until the most loaded bond reaches `slow_at` of its strength or a bond breaks, then
+    /// `velocity_m_s` for the rest of the run (README, "Quasi-static loading").
+    #[serde(default)]
+    pub elastic_velocity_m_s: Option<f64>,
+    /// The failure ratio max(σ/PBN_S, τ/PBS_S) of the most loaded bond at which the platen
+    /// slows to `velocity_m_s`, 0-1 (default: 0.5).
+    #[serde(default = "d_slow_at")]
+    pub slow_at: f64,
     /// Platen travel over which the speed ramps up linearly from zero [mm] (default: 0.01).
     #[serde(default = "d_ramp")]
     pub ramp_mm: f64,
@@ -344,6 +360,11 @@ pub struct NumericsConfig {
     /// Verlet-list skin as a fraction of r_min (default: 0.2).
     #[serde(default = "d_skin")]
     pub skin: f64,
+    /// Rotational inertia scaling, a numerical device, off by default: every sphere's moment of
+    /// inertia is this times 2/5 m r², 1-100 (default: 1; 3 lets the translational limit bind
+    /// the step, README "Quasi-static loading").
+    #[serde(default = "d_one")]
+    pub inertia_scale: f64,
 }
 
 fn one() -> u32 {
@@ -430,11 +451,17 @@ fn d_platen_fric() -> f64 {
 fn d_platen_damp() -> f64 {
     0.5
 }
+fn d_sofscl() -> f64 {
+    0.1
+}
 fn d_platen_stiffness() -> PlatenStiffness {
     PlatenStiffness::Steel
 }
 fn d_velocity() -> f64 {
     0.25
+}
+fn d_slow_at() -> f64 {
+    0.5
 }
 fn d_ramp() -> f64 {
     0.01
@@ -508,6 +535,7 @@ impl Default for PlatenConfig {
             damp: d_platen_damp(),
             sfp: 1.0,
             stiffness: d_platen_stiffness(),
+            sofscl: d_sofscl(),
         }
     }
 }
@@ -516,6 +544,8 @@ impl Default for LoadingConfig {
     fn default() -> Self {
         LoadingConfig {
             velocity_m_s: d_velocity(),
+            elastic_velocity_m_s: None,
+            slow_at: d_slow_at(),
             ramp_mm: d_ramp(),
             stop_fraction: d_stop(),
             max_displacement_mm: d_max_disp(),
@@ -531,6 +561,7 @@ impl Default for NumericsConfig {
     fn default() -> Self {
         NumericsConfig {
             dt_safety: d_dt_safety(),
+            inertia_scale: 1.0,
             skin: d_skin(),
         }
     }

@@ -78,6 +78,7 @@ pub fn summary_json(m: &Measurements) -> serde_json::Value {
         "bonds_broken": m.bonds_broken,
         "bonds_broken_at_peak": m.bonds_broken_at_peak,
         "first_break_mm": m.first_break.map(|d| d / MM),
+        "slowed_at_mm": m.slowed_at / MM,
         "first_drop_mpa": m.first_drop.map(|d| m.stress_mpa(d.0)),
         "first_drop_mm": m.first_drop.map(|d| d.1 / MM),
         "bonds_broken_tension": m.bonds_broken_tension,

@@ -52,6 +52,9 @@ pub struct Measurements {
     pub bonds_broken_at_peak: usize,
     /// Platen travel at the first bond break [m] (`None` if none broke).
     pub first_break: Option<Real>,
+    /// Platen travel at which the platen began to slow from the elastic branch's speed [m] (0
+    /// with one speed).
+    pub slowed_at: Real,
     /// Smoothed force [N] and travel [m] at the maximum before the first load drop of more
     /// than 5 % (`None` if the force never dropped so far). A brittle disc that splits at
     /// once has it at its peak; a saw-tooth climb has it below.
@@ -165,6 +168,7 @@ pub fn run_on(
         bonds: w.bonds_created,
         bonds_broken_at_peak: run.bonds_broken_at_peak,
         first_break: w.cracks.first().map(|c| c.displacement),
+        slowed_at: run.slowed_at,
         first_drop: run.first_drop,
         bonds_broken: w.cracks.len(),
         bonds_broken_tension: w

@@ -1,6 +1,12 @@
-//! The platen-loading driver every protocol shares: the top platen moves down at
-//! `loading.velocity_m_s`, ramped up linearly over the first `loading.ramp_mm` of travel, the
-//! bottom one is fixed; curve sampling, peak detection and the stopping rule.
+//! The platen-loading driver every protocol shares: the top platen moves down, ramped up
+//! linearly over the first `loading.ramp_mm` of travel, the bottom one is fixed; curve
+//! sampling, peak detection and the stopping rule.
+//!
+//! The platen runs at `loading.velocity_m_s`. With the opt-in `loading.elastic_velocity_m_s`
+//! it runs at that speed on the elastic branch, until the most loaded bond has reached
+//! `loading.slow_at` of its strength (looked at every 16 steps) or a bond has broken, then
+//! slows linearly over 0.05 mm of travel. It is not the default: at 2 m/s the disc is out of
+//! balance on that branch (README, "Quasi-static loading").
 //!
 //! Each curve sample holds the platen reactions averaged over the steps since the last
 //! sample, and the protocol's own gauges (`Protocol::probe`). The peak is the maximum of a
@@ -113,6 +119,9 @@ pub struct Loaded<P> {
     pub stop: StopReason,
     /// The force dropped below the stop fraction after the peak, or a cut ran through.
     pub post_peak: bool,
+    /// Platen travel at which the platen began to slow from the elastic branch's speed [m] (0
+    /// with one speed).
+    pub slowed_at: Real,
 }
 
 impl<P> Loaded<P> {
@@ -131,6 +140,11 @@ const MAX_STEPS: Real = 5e7;
 const SMOOTH: usize = 5;
 const HOLD: usize = 5;
 const CUT_CHECK: usize = 10;
+/// Steps between two looks at the bonds' failure ratio on the elastic branch.
+const SLOW_CHECK: u64 = 16;
+/// Platen travel over which the speed falls linearly from the elastic branch's to the test's
+/// [m]: a sudden stop of the platen's dashpot force would dip the curve.
+const SLOW_DOWN: Real = 0.05e-3;
 /// A load drop is a fall of the smoothed force below this fraction of its running maximum.
 const FIRST_DROP: Real = 0.95;
 
@@ -177,9 +191,14 @@ pub fn drive<T: Protocol>(
             ),
         ));
     }
-    let per_sample = ((l.sample / (l.velocity * w.dt)).round() as u64).max(1);
+    let dt = w.dt;
+    let per_sample = |v: Real| ((l.sample / (v * dt)).round() as u64).max(1);
+    let fast = l.elastic_velocity > l.velocity;
+    let mut slowed: Option<Real> = None;
+    let mut every = per_sample(l.elastic_velocity);
+    let mut since = 0u64;
     let t_ramp = if l.ramp > 0.0 {
-        2.0 * l.ramp / l.velocity
+        2.0 * l.ramp / l.elastic_velocity
     } else {
         0.0
     };
@@ -195,17 +214,35 @@ pub fn drive<T: Protocol>(
     let mut first_drop = None;
     let stop = loop {
         let t = w.step as Real * w.dt;
+        let speed = match slowed {
+            Some(at) => {
+                let left = (1.0 - (w.travel - at) / SLOW_DOWN).max(0.0);
+                l.velocity + (l.elastic_velocity - l.velocity) * left
+            }
+            None => l.elastic_velocity,
+        };
         let v = if t < t_ramp {
-            l.velocity * t / t_ramp
+            speed * t / t_ramp
         } else {
-            l.velocity
+            speed
         };
         w.platens[1].velocity = -v;
         w.step(model)?;
         window.add(w.platens[1].force, w.platens[0].force);
-        if !w.step.is_multiple_of(per_sample) {
+        if fast
+            && slowed.is_none()
+            && (!w.cracks.is_empty()
+                || (w.step.is_multiple_of(SLOW_CHECK)
+                    && w.bonds.utilisation(&w.particles) >= l.slow_at))
+        {
+            slowed = Some(w.travel);
+            every = per_sample(l.velocity);
+        }
+        since += 1;
+        if since < every {
             continue;
         }
+        since = 0;
         let (force_top, force_bottom) = window.take();
         let s = Sample {
             displacement: w.travel,
@@ -244,7 +281,8 @@ pub fn drive<T: Protocol>(
         } else {
             below = 0;
         }
-        if first_drop.is_none() && f < FIRST_DROP * peak {
+        // Without a broken bond a drop is a transient of the platen's speed, not a crack.
+        if first_drop.is_none() && !w.cracks.is_empty() && f < FIRST_DROP * peak {
             let at = curve[peak_index.saturating_sub(SMOOTH / 2)].displacement;
             first_drop = Some((peak, at));
         }
@@ -296,6 +334,7 @@ pub fn drive<T: Protocol>(
         at_peak,
         stop,
         post_peak,
+        slowed_at: slowed.unwrap_or(0.0),
         curve,
         probes,
     })
