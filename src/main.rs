@@ -51,7 +51,7 @@ enum Command {
         json: bool,
     },
     /// Quasi-static and time-step checks: rerun at half the platen speed and half the step, and
-    /// with each numerical device (fast elastic branch, inertia scaling) turned off.
+    /// with each numerical device the config uses (fast elastic branch, inertia scaling) off.
     Check {
         /// Simulation config (TOML).
         config: PathBuf,
