@@ -2,7 +2,7 @@
 //! `Crack` log of broken bonds.
 
 use crate::engine::grid::Grid;
-use crate::engine::laws::bond::{Core, CoreGroup, Mode, Section, State, StateGroup, LANES};
+use crate::engine::laws::bond::{self, Core, CoreGroup, Mode, Section, State, StateGroup, LANES};
 use crate::engine::particles::Particles;
 use crate::io::config::{BondDamping, BondLength};
 use crate::math::{Real, Vec3};
@@ -72,9 +72,13 @@ impl Bonds {
             .map(|k| {
                 let (c, s) = (self.core(k), self.state(k));
                 let len = (p.pos[c.j as usize] - p.pos[c.i as usize]).norm();
-                let [f0, f1, f2, f3] = c.fail;
-                let sigma = f0 * c.k[0] * (len - c.l0) + f1 * s.mb.norm();
-                let tau = f2 * s.fs.norm() + f3 * s.mt.abs();
+                let (sigma, tau) = bond::ratios(
+                    c.fail,
+                    c.k[0] * (len - c.l0),
+                    s.mb.norm(),
+                    s.fs.norm(),
+                    s.mt,
+                );
                 sigma.max(tau)
             })
             .fold(0.0, Real::max)

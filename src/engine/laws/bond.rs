@@ -69,6 +69,15 @@ pub enum Mode {
     Shear,
 }
 
+/// σ/PBN_S and τ/PBS_S of a bond with failure coefficients `fail` carrying F_n, |M_b|,
+/// |F_s| and M_t; it breaks when either reaches 1.
+pub fn ratios(fail: [Real; 4], fn_: Real, mb: Real, fs: Real, mt: Real) -> (Real, Real) {
+    (
+        fail[0] * fn_ + fail[1] * mb,
+        fail[2] * fs + fail[3] * mt.abs(),
+    )
+}
+
 /// Forces of one bond on its particles after an update (zero if it broke).
 #[derive(Clone, Copy, Debug, Default)]
 pub struct Forces {
@@ -414,8 +423,13 @@ pub fn update(
     let mut breaks = [None; LANES];
     for (l, out) in out.iter_mut().enumerate() {
         if broken(l) {
-            let sigma = f0[l] * fn_[l] + f1[l] * mb2[l].sqrt();
-            let tau = f2[l] * fs2[l].sqrt() + f3[l] * mt[l].abs();
+            let (sigma, tau) = ratios(
+                [f0[l], f1[l], f2[l], f3[l]],
+                fn_[l],
+                mb2[l].sqrt(),
+                fs2[l].sqrt(),
+                mt[l],
+            );
             s.set(l, &State::default());
             *out = Forces::default();
             let mode = if sigma >= tau {
