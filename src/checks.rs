@@ -8,7 +8,8 @@
 //! change is measured *paired*: per seed, the relative change of the peak force and of the
 //! displacement at peak against the base case on that seed, then their mean and standard
 //! error over the seeds. A change is shown when its mean is outside about two standard
-//! errors; it is bounded by |mean| + 2 SE either way.
+//! errors; it is bounded by |mean| + 2 SE either way, and each is judged against the
+//! speed issue's tolerances ([`Verdict`]).
 
 use crate::error::{Error, Result};
 use crate::io::config::Config;
@@ -74,6 +75,44 @@ pub fn mean_se(x: &[f64]) -> (f64, f64) {
     (m, sd / (x.len().max(1) as f64).sqrt())
 }
 
+/// The speed issue's tolerances on a paired change: < 1 % for the mean peak force, < 2 % for
+/// the mean displacement at peak.
+pub const TOLERANCE_PCT: (f64, f64) = (1.0, 2.0);
+
+/// What a paired change (mean, standard error) [%] says against a tolerance [%], at two
+/// standard errors.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, serde::Serialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum Verdict {
+    /// |mean| + 2 SE ≤ tolerance: the change is shown to be inside it.
+    Within,
+    /// |mean| − 2 SE > tolerance: the change is shown to be beyond it.
+    Beyond,
+    /// Neither: more seeds are needed to tell.
+    Unresolved,
+}
+
+impl Verdict {
+    /// The verdict on `(mean, se)` against `tolerance`.
+    pub fn of((mean, se): (f64, f64), tolerance: f64) -> Verdict {
+        if mean.abs() + 2.0 * se <= tolerance {
+            Verdict::Within
+        } else if mean.abs() - 2.0 * se > tolerance {
+            Verdict::Beyond
+        } else {
+            Verdict::Unresolved
+        }
+    }
+
+    fn label(self) -> &'static str {
+        match self {
+            Verdict::Within => "within",
+            Verdict::Beyond => "beyond",
+            Verdict::Unresolved => "unresolved",
+        }
+    }
+}
+
 /// What one case gave over the seeds, and its paired change against the base case.
 #[derive(Clone, Debug, serde::Serialize)]
 pub struct Row {
@@ -94,6 +133,9 @@ pub struct Row {
     /// Paired relative change of the load at the first drop of more than 5 % (the peak when
     /// there is none), mean and standard error [%].
     pub first_drop_change_pct: (f64, f64),
+    /// The peak-force and displacement changes against [`TOLERANCE_PCT`] (`None` for the
+    /// base case).
+    pub verdicts: Option<(Verdict, Verdict)>,
     /// Top/bottom platen force imbalance at the peak, mean over seeds [%].
     pub imbalance_mean_pct: f64,
     /// Largest top/bottom platen force imbalance at the peak over seeds [%].
@@ -134,26 +176,37 @@ pub fn rows(cases: &[Case], seeds: u64, results: &[Result<Measurements>]) -> Res
     Ok(cases
         .iter()
         .zip(&per)
-        .map(|(c, rs)| Row {
-            name: c.name.to_string(),
-            velocity_m_s: c.config.loading.velocity_m_s,
-            dt_s: rs[0].dt,
-            peak_force_kn: stat(rs, &|m| m.peak_force_kn()),
-            peak_displacement_mm: stat(rs, &|m| m.peak_displacement_mm()),
-            force_change_pct: paired(rs, &|m| m.peak_force_kn()),
-            displacement_change_pct: paired(rs, &|m| m.peak_displacement_mm()),
-            first_drop_change_pct: paired(rs, &|m| m.first_drop.map_or(m.peak_force, |d| d.0)),
-            imbalance_mean_pct: stat(rs, &|m| 100.0 * m.force_imbalance_at_peak).0,
-            imbalance_max_pct: rs
-                .iter()
-                .map(|m| 100.0 * m.force_imbalance_at_peak)
-                .fold(0.0, f64::max),
-            kinetic_ratio: stat(rs, &|m| m.kinetic_ratio_at_peak).0,
-            steps: stat(rs, &|m| m.steps as f64).0,
-            modes: rs
-                .iter()
-                .map(|m| m.failure.mode.label().to_string())
-                .collect(),
+        .enumerate()
+        .map(|(k, (c, rs))| {
+            let force = paired(rs, &|m| m.peak_force_kn());
+            let displacement = paired(rs, &|m| m.peak_displacement_mm());
+            Row {
+                name: c.name.to_string(),
+                velocity_m_s: c.config.loading.velocity_m_s,
+                dt_s: rs[0].dt,
+                peak_force_kn: stat(rs, &|m| m.peak_force_kn()),
+                peak_displacement_mm: stat(rs, &|m| m.peak_displacement_mm()),
+                force_change_pct: force,
+                displacement_change_pct: displacement,
+                verdicts: (k > 0).then(|| {
+                    (
+                        Verdict::of(force, TOLERANCE_PCT.0),
+                        Verdict::of(displacement, TOLERANCE_PCT.1),
+                    )
+                }),
+                first_drop_change_pct: paired(rs, &|m| m.first_drop.map_or(m.peak_force, |d| d.0)),
+                imbalance_mean_pct: stat(rs, &|m| 100.0 * m.force_imbalance_at_peak).0,
+                imbalance_max_pct: rs
+                    .iter()
+                    .map(|m| 100.0 * m.force_imbalance_at_peak)
+                    .fold(0.0, f64::max),
+                kinetic_ratio: stat(rs, &|m| m.kinetic_ratio_at_peak).0,
+                steps: stat(rs, &|m| m.steps as f64).0,
+                modes: rs
+                    .iter()
+                    .map(|m| m.failure.mode.label().to_string())
+                    .collect(),
+            }
         })
         .collect())
 }
@@ -199,12 +252,41 @@ pub fn table(rows: &[Row], seeds: u64) -> String {
             modes.join(", ")
         );
     }
+    let _ = writeln!(
+        s,
+        "\nAgainst |change| < {} % (peak force) and < {} % (displacement), at two standard \
+         errors (within: |mean| + 2 SE inside; beyond: |mean| - 2 SE outside; else unresolved):",
+        TOLERANCE_PCT.0, TOLERANCE_PCT.1
+    );
+    for r in rows {
+        if let Some((f, d)) = r.verdicts {
+            let _ = writeln!(
+                s,
+                "- {}: peak force {}, displacement at peak {}",
+                r.name,
+                f.label(),
+                d.label()
+            );
+        }
+    }
     s
 }
 
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn a_verdict_reads_the_change_at_two_standard_errors() {
+        // |0.16| + 2 x 0.43 = 1.02 > 1: not shown inside 1 %, nor outside.
+        assert_eq!(Verdict::of((-0.16, 0.43), 1.0), Verdict::Unresolved);
+        assert_eq!(Verdict::of((-0.16, 0.43), 2.0), Verdict::Within);
+        assert_eq!(Verdict::of((0.4, 0.3), 1.0), Verdict::Within);
+        // 3.5 - 2 x 1.0 = 1.5 > 1.
+        assert_eq!(Verdict::of((3.5, 1.0), 1.0), Verdict::Beyond);
+        assert_eq!(Verdict::of((-3.5, 1.0), 1.0), Verdict::Beyond);
+        assert_eq!(Verdict::of((2.5, 1.0), 1.0), Verdict::Unresolved);
+    }
 
     #[test]
     fn the_standard_error_is_the_sd_over_root_n() {

@@ -297,3 +297,41 @@ fn simulate_ucs_prints_the_moduli_and_the_strength() {
     assert!(curve.starts_with("axial_strain,stress_mpa,lateral_strain,"));
     let _ = std::fs::remove_dir_all(&dir);
 }
+
+#[test]
+fn check_judges_each_change_against_the_tolerances() {
+    let (code, out, err) = bpmcal(&[
+        "check",
+        "tests/data/tiny_disc.toml",
+        "--seeds",
+        "2",
+        "--json",
+    ]);
+    assert_eq!(code, 0, "{err}");
+    let j: serde_json::Value = serde_json::from_str(&out).expect("JSON");
+    let cases = j["cases"].as_array().expect("cases");
+    assert_eq!(cases.len(), 3, "{j}");
+    assert!(cases[0]["verdicts"].is_null(), "{j}");
+    for c in &cases[1..] {
+        let (f, d) = (&c["verdicts"][0], &c["verdicts"][1]);
+        for v in [f, d] {
+            assert!(
+                ["within", "beyond", "unresolved"].contains(&v.as_str().unwrap_or("")),
+                "{j}"
+            );
+        }
+        // The verdict is the one its mean and standard error give.
+        let (m, se) = (
+            c["force_change_pct"][0].as_f64().unwrap(),
+            c["force_change_pct"][1].as_f64().unwrap(),
+        );
+        let expect = if m.abs() + 2.0 * se <= 1.0 {
+            "within"
+        } else if m.abs() - 2.0 * se > 1.0 {
+            "beyond"
+        } else {
+            "unresolved"
+        };
+        assert_eq!(f, expect, "{j}");
+    }
+}
