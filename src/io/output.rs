@@ -68,6 +68,7 @@ pub fn summary_json(m: &Measurements) -> serde_json::Value {
         "failure_mode": m.failure.mode.label(),
         "crushing": m.failure.crushing,
         "split": m.failure.split,
+        "mode_at_cut": m.failure.mode_at_cut,
         "contact_zone_fraction": m.failure.contact_zone_fraction,
         "initiation_height": m.failure.initiation_height,
         "main_crack_cut": m.failure.clusters.first().map(|c| c.cut),

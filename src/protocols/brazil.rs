@@ -87,13 +87,20 @@ pub struct Measurements {
 struct Disc {
     th: Thresholds,
     until_split: bool,
+    /// The classification when the disc was first found cut through.
+    at_cut: Option<FailureReport>,
 }
 
 impl Protocol for Disc {
     type Probe = ();
     fn probe(&mut self, _: &World) {}
     fn cut(&mut self, w: &World) -> bool {
-        classify(w, self.th).split
+        let r = classify(w, self.th);
+        let split = r.split;
+        if split && self.at_cut.is_none() {
+            self.at_cut = Some(r);
+        }
+        split
     }
     fn can_cut(&self) -> bool {
         self.until_split
@@ -144,6 +151,7 @@ pub fn run_on(
     let mut disc = Disc {
         th,
         until_split: model.loading.until_split,
+        at_cut: None,
     };
     let mut run = loading::drive(model, &mut w, &mut disc, progress)?;
     // The lab reads the displacement through its test system: seating and compliance.
@@ -153,7 +161,7 @@ pub fn run_on(
     }
     run.first_drop = run.first_drop.map(|(f, u)| (f, ts.reading(u, f)));
     let (d, t) = (model.diameter(), model.thickness);
-    let failure = classify(&w, th);
+    let failure = failure::settle(classify(&w, th), disc.at_cut.as_ref());
     let n = w.particles.len();
     let m = Measurements {
         peak_index: run.peak_index,

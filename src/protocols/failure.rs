@@ -24,6 +24,9 @@
 //! a through-crack that is not central (offset, curved or inclined); `none` otherwise (the
 //! disc did not split). `crushing` is flagged when > 25 % of broken bonds lie in the
 //! contact zones or the first 10 % of breaks lie at a mean |v̂| > 0.6.
+//!
+//! A disc the run found cut through stays split ([`settle`]): if the end state no longer
+//! shows the cut, the report keeps the split and the mode of the moment it was cut.
 
 use crate::engine::bonds::Crack;
 use crate::engine::grid::Grid;
@@ -129,6 +132,26 @@ pub struct FailureReport {
     /// A crack cuts through the central zone: some cluster has a trace in every slice and
     /// ≥ 80 % of the bonds across its traces are broken.
     pub split: bool,
+    /// `split` and `mode` are those of the moment the disc was first cut through, because
+    /// the end state no longer shows the cut ([`settle`]).
+    pub mode_at_cut: bool,
+}
+
+/// The final report of a disc: `end`, the classification of the end state, unless the
+/// in-run test found the disc cut through (`at_cut`, its classification then) and `end` no
+/// longer shows it; then `end` with the split and the mode of `at_cut`. A disc once cut stays
+/// cut (broken bonds do not heal), but its traces move as later cracks join the cluster, and
+/// the bonds across the moved traces can be less than 80 % broken.
+pub fn settle(end: FailureReport, at_cut: Option<&FailureReport>) -> FailureReport {
+    match at_cut {
+        Some(c) if !end.split => FailureReport {
+            mode: c.mode,
+            split: true,
+            mode_at_cut: true,
+            ..end
+        },
+        _ => end,
+    }
 }
 
 /// Classification thresholds and the disc frame.
@@ -392,6 +415,7 @@ pub fn classify(d: &Damage, th: Thresholds) -> FailureReport {
         contact_zone_fraction,
         initiation_height,
         split,
+        mode_at_cut: false,
     }
 }
 
@@ -479,6 +503,27 @@ mod tests {
         assert_eq!(r.mode, FailureMode::Central, "{r:?}");
         assert!(r.split);
         assert_eq!(r.clusters[0].cut, 1.0);
+    }
+
+    #[test]
+    fn a_disc_once_cut_stays_split_with_the_mode_it_was_cut_in() {
+        let s = diameter();
+        let at_cut = s.classify(TH);
+        // Later: as many intact bonds across the crack as broken ones leave it 50 % cut.
+        let mut later = diameter();
+        for k in 0..60 {
+            later.intact(0.0, (-24.0 + 48.0 * k as Real / 59.0) * MM);
+        }
+        let end = later.classify(TH);
+        assert!(!end.split && end.mode == FailureMode::None, "{end:?}");
+        let r = settle(end.clone(), Some(&at_cut));
+        assert!(r.split && r.mode_at_cut, "{r:?}");
+        assert_eq!(r.mode, FailureMode::Central);
+        assert_eq!(r.clusters.len(), end.clusters.len());
+        // The end state stands when it shows the cut itself, or when there was none in-run.
+        let again = settle(at_cut.clone(), Some(&at_cut));
+        assert!(again.split && !again.mode_at_cut);
+        assert!(!settle(end, None).split);
     }
 
     #[test]
