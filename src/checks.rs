@@ -9,7 +9,7 @@
 //! displacement at peak against the base case on that seed, then their mean and standard
 //! error over the seeds. A change is shown when its mean is outside about two standard
 //! errors; it is bounded by |mean| + 2 SE either way, and each is judged against the
-//! speed issue's tolerances ([`Verdict`]).
+//! tolerances a numerical shortcut must meet ([`TOLERANCE_PCT`], [`Verdict`]).
 
 use crate::error::{Error, Result};
 use crate::io::config::Config;
@@ -75,8 +75,8 @@ pub fn mean_se(x: &[f64]) -> (f64, f64) {
     (m, sd / (x.len().max(1) as f64).sqrt())
 }
 
-/// The speed issue's tolerances on a paired change: < 1 % for the mean peak force, < 2 % for
-/// the mean displacement at peak.
+/// The tolerances a numerical shortcut must meet on a paired change: < 1 % for the mean peak
+/// force, < 2 % for the mean displacement at peak.
 pub const TOLERANCE_PCT: (f64, f64) = (1.0, 2.0);
 
 /// What a paired change (mean, standard error) [%] says against a tolerance [%], at two
