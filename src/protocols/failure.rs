@@ -140,8 +140,8 @@ pub struct FailureReport {
 /// The final report of a disc: `end`, the classification of the end state, unless the
 /// in-run test found the disc cut through (`at_cut`, its classification then) and `end` no
 /// longer shows it; then `end` with the split and the mode of `at_cut`. A disc once cut stays
-/// cut (broken bonds do not heal), but its traces move as later cracks join the cluster, and
-/// the bonds across the moved traces can be less than 80 % broken.
+/// cut (broken bonds do not heal), yet 0.3 mm later the bonds across its traces can be less
+/// than 80 % broken (most likely as later cracks join the cluster and move its traces).
 pub fn settle(end: FailureReport, at_cut: Option<&FailureReport>) -> FailureReport {
     match at_cut {
         Some(c) if !end.split => FailureReport {
