@@ -124,11 +124,11 @@ fn the_same_seed_gives_bit_identical_curves_on_one_and_two_threads() {
     assert_ne!(a[0], a[1], "different seeds give different packings");
 }
 
-/// Curve bits, crack pairs and final position bits of seed 1 on `threads` threads, the step
-/// split over the threads from `parallel_particles` particles.
+/// Curve bits, crack pairs and final position bits of seed 1 on `threads` threads, the bond
+/// pass in blocks of 64 particles (`blocks`) or in one.
 type Bits = (Vec<[u64; 3]>, Vec<(u32, u32)>, Vec<u64>);
 
-fn one_run(threads: usize, parallel_particles: usize) -> Bits {
+fn one_run(threads: usize, blocks: bool) -> Bits {
     let pool = rayon::ThreadPoolBuilder::new()
         .num_threads(threads)
         .build()
@@ -139,7 +139,10 @@ fn one_run(threads: usize, parallel_particles: usize) -> Bits {
     let m = Model::from_config(&c).unwrap();
     pool.install(|| {
         let (mut w, packing) = bpmcal::protocols::brazil::specimen(&m).unwrap();
-        w.parallel_particles = parallel_particles;
+        if blocks {
+            w.parallel_particles = 0;
+            w.block_particles = 64;
+        }
         let (r, w) = brazil::run_on(&m, w, packing, std::time::Instant::now(), |_| {}).unwrap();
         let curve = r
             .curve
@@ -165,8 +168,8 @@ fn one_run(threads: usize, parallel_particles: usize) -> Bits {
 
 #[test]
 fn a_step_split_over_two_threads_gives_the_bits_of_one_thread() {
-    let sequential = one_run(1, usize::MAX);
-    let parallel = one_run(2, 0);
+    let sequential = one_run(1, true);
+    let parallel = one_run(2, true);
     assert!(
         sequential.1.len() > 10,
         "the run must break bonds to test the gather after breaks ({} broke)",
@@ -178,6 +181,39 @@ fn a_step_split_over_two_threads_gives_the_bits_of_one_thread() {
     );
     assert_eq!(sequential.0, parallel.0, "same curve to the bit");
     assert_eq!(sequential.2, parallel.2, "same final positions to the bit");
+}
+
+#[test]
+fn the_bond_pass_in_blocks_gives_the_forces_of_one_pass_to_rounding() {
+    let m = Model::from_config(&small()).unwrap();
+    let (mut w, _) = bpmcal::protocols::brazil::specimen(&m).unwrap();
+    // Strain every bond, far below its strength: a stretch along x, a shear of the y-z plane.
+    for x in &mut w.particles.pos {
+        *x = bpmcal::math::Vec3::new((1.0 + 1e-5) * x.x, x.y + 2e-5 * x.z, x.z);
+    }
+    w.dt = 1e-12;
+    let forces = |block: Option<usize>| {
+        let mut w = w.clone();
+        if let Some(b) = block {
+            w.parallel_particles = 0;
+            w.block_particles = b;
+        }
+        w.step(&m).unwrap();
+        (w.particles.force, w.particles.torque)
+    };
+    let (f1, t1) = forces(None);
+    let (fb, tb) = forces(Some(64));
+    let scale = f1.iter().map(|f| f.norm()).fold(0.0, f64::max);
+    let tscale = t1.iter().map(|t| t.norm()).fold(0.0, f64::max);
+    assert!(scale > 0.0 && tscale > 0.0);
+    for q in 0..f1.len() {
+        assert!((f1[q] - fb[q]).norm() <= 1e-12 * scale, "force on {q}");
+        assert!((t1[q] - tb[q]).norm() <= 1e-12 * tscale, "torque on {q}");
+    }
+    assert!(
+        f1 != fb || t1 != tb,
+        "blocks of 64 leave shares, which add in another order than one pass"
+    );
 }
 
 #[test]

@@ -145,40 +145,96 @@ impl Bonds {
     }
 }
 
-/// The bonds of each particle, for gathering bond forces in a fixed order: particle `p`'s
-/// entries are `2k` (p is bond k's `i`) or `2k + 1` (its `j`), k increasing, which is the
-/// order in which a sequential pass over the bonds adds them.
-#[derive(Clone, Debug, Default)]
-pub struct Incidence {
-    start: Vec<u32>,
-    entries: Vec<u32>,
+/// A bond force left by a group for a particle outside its block: added to `to` after every
+/// group has run (the signs of the side applied).
+#[derive(Clone, Copy, Debug, Default)]
+pub struct Share {
+    /// Particle.
+    pub to: u32,
+    /// Force to add [N].
+    pub force: Vec3,
+    /// Torque to add [N m].
+    pub torque: Vec3,
 }
 
-impl Incidence {
-    /// The incidence of `bonds` over `n` particles.
-    pub fn new(n: usize, bonds: &Bonds) -> Incidence {
-        let mut start = vec![0u32; n + 1];
-        for (i, j) in bonds.pairs() {
-            start[i as usize + 1] += 1;
-            start[j as usize + 1] += 1;
-        }
-        for p in 0..n {
-            start[p + 1] += start[p];
-        }
-        let mut fill = start[..n].to_vec();
-        let mut entries = vec![0u32; 2 * bonds.len()];
-        for (k, (i, j)) in bonds.pairs().enumerate() {
-            for (end, side) in [(i, 0), (j, 1)] {
-                entries[fill[end as usize] as usize] = 2 * k as u32 + side;
-                fill[end as usize] += 1;
+/// The bond pass's partition of the particles into blocks of `size` consecutive indices. A
+/// bond group belongs to the block of its first particle and adds its forces straight to the
+/// particles of that block; for any other particle it leaves a [`Share`], and each block adds
+/// the shares addressed to it once every group has run, in bond order. So the order of every
+/// sum is fixed by the partition, whatever the threads; one block is the plain pass in bond
+/// order.
+#[derive(Clone, Debug)]
+pub struct Blocks {
+    /// Particles per block (the last may hold fewer).
+    pub size: usize,
+    /// Block `b` runs groups `groups[b]..groups[b + 1]`.
+    pub groups: Vec<usize>,
+    /// ... and writes shares `slots[b]..slots[b + 1]`, in lane order (i before j).
+    pub slots: Vec<usize>,
+    /// Per group: its particles all lie in its block (it leaves no share).
+    pub inner: Vec<bool>,
+    /// The shares addressed to block `b`: `inbox[inbox_start[b]..inbox_start[b + 1]]`.
+    inbox_start: Vec<usize>,
+    inbox: Vec<u32>,
+}
+
+impl Blocks {
+    /// The partition of `n` particles into blocks of `size` for `bonds`.
+    pub fn new(n: usize, size: usize, bonds: &Bonds) -> Blocks {
+        let size = size.max(1);
+        let count = n.div_ceil(size).max(1);
+        let block = |q: u32| q as usize / size;
+        let (mut groups, mut slots) = (vec![0usize; count + 1], vec![0usize; count + 1]);
+        let mut inbox_of: Vec<Vec<u32>> = vec![Vec::new(); count];
+        let mut slot = 0u32;
+        let mut inner = Vec::with_capacity(bonds.groups.len());
+        for (g, c) in bonds.groups.iter().enumerate() {
+            // Bonds are in (i, j) order, so the owners of the groups never decrease.
+            let owner = block(c.i[0]);
+            groups[owner + 1] += 1;
+            let before = slot;
+            for l in 0..(bonds.len() - g * LANES).min(LANES) {
+                for q in [c.i[l], c.j[l]] {
+                    if block(q) != owner {
+                        inbox_of[block(q)].push(slot);
+                        slots[owner + 1] += 1;
+                        slot += 1;
+                    }
+                }
             }
+            inner.push(slot == before);
         }
-        Incidence { start, entries }
+        for b in 0..count {
+            groups[b + 1] += groups[b];
+            slots[b + 1] += slots[b];
+        }
+        let mut inbox_start = vec![0];
+        for list in &inbox_of {
+            inbox_start.push(inbox_start.last().copied().unwrap_or(0) + list.len());
+        }
+        Blocks {
+            size,
+            groups,
+            slots,
+            inner,
+            inbox_start,
+            inbox: inbox_of.concat(),
+        }
     }
 
-    /// The entries of particle `p`.
-    pub fn of(&self, p: usize) -> &[u32] {
-        &self.entries[self.start[p] as usize..self.start[p + 1] as usize]
+    /// Number of blocks.
+    pub fn count(&self) -> usize {
+        self.groups.len() - 1
+    }
+
+    /// The share slots addressed to block `b`, in increasing order.
+    pub fn inbox(&self, b: usize) -> &[u32] {
+        &self.inbox[self.inbox_start[b]..self.inbox_start[b + 1]]
+    }
+
+    /// Shares in all.
+    pub fn shares(&self) -> usize {
+        self.slots[self.count()]
     }
 }
 

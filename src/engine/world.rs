@@ -14,7 +14,7 @@
 //!    with the new forces, and the check that the state is finite and bounded, else
 //!    `Error::Unstable`.
 
-use crate::engine::bonds::{self, Bonds, Crack, Incidence};
+use crate::engine::bonds::{self, Blocks, Bonds, Crack, Share};
 use crate::engine::contacts::Contacts;
 use crate::engine::integrate;
 use crate::engine::laws::{bond, contact, Kinematics};
@@ -50,13 +50,17 @@ pub struct World {
     pub travel: Real,
     /// Wall time spent in each [`Stage`] [s], when timing is on (`Some`).
     pub stage_times: Option<[Real; STAGES.len()]>,
-    /// Particles from which a step runs on all threads (default [`PARALLEL_PARTICLES`]);
-    /// the result is the same to the bit either way.
+    /// Particles from which a step runs on all threads (default [`PARALLEL_PARTICLES`]), its
+    /// bond pass in blocks of `block_particles`; the result is the same to the bit on any
+    /// number of threads.
     pub parallel_particles: usize,
-    /// Per-bond results of the parallel pass.
-    responses: Vec<bond::Forces>,
-    /// Bonds of each particle for the parallel gather; rebuilt after breaks.
-    incidence: Option<Incidence>,
+    /// Particles per block of the bond pass from `parallel_particles` on (default
+    /// [`BLOCK_PARTICLES`]); it fixes the order of the force sums.
+    pub block_particles: usize,
+    /// The bond pass's blocks; rebuilt after breaks.
+    blocks: Option<Blocks>,
+    /// The bond pass's shares, one slot each.
+    shares: Vec<Share>,
 }
 
 /// The stages of a step, as timed by `stage_times`.
@@ -86,6 +90,9 @@ pub const STAGES: [(Stage, &str); 5] = [
 /// Particles from which a step runs on all threads (see `World::parallel_particles`).
 pub const PARALLEL_PARTICLES: usize = 4096;
 
+/// Particles per block of the bond pass from `PARALLEL_PARTICLES` on.
+pub const BLOCK_PARTICLES: usize = 2048;
+
 /// LS-DYNA's default TSSFAC (`*CONTROL_TIMESTEP`): its step over the critical one.
 pub const TSSFAC: Real = 0.9;
 
@@ -106,6 +113,125 @@ fn kinematics(
         w: p.ang_vel[j] - p.ang_vel[i],
         spin: 0.5 * (p.ang_vel[i] + p.ang_vel[j]).dot(&n) * dt,
         dt,
+    }
+}
+
+/// One block's part of the bond pass (see [`Blocks`]).
+struct BlockWork<'a> {
+    /// Its first particle.
+    first: usize,
+    /// Index of its first bond group.
+    g0: usize,
+    groups: &'a [bond::CoreGroup],
+    states: &'a mut [bond::StateGroup],
+    /// Per group: its particles all lie in the block.
+    inner: &'a [bool],
+    /// Forces and torques of its particles.
+    force: &'a mut [Vec3],
+    torque: &'a mut [Vec3],
+    /// Its share slots.
+    shares: &'a mut [Share],
+}
+
+/// Runs the bond groups of one block (of `total` bonds in all): forces on the block's
+/// particles added in bond order, the rest left as shares; returns the broken bonds.
+#[inline(never)]
+fn block_pass(
+    w: BlockWork,
+    motion: &bond::Motion,
+    dt: Real,
+    total: usize,
+) -> Vec<(usize, bond::Mode, Vec3)> {
+    let mut slot = w.shares.iter_mut();
+    let mut share = |to: usize, force: Vec3, torque: Vec3| {
+        *slot.next().expect("a slot per share") = Share {
+            to: to as u32,
+            force,
+            torque,
+        }
+    };
+    let mut gone = Vec::new();
+    let mut res = [bond::Forces::default(); bond::LANES];
+    let mut at = Sink {
+        first: w.first,
+        force: w.force,
+        torque: w.torque,
+    };
+    let groups = w.groups.iter().zip(w.states.iter_mut()).zip(w.inner);
+    for (g, ((c, s), &inner)) in groups.enumerate() {
+        let g = w.g0 + g;
+        let res = &mut res[..(total - g * bond::LANES).min(bond::LANES)];
+        let breaks = bond::update(c, s, motion, dt, res);
+        // Most groups lie inside their block: their lanes take no test of where they add.
+        if inner {
+            at.add::<true>(c, g, res, &breaks, (motion.pos, &mut gone), &mut share);
+        } else {
+            at.add::<false>(c, g, res, &breaks, (motion.pos, &mut gone), &mut share);
+        }
+    }
+    gone
+}
+
+/// Where one block's bond forces go: its particles from `first` on.
+struct Sink<'a> {
+    first: usize,
+    force: &'a mut [Vec3],
+    torque: &'a mut [Vec3],
+}
+
+impl Sink<'_> {
+    /// The block's index of particle `q`, if it holds it (`INNER`: it does).
+    #[inline(always)]
+    fn local<const INNER: bool>(&self, q: usize) -> Option<usize> {
+        if INNER {
+            Some(q - self.first)
+        } else {
+            q.checked_sub(self.first).filter(|&x| x < self.force.len())
+        }
+    }
+
+    /// Adds the forces `res` of group `c` (number `g`) to its particles in the block, the
+    /// others to shares; logs its broken bonds (bond, mode, bond point from `pos`) in `gone`.
+    /// A broken bond adds nothing here, and its (zero) shares change no bit of a non-zero sum.
+    #[inline(always)]
+    fn add<const INNER: bool>(
+        &mut self,
+        c: &bond::CoreGroup,
+        g: usize,
+        res: &[bond::Forces],
+        breaks: &[bond::Break; bond::LANES],
+        (pos, gone): (&[Vec3], &mut Vec<(usize, bond::Mode, Vec3)>),
+        share: &mut impl FnMut(usize, Vec3, Vec3),
+    ) {
+        for (l, r) in res.iter().enumerate() {
+            let (i, j) = (c.i[l] as usize, c.j[l] as usize);
+            if let Some((mode, arm)) = breaks[l] {
+                gone.push((g * bond::LANES + l, mode, pos[i] + arm));
+                if !INNER {
+                    if self.local::<false>(i).is_none() {
+                        share(i, r.force, r.torque[0]);
+                    }
+                    if self.local::<false>(j).is_none() {
+                        share(j, -r.force, -r.torque[1]);
+                    }
+                }
+                continue;
+            }
+            match self.local::<INNER>(i) {
+                Some(x) => {
+                    self.force[x] += r.force;
+                    self.torque[x] += r.torque[0];
+                }
+                None => share(i, r.force, r.torque[0]),
+            }
+            match self.local::<INNER>(j) {
+                Some(x) => {
+                    self.force[x] -= r.force;
+                    self.torque[x] -= r.torque[1];
+                }
+                None => share(j, -r.force, -r.torque[1]),
+            }
+        }
     }
 }
 
@@ -164,8 +290,9 @@ impl World {
             travel: 0.0,
             stage_times: None,
             parallel_particles: PARALLEL_PARTICLES,
-            responses: Vec::new(),
-            incidence: None,
+            block_particles: BLOCK_PARTICLES,
+            blocks: None,
+            shares: Vec::new(),
         }
     }
 
@@ -271,15 +398,10 @@ impl World {
         self.particles.len() >= self.parallel_particles && rayon::current_num_threads() > 1
     }
 
-    /// Bond forces: sequentially, a pass that adds each bond's force to its two particles;
-    /// in parallel, the bonds in parallel and then a gather per particle in the same order,
-    /// so the sums are the same to the bit.
+    /// Bond forces, by the blocks of [`Blocks`] (one block below `parallel_particles`
+    /// particles), the blocks in parallel.
     fn apply_bond_forces(&mut self, model: &Model) {
-        let gone = if self.parallel() {
-            self.bond_forces_gathered()
-        } else {
-            self.bond_forces_scattered()
-        };
+        let gone = self.bond_forces();
         if gone.is_empty() {
             return;
         }
@@ -303,99 +425,77 @@ impl World {
         }
         let ks: Vec<usize> = gone.iter().map(|g| g.0).collect();
         self.bonds.remove(&ks);
-        self.incidence = None;
+        self.blocks = None;
     }
 
-    /// One pass over the bonds; returns the broken ones (index, mode, bond point).
-    fn bond_forces_scattered(&mut self) -> Vec<(usize, bond::Mode, Vec3)> {
-        let dt = self.dt;
-        let p = &mut self.particles;
-        let mut gone = Vec::new();
-        let mut out = [bond::Forces::default(); bond::LANES];
-        let motion = bond::Motion {
-            pos: &p.pos,
-            vel: &p.vel,
-            ang_vel: &p.ang_vel,
-        };
-        let b = &mut self.bonds;
-        for (g, (c, s)) in b.groups.iter().zip(b.states.iter_mut()).enumerate() {
-            let out = &mut out[..(b.info.len() - g * bond::LANES).min(bond::LANES)];
-            let breaks = bond::update(c, s, &motion, dt, out);
-            for (l, r) in out.iter().enumerate() {
-                let (i, j) = (c.i[l] as usize, c.j[l] as usize);
-                if let Some((mode, arm)) = breaks[l] {
-                    gone.push((g * bond::LANES + l, mode, motion.pos[i] + arm));
-                    continue;
-                }
-                p.force[i] += r.force;
-                p.force[j] -= r.force;
-                p.torque[i] += r.torque[0];
-                p.torque[j] -= r.torque[1];
-            }
-        }
-        gone
-    }
-
-    /// The bonds in parallel into `responses`, then a gather per particle.
-    fn bond_forces_gathered(&mut self) -> Vec<(usize, bond::Mode, Vec3)> {
+    /// One pass over the bonds, block by block, then the shares; returns the broken bonds
+    /// (index, mode, bond point).
+    fn bond_forces(&mut self) -> Vec<(usize, bond::Mode, Vec3)> {
         use rayon::prelude::*;
-        const CHUNK: usize = 256;
         let dt = self.dt;
         let n = self.particles.len();
-        if self.incidence.is_none() {
-            self.incidence = Some(Incidence::new(n, &self.bonds));
-        }
-        let p = &self.particles;
+        let size = if n >= self.parallel_particles {
+            self.block_particles
+        } else {
+            n
+        };
+        let blocks = self
+            .blocks
+            .get_or_insert_with(|| Blocks::new(n, size, &self.bonds));
+        self.shares.resize(blocks.shares(), Share::default());
+        let p = &mut self.particles;
         let motion = bond::Motion {
             pos: &p.pos,
             vel: &p.vel,
             ang_vel: &p.ang_vel,
         };
-        self.responses
-            .resize(self.bonds.len(), bond::Forces::default());
         let b = &mut self.bonds;
-        let gone: Vec<Vec<(usize, bond::Mode, Vec3)>> = b
-            .groups
-            .par_chunks(CHUNK)
-            .zip(b.states.par_chunks_mut(CHUNK))
-            .zip(self.responses.par_chunks_mut(CHUNK * bond::LANES))
-            .enumerate()
-            .map(|(k, ((c, s), out))| {
-                let mut gone = Vec::new();
-                let groups = c.iter().zip(s.iter_mut()).zip(out.chunks_mut(bond::LANES));
-                for (g, ((c, s), out)) in groups.enumerate() {
-                    let breaks = bond::update(c, s, &motion, dt, out);
-                    for (l, br) in breaks.iter().enumerate().take(out.len()) {
-                        if let Some((mode, arm)) = *br {
-                            let at = motion.pos[c.i[l] as usize] + arm;
-                            gone.push(((k * CHUNK + g) * bond::LANES + l, mode, at));
-                        }
-                    }
-                }
-                gone
-            })
+        let total = b.info.len();
+        // Each block's groups, states, particles and share slots, split apart.
+        let mut work = Vec::with_capacity(blocks.count());
+        let (mut states, mut shares) = (&mut b.states[..], &mut self.shares[..]);
+        let mut forces = p
+            .force
+            .chunks_mut(blocks.size)
+            .zip(p.torque.chunks_mut(blocks.size));
+        for k in 0..blocks.count() {
+            let g = blocks.groups[k]..blocks.groups[k + 1];
+            let (s, rest) = states.split_at_mut(g.len());
+            states = rest;
+            let (out, rest) = shares.split_at_mut(blocks.slots[k + 1] - blocks.slots[k]);
+            shares = rest;
+            let (f, t) = forces.next().unwrap_or_default();
+            work.push(BlockWork {
+                first: k * blocks.size,
+                g0: g.start,
+                groups: &b.groups[g.clone()],
+                states: s,
+                inner: &blocks.inner[g],
+                force: f,
+                torque: t,
+                shares: out,
+            });
+        }
+        if work.len() == 1 {
+            let w = work.pop().expect("one block");
+            return block_pass(w, &motion, dt, total);
+        }
+        let gone: Vec<Vec<(usize, bond::Mode, Vec3)>> = work
+            .into_par_iter()
+            .map(|w| block_pass(w, &motion, dt, total))
             .collect();
-        let (inc, responses) = (
-            self.incidence.as_ref().expect("built above"),
-            &self.responses,
-        );
-        let p = &mut self.particles;
+        let (blocks, shares) = (self.blocks.as_ref().expect("built above"), &self.shares);
+        let size = blocks.size;
         p.force
-            .par_iter_mut()
-            .zip(p.torque.par_iter_mut())
+            .par_chunks_mut(size)
+            .zip(p.torque.par_chunks_mut(size))
             .enumerate()
-            .with_min_len(256)
-            .for_each(|(q, (f, t))| {
-                // A broken bond's forces are zeros: adding them changes no bit.
-                for &e in inc.of(q) {
-                    let r = &responses[(e >> 1) as usize];
-                    if e & 1 == 0 {
-                        *f += r.force;
-                        *t += r.torque[0];
-                    } else {
-                        *f -= r.force;
-                        *t -= r.torque[1];
-                    }
+            .for_each(|(k, (f, t))| {
+                for &slot in blocks.inbox(k) {
+                    let r = &shares[slot as usize];
+                    let x = r.to as usize - k * size;
+                    f[x] += r.force;
+                    t[x] += r.torque;
                 }
             });
         gone.into_iter().flatten().collect()
