@@ -438,10 +438,13 @@ impl World {
             self.block_particles
         } else {
             n
-        };
-        let blocks = self
-            .blocks
-            .get_or_insert_with(|| Blocks::new(n, size, &self.bonds));
+        }
+        .max(1);
+        // Built again after breaks, and when the partition's settings have changed.
+        if self.blocks.as_ref().is_none_or(|b| b.size != size) {
+            self.blocks = Some(Blocks::new(n, size, &self.bonds));
+        }
+        let blocks = self.blocks.as_ref().expect("built above");
         self.shares.resize(blocks.shares(), Share::default());
         let p = &mut self.particles;
         let motion = bond::Motion {
@@ -484,8 +487,7 @@ impl World {
             .into_par_iter()
             .map(|w| block_pass(w, &motion, dt, total))
             .collect();
-        let (blocks, shares) = (self.blocks.as_ref().expect("built above"), &self.shares);
-        let size = blocks.size;
+        let (shares, size) = (&self.shares, blocks.size);
         p.force
             .par_chunks_mut(size)
             .zip(p.torque.par_chunks_mut(size))
