@@ -172,7 +172,7 @@ fn a_step_split_over_two_threads_gives_the_bits_of_one_thread() {
     let parallel = one_run(2, true);
     assert!(
         sequential.1.len() > 10,
-        "the run must break bonds to test the gather after breaks ({} broke)",
+        "the run must break bonds to test the blocks after breaks ({} broke)",
         sequential.1.len()
     );
     assert_eq!(
