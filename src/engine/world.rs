@@ -118,17 +118,14 @@ fn kinematics(
 
 /// One block's part of the bond pass (see [`Blocks`]).
 struct BlockWork<'a> {
-    /// Its first particle.
-    first: usize,
     /// Index of its first bond group.
     g0: usize,
     groups: &'a [bond::CoreGroup],
     states: &'a mut [bond::StateGroup],
     /// Per group: its particles all lie in the block.
     inner: &'a [bool],
-    /// Forces and torques of its particles.
-    force: &'a mut [Vec3],
-    torque: &'a mut [Vec3],
+    /// Its particles.
+    sink: Sink<'a>,
     /// Its share slots.
     shares: &'a mut [Share],
 }
@@ -152,11 +149,7 @@ fn block_pass(
     };
     let mut gone = Vec::new();
     let mut res = [bond::Forces::default(); bond::LANES];
-    let mut at = Sink {
-        first: w.first,
-        force: w.force,
-        torque: w.torque,
-    };
+    let mut at = w.sink;
     let groups = w.groups.iter().zip(w.states.iter_mut()).zip(w.inner);
     for (g, ((c, s), &inner)) in groups.enumerate() {
         let g = w.g0 + g;
@@ -188,6 +181,14 @@ impl Sink<'_> {
         } else {
             q.checked_sub(self.first).filter(|&x| x < self.force.len())
         }
+    }
+
+    /// Adds a share addressed to this block.
+    #[inline(always)]
+    fn take(&mut self, r: &Share) {
+        let x = r.to as usize - self.first;
+        self.force[x] += r.force;
+        self.torque[x] += r.torque;
     }
 
     /// Adds the forces `res` of group `c` (number `g`) to its particles in the block, the
@@ -469,13 +470,15 @@ impl World {
             shares = rest;
             let (f, t) = forces.next().unwrap_or_default();
             work.push(BlockWork {
-                first: k * blocks.size,
                 g0: g.start,
                 groups: &b.groups[g.clone()],
                 states: s,
                 inner: &blocks.inner[g],
-                force: f,
-                torque: t,
+                sink: Sink {
+                    first: k * blocks.size,
+                    force: f,
+                    torque: t,
+                },
                 shares: out,
             });
         }
@@ -492,12 +495,14 @@ impl World {
             .par_chunks_mut(size)
             .zip(p.torque.par_chunks_mut(size))
             .enumerate()
-            .for_each(|(k, (f, t))| {
+            .for_each(|(k, (force, torque))| {
+                let mut sink = Sink {
+                    first: k * size,
+                    force,
+                    torque,
+                };
                 for &slot in blocks.inbox(k) {
-                    let r = &shares[slot as usize];
-                    let x = r.to as usize - k * size;
-                    f[x] += r.force;
-                    t[x] += r.torque;
+                    sink.take(&shares[slot as usize]);
                 }
             });
         gone.into_iter().flatten().collect()
