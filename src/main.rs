@@ -554,7 +554,6 @@ fn calibrate(
             .progress_chars("=> "),
     );
     pb.enable_steady_tick(std::time::Duration::from_millis(250));
-    let seeds = campaign.seeds.len() as u64;
     let state = Arc::new(Mutex::new(Live {
         best: f64::INFINITY,
         meet: 0,
@@ -564,8 +563,13 @@ fn calibrate(
     let watch: Watch = Arc::new(move |id, travel| {
         let mut s = state_run.lock().expect("progress");
         match travel {
-            Some(mm) => s.travel.insert(id, mm),
-            None => s.travel.remove(&id),
+            Some(mm) => {
+                s.travel.insert(id, mm);
+            }
+            None => {
+                s.travel.remove(&id);
+                pb_run.inc(1);
+            }
         };
         pb_run.set_message(s.line());
     });
@@ -574,7 +578,6 @@ fn calibrate(
         let mut s = state_eval.lock().expect("progress");
         s.best = s.best.min(e.cost);
         s.meet += e.meets as usize;
-        pb_eval.inc(seeds);
         let line = candidate_line(e);
         // Without a terminal the bar is hidden; the candidate lines still go to the log.
         if pb_eval.is_hidden() {
@@ -614,11 +617,13 @@ fn calibrate(
 fn candidate_line(e: &bpmcal::calibration::Evaluation) -> String {
     let values: Vec<String> = e.stats.iter().map(|(m, (x, _))| m.show(*x)).collect();
     format!(
-        "candidate {:>3}: {}, {:<16} cost {:.3}",
+        "candidate {:>3}: {}, {:<16} cost {:.3} ({} seeds{})",
         e.index,
         values.join(", "),
         e.mode.label(),
-        e.cost
+        e.cost,
+        e.runs.len(),
+        if e.meets { ", met" } else { "" }
     )
 }
 

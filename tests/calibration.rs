@@ -377,8 +377,10 @@ fn recovers_the_bond_strength_of_a_small_real_disc_from_its_own_results() {
     start.bond.pbn_s = 20.0;
     let mut campaign = Campaign::default_for(PathBuf::from("tests/data/small_disc.toml"));
     campaign.seeds = vec![1, 2];
-    campaign.validation_seeds = vec![11, 12];
-    campaign.max_simulations = 24;
+    campaign.max_seeds = 4;
+    campaign.validation_seeds = vec![11, 12, 13, 14];
+    campaign.max_simulations = 40;
+    campaign.design_points = 0;
     campaign.free = vec![FreeParam {
         key: Key::PbnS,
         min: 3.0,
@@ -535,5 +537,141 @@ fn the_real_simulator_runs_both_tests_on_one_config_as_the_protocols_do() {
     assert_ne!(
         calibration::ledger::key(&text, &[Test::Brazil]),
         calibration::ledger::key(&text, &[Test::Brazil, Test::Ucs])
+    );
+}
+
+/// The stand-in with a seed noise of ±`spread` on both measures instead of ±1 %.
+fn noisy(spread: f64) -> Simulator {
+    let inner = standin(Arc::new(AtomicUsize::new(0)));
+    Arc::new(move |c: &Config, tests: &[Test]| {
+        let mut r = inner(c, tests);
+        let z = ((c.seed * 7919) % 13) as f64 / 6.0 - 1.0;
+        for v in r.values.values_mut() {
+            *v *= 1.0 + spread * z;
+        }
+        r
+    })
+}
+
+#[test]
+fn seeds_are_added_where_the_verdict_is_open_and_nowhere_else() {
+    use bpmcal::calibration::met::{self, Verdict};
+    use bpmcal::calibration::objective::{Book, Objective};
+    use std::sync::Mutex;
+    let sim = noisy(0.05);
+    let mut truth = template();
+    truth.bond.pbn_s = 30.0;
+    let strength = |seed: u64| {
+        let mut c = truth.clone();
+        c.seed = seed;
+        sim(&c, &[Test::Brazil]).strength()
+    };
+    // A band whose edge the three-seed interval straddles: its low edge at the 3-seed mean
+    // less 0.6 of the interval's half-width, its high edge far off.
+    let three: Vec<f64> = (1..=3).map(strength).collect();
+    let (a, b) = met::interval(&three);
+    let (m, w) = (0.5 * (a + b), 0.5 * (b - a));
+    let ds = dataset(
+        &scratch("adaptive"),
+        [m - 0.6 * w, m + 3.0 * w],
+        [0.01, 100.0],
+    );
+    let t = ds.targets.get(Measure::TensileStrength).unwrap();
+    assert_eq!(met::verdict(t, &three), Verdict::Open);
+    let mut campaign = two_free();
+    campaign.free.truncate(1);
+    campaign.free[0] = FreeParam {
+        key: Key::PbnS,
+        min: 5.0,
+        max: 80.0,
+        scale: Scale::Log,
+    };
+    let obj = Objective {
+        template: truth.clone(),
+        free: campaign.free.clone(),
+        targets: ds.targets.clone(),
+        weights: campaign.weights.clone(),
+        seeds: campaign.seeds.clone(),
+        more_seeds: campaign.more_seeds(),
+        simulator: sim.clone(),
+        book: Arc::new(Mutex::new(Book {
+            ledger: Ledger::memory(),
+            history: Vec::new(),
+            used: Default::default(),
+            fresh: 0,
+            budget: None,
+            reserve: 0,
+            screened: Vec::new(),
+        })),
+        on_eval: Arc::new(|_| {}),
+        held_out: false,
+    };
+    assert_eq!(campaign.more_seeds(), vec![4, 5, 6, 7, 8]);
+    let u = campaign.free[0].coord(30.0);
+    let e = obj.evaluate(&[u]).unwrap();
+    assert!(e.runs.len() > 3, "{} seeds", e.runs.len());
+    // The verdict is that of every seed run, and seeds stop once it is decided.
+    let all: Vec<f64> = e.runs.iter().map(|r| r.strength()).collect();
+    let v = met::verdict(t, &all);
+    assert_eq!(e.meets, v == Verdict::Met);
+    assert!(
+        v != Verdict::Open || e.runs.len() == 8,
+        "{v:?} at {}",
+        e.runs.len()
+    );
+    // The cost is the one of the three common seeds.
+    let common = bpmcal::calibration::score(&e.runs[..3], &ds.targets, &campaign.weights).0;
+    assert_eq!(e.cost, common);
+    // A candidate far from the band runs its three seeds only.
+    let far = obj.evaluate(&[campaign.free[0].coord(8.0)]).unwrap();
+    assert_eq!(far.runs.len(), 3);
+}
+
+#[test]
+fn the_design_finds_targets_far_from_the_start_that_the_local_search_alone_misses() {
+    // Truth: PBN 50 GPa, PBN_S 6 MPa, far from trial 3's 20.76 GPa and 30 MPa; bands of ±2 %.
+    let sim = noisy(0.01);
+    let mut truth = template();
+    truth.bond.pbn = 50.0;
+    truth.bond.pbn_s = 6.0;
+    truth.bond.pbs_s = 12.0;
+    let r = sim(&truth, &[Test::Brazil]);
+    let (s, d) = (r.strength(), r.displacement());
+    let ds = dataset(
+        &scratch("design"),
+        [0.98 * s, 1.02 * s],
+        [0.98 * d, 1.02 * d],
+    );
+    let mut campaign = two_free();
+    campaign.max_simulations = 150;
+    campaign.stall_evaluations = 8;
+    let run = |design: usize| {
+        let mut c = campaign.clone();
+        c.design_points = design;
+        calibration::calibrate(
+            &ds,
+            &c,
+            &template(),
+            sim.clone(),
+            Ledger::memory(),
+            Arc::new(|_| {}),
+        )
+        .unwrap()
+    };
+    let without = run(0);
+    assert!(!without.meets(), "{:?}", without.best);
+    let with = run(16);
+    assert!(with.meets(), "stop {:?}, best {:?}", with.stop, with.best);
+    assert_eq!(with.screened.len(), 17);
+    assert!(with.simulations <= 150, "{}", with.simulations);
+    assert!(
+        (with.best.params[0] / 50.0 - 1.0).abs() < 0.15,
+        "PBN {}",
+        with.best.params[0]
+    );
+    assert!(
+        (with.best.params[1] / 6.0 - 1.0).abs() < 0.1,
+        "PBN_S {}",
+        with.best.params[1]
     );
 }

@@ -34,6 +34,12 @@ pub enum Key {
     /// `bond.strengths`: PBN_S [MPa], with PBS_S moved in proportion (their ratio held).
     #[serde(rename = "bond.strengths")]
     Strengths,
+    /// `platen.sfp`: the platen coupling's stiffness factor SFP (test system).
+    #[serde(rename = "platen.sfp")]
+    Sfp,
+    /// `test_system.compliance_mm_per_kn`: the machine's series compliance (test system).
+    #[serde(rename = "test_system.compliance_mm_per_kn")]
+    Compliance,
 }
 
 impl Key {
@@ -48,6 +54,8 @@ impl Key {
             Key::Pbs => "bond.pbs",
             Key::Normk => "contact.normk",
             Key::Strengths => "bond.strengths",
+            Key::Sfp => "platen.sfp",
+            Key::Compliance => "test_system.compliance_mm_per_kn",
         }
     }
 
@@ -62,6 +70,8 @@ impl Key {
             Key::Pbs => "PBS",
             Key::Normk => "NORMK",
             Key::Strengths => "PBN_S (PBS_S / PBN_S held)",
+            Key::Sfp => "SFP",
+            Key::Compliance => "machine compliance (mm/kN)",
         }
     }
 
@@ -76,6 +86,8 @@ impl Key {
             Key::Pbs => c.bond.pbs,
             Key::Normk => c.contact.normk,
             Key::Strengths => c.bond.pbn_s,
+            Key::Sfp => c.platen.sfp,
+            Key::Compliance => c.test_system.compliance_mm_per_kn,
         }
     }
 
@@ -95,7 +107,14 @@ impl Key {
                 }
                 c.bond.pbn_s = v;
             }
+            Key::Sfp => c.platen.sfp = v,
+            Key::Compliance => c.test_system.compliance_mm_per_kn = v,
         }
+    }
+
+    /// A parameter of the test system (platen coupling, machine), not of the rock's bonds.
+    pub fn test_system(self) -> bool {
+        matches!(self, Key::Sfp | Key::Compliance)
     }
 }
 
@@ -223,13 +242,22 @@ pub struct Campaign {
     /// Seeds every candidate runs on (default: [1, 2, 3]).
     #[serde(default = "d_seeds")]
     pub seeds: Vec<u64>,
-    /// Held-out seeds for validating the best set (default: [101, ..., 105]).
+    /// Most seeds a candidate runs on: one whose verdict is open gets the next seeds after
+    /// the largest of `seeds`, doubling its count up to this (default: 8).
+    #[serde(default = "d_max_seeds")]
+    pub max_seeds: usize,
+    /// Held-out seeds for validating the best set (default: [101, ..., 108]).
     #[serde(default = "d_validation")]
     pub validation_seeds: Vec<u64>,
-    /// Budget in simulations, every seed counted, validation excluded (default: 60).
+    /// Budget in simulations, every seed counted, the held-out validation included
+    /// (default: 150).
     #[serde(default = "d_budget")]
     pub max_simulations: usize,
-    /// Stop after this many candidates without an improvement beyond noise (default: 8).
+    /// Points of the space-filling design (a Latin hypercube over the bounds, on the first
+    /// seed) that the local search starts from; 0 = start at the template (default: 16).
+    #[serde(default = "d_design")]
+    pub design_points: usize,
+    /// Stop after this many candidates without an improvement beyond noise (default: 12).
     #[serde(default = "d_stall")]
     pub stall_evaluations: usize,
     /// Ratio update of the strengths toward the target before the simplex (default: true).
@@ -251,14 +279,20 @@ fn one() -> u32 {
 fn d_seeds() -> Vec<u64> {
     vec![1, 2, 3]
 }
+fn d_max_seeds() -> usize {
+    8
+}
 fn d_validation() -> Vec<u64> {
-    (101..=105).collect()
+    (101..=108).collect()
 }
 fn d_budget() -> usize {
-    60
+    150
+}
+fn d_design() -> usize {
+    16
 }
 fn d_stall() -> usize {
-    8
+    12
 }
 fn d_true() -> bool {
     true
@@ -288,14 +322,30 @@ impl Campaign {
             version: 1,
             template,
             seeds: d_seeds(),
+            max_seeds: d_max_seeds(),
             validation_seeds: d_validation(),
             max_simulations: d_budget(),
+            design_points: d_design(),
             stall_evaluations: d_stall(),
             warm_start: true,
             simplex_step: d_step(),
             weights: Weights::default(),
             free: default_free(),
         }
+    }
+
+    /// The seeds added in turn to an open candidate: those after the largest search seed.
+    pub fn more_seeds(&self) -> Vec<u64> {
+        let last = self.seeds.iter().copied().max().unwrap_or(0);
+        (1..=self.max_seeds.saturating_sub(self.seeds.len()) as u64)
+            .map(|k| last + k)
+            .collect()
+    }
+
+    /// The search's own budget: the whole budget less the held-out seeds' share.
+    pub fn search_budget(&self) -> usize {
+        self.max_simulations
+            .saturating_sub(self.validation_seeds.len())
     }
 
     /// Range checks.
@@ -334,11 +384,36 @@ impl Campaign {
                 "must list at least one free parameter",
             ));
         }
-        let least = (self.free.len() + 3) * self.seeds.len();
+        if self.max_seeds < self.seeds.len() {
+            return Err(Error::invalid(
+                "max_seeds",
+                format!(
+                    "must be at least the {} search seeds, got {}",
+                    self.seeds.len(),
+                    self.max_seeds
+                ),
+            ));
+        }
+        if self
+            .more_seeds()
+            .iter()
+            .any(|s| self.validation_seeds.contains(s))
+        {
+            return Err(Error::invalid(
+                "validation_seeds",
+                format!(
+                    "must not repeat the seeds added to open candidates, {:?}",
+                    self.more_seeds()
+                ),
+            ));
+        }
+        let least = self.design_points
+            + (self.free.len() + 3) * self.seeds.len()
+            + self.validation_seeds.len();
         if self.max_simulations < least {
             return Err(Error::invalid(
                 "max_simulations",
-                format!("must allow the warm start and the initial simplex: at least (free + 3) x seeds = {least}"),
+                format!("must allow the design, the warm start, the initial simplex and the held-out seeds: at least design_points + (free + 3) x seeds + validation seeds = {least}"),
             ));
         }
         if !(self.simplex_step > 0.0 && self.simplex_step <= 0.5) {
@@ -376,7 +451,8 @@ impl Campaign {
     }
 }
 
-/// The five study parameters with bounds around the study's trials (README documents them).
+/// The five study parameters with bounds around the study's trials, and the platen coupling's
+/// SFP as the test system's freedom (README documents them).
 pub fn default_free() -> Vec<FreeParam> {
     vec![
         FreeParam {
@@ -408,6 +484,12 @@ pub fn default_free() -> Vec<FreeParam> {
             min: -1.6,
             max: -0.05,
             scale: Scale::Linear,
+        },
+        FreeParam {
+            key: Key::Sfp,
+            min: 1.0,
+            max: 8.0,
+            scale: Scale::Log,
         },
     ]
 }

@@ -35,14 +35,23 @@ pub fn fnv1a(text: &str) -> u64 {
     h
 }
 
-/// The ledger key of a run: [`fnv1a`] of the config's TOML text and the tests run on it (a
-/// Brazilian test alone hashes the text only).
+/// The revision of what a run computes from its config: the physics, the measurements and
+/// the failure classification. Raise it with any change that moves a run's result, so that
+/// `--resume` never replays results of older code.
+pub const REVISION: u32 = 2;
+
+/// The ledger key of a run: [`fnv1a`] of the config's TOML text, the tests run on it and the
+/// [`REVISION`].
 pub fn key(config_toml: &str, tests: &[Test]) -> String {
-    let mut text = config_toml.to_string();
-    if tests != [Test::Brazil] {
-        let names: Vec<String> = tests.iter().map(|t| format!("{t:?}")).collect();
-        text.push_str(&format!("\n# tests: {}\n", names.join(", ")));
-    }
+    key_at(config_toml, tests, REVISION)
+}
+
+fn key_at(config_toml: &str, tests: &[Test], revision: u32) -> String {
+    let names: Vec<String> = tests.iter().map(|t| format!("{t:?}")).collect();
+    let text = format!(
+        "{config_toml}\n# tests: {}\n# revision: {revision}\n",
+        names.join(", ")
+    );
     format!("{:016x}", fnv1a(&text))
 }
 
@@ -133,5 +142,30 @@ impl Ledger {
     /// True when no run is known.
     pub fn is_empty(&self) -> bool {
         self.done.is_empty()
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_key_names_the_revision_so_older_code_is_not_replayed() {
+        let text = "version = 1\nseed = 3\n";
+        let now = key(text, &[Test::Brazil]);
+        assert_eq!(now, key_at(text, &[Test::Brazil], REVISION));
+        assert_ne!(now, key_at(text, &[Test::Brazil], REVISION - 1));
+        assert_ne!(now, key(text, &[Test::Brazil, Test::Ucs]));
+        // A ledger written under the previous revision holds nothing the current key finds.
+        let dir = std::env::temp_dir().join(format!("bpmcal-ledger-rev-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let path = dir.join("ledger.jsonl");
+        let old = key_at(text, &[Test::Brazil], REVISION - 1);
+        let mut l = Ledger::open(&path, false).unwrap();
+        l.record(&old, 3, &[], &RunSummary::failed("stand-in".into(), 0.0))
+            .unwrap();
+        let l = Ledger::open(&path, true).unwrap();
+        assert!(l.get(&old).is_some() && l.get(&now).is_none());
+        std::fs::remove_dir_all(&dir).unwrap();
     }
 }

@@ -12,6 +12,7 @@ pub mod batch;
 pub mod campaign;
 pub mod job;
 pub mod ledger;
+pub mod met;
 pub mod objective;
 pub mod report;
 pub mod search;
@@ -21,7 +22,7 @@ pub mod validation;
 use crate::error::Result;
 use crate::io::config::Config;
 use crate::io::lab::{Dataset, Targets};
-use crate::protocols::measure::Measure;
+use crate::protocols::measure::{Measure, Test};
 pub use campaign::{default_free, Campaign, FreeParam, Key, Scale, Weights};
 use ledger::Ledger;
 pub use objective::{score, Book, Evaluation, Objective};
@@ -52,7 +53,14 @@ pub struct Outcome {
     pub validation: Validation,
     /// Sensitivities, if enough candidates.
     pub sensitivity: Option<Vec<Sensitivity>>,
-    /// Simulations of the search, every seed counted.
+    /// The best set's compression test on the first search seed, when the lab gives E, ν or
+    /// UCS that no target made the candidates run.
+    pub compression: Option<RunSummary>,
+    /// The lab's own scatter of each target, beside the model's seed spread.
+    pub lab_scatter: Vec<met::Scatter>,
+    /// The design points screened on the first seed before the local search.
+    pub screened: Vec<Evaluation>,
+    /// Simulations of the search and the held-out validation, every seed counted.
     pub simulations: usize,
     /// Of the search's simulations, those read back from the ledger instead of run.
     pub replayed: usize,
@@ -61,7 +69,7 @@ pub struct Outcome {
 }
 
 impl Outcome {
-    /// Every target met beyond the seed spread, on the search and the held-out seeds.
+    /// Every target met ([`met`]), on the candidate's seeds and on the held-out seeds.
     pub fn meets(&self) -> bool {
         self.best.meets && self.validation.meets_targets
     }
@@ -76,6 +84,7 @@ pub fn calibrate(
     ledger: Ledger,
     on_eval: Arc<dyn Fn(&Evaluation) + Send + Sync>,
 ) -> Result<Outcome> {
+    campaign.check()?;
     let t0 = std::time::Instant::now();
     let book = Arc::new(Mutex::new(Book {
         ledger,
@@ -83,30 +92,65 @@ pub fn calibrate(
         used: Default::default(),
         fresh: 0,
         budget: Some(campaign.max_simulations),
+        reserve: campaign.validation_seeds.len(),
+        screened: Vec::new(),
     }));
-    let make = |book: Arc<Mutex<Book>>| Objective {
+    let make = |book: Arc<Mutex<Book>>, held_out: bool| Objective {
         template: template.clone(),
         free: campaign.free.clone(),
         targets: dataset.targets.clone(),
         weights: campaign.weights.clone(),
         seeds: campaign.seeds.clone(),
+        more_seeds: campaign.more_seeds(),
         simulator: simulator.clone(),
         book,
         on_eval: on_eval.clone(),
+        held_out,
     };
-    let found = search(make(book.clone()), campaign)?;
+    let checker = make(book.clone(), true);
+    let config_of = |params: &[f64]| {
+        let mut c = template.clone();
+        for (f, &v) in campaign.free.iter().zip(params) {
+            f.key.set(&mut c, v);
+        }
+        c.seed = campaign.seeds[0];
+        c
+    };
+    // Held-out runs of candidates met on their seeds, by candidate index.
+    let validations: Mutex<Vec<(usize, Validation)>> = Mutex::new(Vec::new());
+    let accept = |e: &Evaluation| -> Result<bool> {
+        let v = validate(&checker, &config_of(&e.params), &campaign.validation_seeds)?;
+        let ok = v.meets_targets;
+        validations.lock().expect("validations").push((e.index, v));
+        Ok(ok)
+    };
+    let found = search(make(book.clone(), false), campaign, &accept)?;
+    let best_config = config_of(&found.best.params);
+    let done = validations
+        .lock()
+        .expect("validations")
+        .iter()
+        .find(|(i, _)| *i == found.best.index)
+        .map(|(_, v)| v.clone());
+    // E, ν and UCS of the best set from one compression test, when the lab gives one of
+    // them and the candidates did not run it; beside the held-out runs if they are still due.
+    let compress = dataset
+        .informative()
+        .iter()
+        .any(|(m, _)| m.test() == Test::Ucs)
+        && !dataset.targets.tests().contains(&Test::Ucs);
+    let (validation, compression) = rayon::join(
+        || match done {
+            Some(v) => Ok(v),
+            None => validate(&checker, &best_config, &campaign.validation_seeds),
+        },
+        || compress.then(|| simulator(&best_config, &[Test::Ucs])),
+    );
+    let validation = validation?;
     let (simulations, replayed) = {
-        let mut b = book.lock().expect("book");
-        b.budget = None;
+        let b = book.lock().expect("book");
         (b.used.len(), b.used.len() - b.fresh)
     };
-    let checker = make(book.clone());
-    let mut best_config = template.clone();
-    for (f, &v) in campaign.free.iter().zip(&found.best.params) {
-        f.key.set(&mut best_config, v);
-    }
-    best_config.seed = campaign.seeds[0];
-    let validation = validate(&checker, &best_config, &campaign.validation_seeds)?;
     let b = book.lock().expect("book");
     Ok(Outcome {
         dataset: dataset.name.clone(),
@@ -118,6 +162,9 @@ pub fn calibrate(
         stop: found.stop,
         sensitivity: sensitivities(&campaign.free, &dataset.targets, &b.history),
         history: b.history.clone(),
+        screened: b.screened.clone(),
+        lab_scatter: met::lab_scatter(dataset),
+        compression,
         validation,
         simulations,
         replayed,

@@ -6,12 +6,16 @@
 //! plus `centring` ((x̄ - c) / h)²; `failure_mode` weight times the fraction of seeds in
 //! another mode; 10 times the fraction of failed seeds (unstable: no result) and 2 times the
 //! fraction whose force never fell after the peak (their strength still counts, as a lower
-//! bound); 10 d² for a step outside the bounds. A candidate meets the targets when every
-//! range holds beyond the seed spread ([`Target::holds`]) and every seed passes its peak and
-//! fails in the target mode.
+//! bound); 10 d² for a step outside the bounds. The cost is taken on the campaign's seeds,
+//! which every candidate shares (common random numbers). A candidate meets the targets when
+//! every range is met by the interval of its seed mean ([`met`]), every seed passes its
+//! peak and the target mode is the most frequent one; a candidate whose intervals straddle a
+//! band's edge is run on more seeds, up to the campaign's `max_seeds`, so that its verdict is
+//! taken on them all.
 
 use super::campaign::{FreeParam, Weights};
 use super::ledger::{self, Ledger};
+use super::met::{self, Verdict};
 use super::simulator::{RunSummary, Simulator};
 use crate::error::{Error, Result};
 use crate::io::config::Config;
@@ -48,7 +52,7 @@ pub struct Evaluation {
     pub index: usize,
     /// Physical values of the free parameters, in campaign order.
     pub params: Vec<f64>,
-    /// Per-seed results.
+    /// Per-seed results: the campaign's seeds, then any added ones.
     pub runs: Vec<RunSummary>,
     /// Mean and sd of each measure over the successful seeds.
     pub stats: Stats,
@@ -58,7 +62,7 @@ pub struct Evaluation {
     pub cost: f64,
     /// Noise of the cost: its spread over the seeds over sqrt(k).
     pub cost_noise: f64,
-    /// Every target met beyond the seed spread.
+    /// Every target met ([`met`]) on all its seeds.
     pub meets: bool,
 }
 
@@ -117,14 +121,30 @@ pub fn score(runs: &[RunSummary], targets: &Targets, w: &Weights) -> (f64, f64, 
     let noise = mean_sd(&per_seed).1 / (per_seed.len() as f64).sqrt();
     let meets = failed == 0.0
         && unfinished == 0.0
-        && targets.ranges.iter().all(|t| {
-            let (m, sd) = mean_sd(&values(&ok, t.measure));
-            t.holds(m, sd)
-        })
-        && targets
-            .failure_mode
-            .is_none_or(|m| ok.iter().all(|r| r.failure_mode == m));
+        && verdicts(runs, targets).iter().all(|v| v.1 == Verdict::Met)
+        && targets.failure_mode.is_none_or(|m| {
+            FailureMode::most_frequent(ok.iter().map(|r| r.failure_mode)) == Some(m)
+        });
     (cost, noise, meets)
+}
+
+/// The [`met`] verdict of each target range on the successful runs.
+pub fn verdicts(runs: &[RunSummary], targets: &Targets) -> Vec<(Measure, Verdict)> {
+    let ok: Vec<&RunSummary> = runs.iter().filter(|r| r.error.is_none()).collect();
+    targets
+        .ranges
+        .iter()
+        .map(|t| {
+            let v: Vec<f64> = ok.iter().map(|r| r.get(t.measure).unwrap_or(0.0)).collect();
+            (t.measure, met::verdict(t, &v))
+        })
+        .collect()
+}
+
+/// More seeds would decide: no range is missed and some are open.
+fn undecided(runs: &[RunSummary], targets: &Targets) -> bool {
+    let v = verdicts(runs, targets);
+    v.iter().all(|x| x.1 != Verdict::Missed) && v.iter().any(|x| x.1 == Verdict::Open)
 }
 
 /// Shared state of a calibration: the ledger and the evaluation history.
@@ -137,8 +157,12 @@ pub struct Book {
     pub used: HashSet<String>,
     /// Simulations actually run in this process (not replayed).
     pub fresh: usize,
-    /// Largest `used.len()` allowed; `None` = no limit (validation).
+    /// Largest `used.len()` allowed; `None` = no limit.
     pub budget: Option<usize>,
+    /// Of the budget, the simulations kept for the held-out seeds: the search leaves them.
+    pub reserve: usize,
+    /// The design points screened on one seed before the search, in order.
+    pub screened: Vec<Evaluation>,
 }
 
 /// The argmin cost function over normalised coordinates.
@@ -151,14 +175,18 @@ pub struct Objective {
     pub targets: Targets,
     /// Weights.
     pub weights: Weights,
-    /// Seeds.
+    /// Seeds every candidate runs on.
     pub seeds: Vec<u64>,
+    /// Seeds added in turn to a candidate whose verdict is open (`max_seeds` in all).
+    pub more_seeds: Vec<u64>,
     /// The simulator.
     pub simulator: Simulator,
     /// Ledger and history.
     pub book: Arc<Mutex<Book>>,
     /// Called after each candidate.
     pub on_eval: Arc<dyn Fn(&Evaluation) + Send + Sync>,
+    /// Runs the held-out seeds: it may spend the budget's reserve.
+    pub held_out: bool,
 }
 
 impl Objective {
@@ -210,7 +238,11 @@ impl Objective {
                 .collect();
             new.sort();
             new.dedup();
-            if book.budget.is_some_and(|b| book.used.len() + new.len() > b) {
+            let reserve = if self.held_out { 0 } else { book.reserve };
+            if book
+                .budget
+                .is_some_and(|b| book.used.len() + new.len() + reserve > b)
+            {
                 return Err(Error::BudgetSpent);
             }
             if book.budget.is_some() {
@@ -241,11 +273,45 @@ impl Objective {
             .collect()
     }
 
+    /// Screens the normalised `points` on the first seed alone, in one parallel batch: their
+    /// evaluations, kept in `Book::screened`, not in the history.
+    pub fn screen(&self, points: &[Vec<f64>]) -> Result<Vec<Evaluation>> {
+        let configs: Vec<Config> = points.iter().map(|u| self.config_at(u)).collect();
+        let all = self.batch(&configs, &self.seeds[..1])?;
+        let mut book = self.book.lock().expect("book");
+        let mut out = Vec::new();
+        for (config, runs) in configs.iter().zip(all) {
+            let (cost, noise, _) = score(&runs, &self.targets, &self.weights);
+            let e = Evaluation {
+                index: book.screened.len(),
+                params: self.free.iter().map(|f| f.key.get(config)).collect(),
+                stats: stats(&runs),
+                mode: FailureMode::most_frequent(runs.iter().map(|r| r.failure_mode))
+                    .unwrap_or(FailureMode::None),
+                cost,
+                cost_noise: noise,
+                meets: false,
+                runs,
+            };
+            book.screened.push(e.clone());
+            out.push(e);
+        }
+        Ok(out)
+    }
+
     /// Evaluates normalised point `u`: runs, score, history entry.
     pub fn evaluate(&self, u: &[f64]) -> Result<Evaluation> {
         let config = self.config_at(u);
-        let runs = self.runs(&config, &self.seeds)?;
-        let (mut cost, noise, meets) = score(&runs, &self.targets, &self.weights);
+        let mut runs = self.runs(&config, &self.seeds)?;
+        let (mut cost, noise, _) = score(&runs, &self.targets, &self.weights);
+        // Seeds where they decide: doubled while the verdict is open, up to `max_seeds`.
+        let mut more = self.more_seeds.as_slice();
+        while !more.is_empty() && undecided(&runs, &self.targets) {
+            let (now, rest) = more.split_at(runs.len().min(more.len()));
+            runs.extend(self.runs(&config, now)?);
+            more = rest;
+        }
+        let (_, _, meets) = score(&runs, &self.targets, &self.weights);
         let outside: f64 = u.iter().map(|x| (x - x.clamp(0.0, 1.0)).powi(2)).sum();
         cost += 10.0 * outside;
         let mode = FailureMode::most_frequent(

@@ -1,6 +1,8 @@
 //! Calibration reports: the best config, history CSV, markdown summary, plots, LS-DYNA cards
 //! and the public JSON object of `calibrate --json`.
 
+use crate::calibration::met::{self, Verdict};
+use crate::calibration::objective::verdicts;
 use crate::calibration::{Key, Outcome};
 use crate::error::Result;
 use crate::io::keyword;
@@ -41,7 +43,10 @@ pub fn outcome_json(o: &Outcome) -> serde_json::Value {
         "dataset": o.dataset,
         "meets_targets": o.meets(),
         "meets_targets_search": o.best.meets,
-        "params": {"pbn": p(Key::Pbn), "pbn_s": p(Key::PbnS), "pbs_s": p(Key::PbsS), "sfa": p(Key::Sfa), "maxgap": p(Key::Maxgap)},
+        "params": {"pbn": p(Key::Pbn), "pbn_s": p(Key::PbnS), "pbs_s": p(Key::PbsS), "sfa": p(Key::Sfa), "maxgap": p(Key::Maxgap), "sfp": p(Key::Sfp), "compliance_mm_per_kn": p(Key::Compliance)},
+        "compression": o.compression.as_ref().map(|r| r.values.iter().map(|(m, x)| (m.name(), *x)).collect::<BTreeMap<_, _>>()),
+        "lab_scatter": o.lab_scatter,
+        "design_points": o.screened.len(),
         "failure_mode": o.best.mode.label(),
         "cost": o.best.cost,
         "evaluations": o.history.len(),
@@ -103,11 +108,28 @@ pub fn summary_md(o: &Outcome) -> String {
     let _ = writeln!(s, "**{}** after {} candidates, {} simulations ({} replayed from the ledger), {:.0} s; stop: {:?}.\n",
         if met { "Targets met, also on held-out seeds" } else if o.best.meets { "Targets met on the search seeds but not on the held-out seeds" } else { "Targets not met" },
         o.history.len(), o.simulations, o.replayed, o.wall_s, o.stop);
-    s.push_str("| target | lab | best (search seeds, mean ± sd) | held-out seeds (mean ± sd) |\n|---|---|---|---|\n");
+    let _ = writeln!(s, "Met means: for each range, the 90 % interval of the seed mean, mean ± t(0.95, n - 1) sd / sqrt(n), lies inside the band, on the candidate's {} seeds and on the {} held-out seeds; the target mode is the most frequent one. The seed sd is the model's scatter from one specimen to the next, set beside the lab's below.\n",
+        o.best.runs.len(), v.seeds.len());
+    s.push_str("| target | lab | best (its seeds: mean ± sd, 90 % interval) | held-out seeds (mean ± sd, 90 % interval) | seed sd / lab sd |\n|---|---|---|---|---|\n");
+    let values = |runs: &[crate::calibration::RunSummary], m: Measure| -> Vec<f64> {
+        runs.iter()
+            .filter(|r| r.error.is_none())
+            .filter_map(|r| r.get(m))
+            .collect()
+    };
     for t in &o.targets.ranges {
         let m = t.measure;
         let ((b, bs), (h, hs)) = (o.best.stat(m), v.stat(m));
         let d = m.digits();
+        let (ba, bb) = met::interval(&values(&o.best.runs, m));
+        let (ha, hb) = met::interval(&values(&v.runs, m));
+        let ratio = o
+            .lab_scatter
+            .iter()
+            .find(|x| x.measure == m)
+            .map_or("-".to_string(), |x| {
+                format!("{:.2} (lab sd {:.d$}, {})", hs / x.sd, x.sd, x.from)
+            });
         let unit = if m.unit().is_empty() {
             String::new()
         } else {
@@ -120,7 +142,7 @@ pub fn summary_md(o: &Outcome) -> String {
         };
         let _ = writeln!(
             s,
-            "| {}{unit} | {}-{}{from} | {b:.d$} ± {bs:.d$} | {h:.d$} ± {hs:.d$} |",
+            "| {}{unit} | {}-{}{from} | {b:.d$} ± {bs:.d$}, {ba:.d$}-{bb:.d$} | {h:.d$} ± {hs:.d$}, {ha:.d$}-{hb:.d$} | {ratio} |",
             m.label(),
             short(t.range[0]),
             short(t.range[1])
@@ -129,7 +151,7 @@ pub fn summary_md(o: &Outcome) -> String {
     let modes: Vec<&str> = v.runs.iter().map(|r| r.failure_mode.label()).collect();
     let _ = writeln!(
         s,
-        "| failure mode | {} | {} | {} |\n",
+        "| failure mode | {} | {} | {} | |\n",
         o.targets.failure_mode.map_or("-", |m| m.label()),
         o.best.mode.label(),
         modes.join(", ")
@@ -137,27 +159,40 @@ pub fn summary_md(o: &Outcome) -> String {
     if !o.informative.is_empty() {
         s.push_str("Informative lab values (not targets; name them in `[material] targets` to calibrate to them):\n\n");
         for (m, x) in &o.informative {
-            let model = o.best.stats.get(m).map_or(
-                "not simulated (no compression test was needed)".to_string(),
-                |(b, _)| format!("model {}", m.show(*b)),
-            );
+            let tested = o.compression.as_ref().and_then(|r| r.get(*m));
+            let model = match (o.best.stats.get(m), tested) {
+                (Some((b, _)), _) => format!("model {}", m.show(*b)),
+                (None, Some(b)) => format!(
+                    "model {} (compression test of the best set, first search seed), {:+.0} %",
+                    m.show(b),
+                    100.0 * (b / x - 1.0)
+                ),
+                (None, None) => "not simulated".to_string(),
+            };
             let _ = writeln!(s, "- {}: lab {}; {model}", m.label(), m.show(*x));
         }
         s.push('\n');
     }
-    s.push_str("## Best parameters\n\n| field | value | bounds |\n|---|---|---|\n");
+    s.push_str("## Best parameters\n\n| field | value | bounds | of |\n|---|---|---|---|\n");
     for (f, p) in o.free.iter().zip(&o.best.params) {
         let _ = writeln!(
             s,
-            "| {} (`{}`) | {:.4} | {} .. {} ({:?}) |",
+            "| {} (`{}`) | {:.4} | {} .. {} ({:?}) | {} |",
             f.key.field(),
             f.key.name(),
             p,
             f.min,
             f.max,
-            f.scale
+            f.scale,
+            if f.key.test_system() {
+                "the test system"
+            } else {
+                "the rock's bonds"
+            }
         );
     }
+    let _ = writeln!(s, "\nThe search: {} design points (a Latin hypercube over the bounds, and the template) screened on the first search seed, then {} candidates.",
+        o.screened.len(), o.history.len());
     if !met {
         s.push_str("\n## What is not met, and why\n\n");
         for line in unmet(o) {
@@ -243,15 +278,28 @@ pub fn summary_md(o: &Outcome) -> String {
 pub fn unmet(o: &Outcome) -> Vec<String> {
     let mut out = Vec::new();
     let e = &o.best;
-    for t in &o.targets.ranges {
-        let (x, sd) = e.stat(t.measure);
-        if !t.holds(x, sd) {
+    for (t, (_, v)) in o.targets.ranges.iter().zip(verdicts(&e.runs, &o.targets)) {
+        if v != Verdict::Met {
             let m = t.measure;
+            let ok: Vec<f64> = e
+                .runs
+                .iter()
+                .filter(|r| r.error.is_none())
+                .filter_map(|r| r.get(m))
+                .collect();
+            let (a, b) = met::interval(&ok);
             out.push(format!(
-                "{} {} ± {} is not inside {}-{}{} beyond the seed spread",
+                "{} {}: its 90 % interval {}-{} over {} seeds is {} {}-{}{}",
                 m.label(),
-                m.show(x),
-                m.show(sd),
+                m.show(e.stat(m).0),
+                m.show(a),
+                m.show(b),
+                ok.len(),
+                if v == Verdict::Missed {
+                    "outside"
+                } else {
+                    "not inside"
+                },
                 short(t.range[0]),
                 short(t.range[1]),
                 if m.unit().is_empty() {
@@ -280,20 +328,34 @@ pub fn unmet(o: &Outcome) -> Vec<String> {
             .map(|c| c.strength().0)
             .collect();
         if !strong.is_empty() && !short.is_empty() && strong.iter().all(|d| *d > dhi) {
+            let system: Vec<&str> = o
+                .free
+                .iter()
+                .filter(|f| f.key.test_system())
+                .map(|f| f.key.name())
+                .collect();
             out.push(format!(
-                "strength and displacement pull against each other with these free parameters: every candidate reaching {slo} MPa had its peak at {:.2} mm or more, and every candidate peaking by {dhi} mm reached at most {:.2} MPa (the loading branch is set mostly by the NORMK platen contact, which is not free here)",
+                "strength and displacement pulled against each other on what the search covered ({} candidates after {} design points screened on one seed over the bounds): every candidate reaching {slo} MPa had its peak at {:.2} mm or more, and every candidate peaking by {dhi} mm reached at most {:.2} MPa; {}",
+                o.history.len(),
+                o.screened.len(),
                 strong.iter().cloned().fold(f64::INFINITY, f64::min),
-                short.iter().cloned().fold(0.0, f64::max)
+                short.iter().cloned().fold(0.0, f64::max),
+                if system.is_empty() {
+                    "no test-system parameter (platen.sfp, test_system.compliance_mm_per_kn) was free".to_string()
+                } else {
+                    format!("the test system was free through {}", system.join(", "))
+                }
             ));
         }
     }
     if let Some(m) = o.targets.failure_mode {
-        let bad = e.runs.iter().filter(|r| r.failure_mode != m).count();
-        if bad > 0 {
+        if e.mode != m {
+            let bad = e.runs.iter().filter(|r| r.failure_mode != m).count();
             out.push(format!(
-                "{bad} of {} seeds failed in another mode than {}",
+                "the most frequent mode is {}, not {}: {bad} of {} seeds failed in another mode",
+                e.mode.label(),
+                m.label(),
                 e.runs.len(),
-                m.label()
             ));
         }
     }

@@ -1,12 +1,17 @@
-//! The search: a ratio warm start of the strengths, then argmin's Nelder-Mead over the
-//! normalised free parameters, stopped when a candidate meets the targets, when nothing
-//! improves beyond the cost's seed noise, or at the simulation budget.
+//! The search: a Latin-hypercube design over the bounds screened on the first seed (the
+//! global phase), a ratio warm start of the strengths from the best design point (or from
+//! the template without a design), then argmin's Nelder-Mead over the normalised free
+//! parameters. It stops when a candidate meets the targets on its seeds and then on the
+//! held-out seeds (`accept`), when nothing improves beyond the cost's seed noise, or at the
+//! simulation budget. A candidate met on its seeds but not on the held-out ones ranks
+//! with the others by its cost.
 
 use super::campaign::{Campaign, Key};
 use super::objective::{Book, Evaluation, Objective};
 use crate::error::{Error, Result};
 use crate::io::config::Config;
 use crate::protocols::measure::Measure;
+use crate::rng::Rng;
 use argmin::core::{IterState, Problem, Solver, State};
 use argmin::solver::neldermead::NelderMead;
 use serde::Serialize;
@@ -32,8 +37,30 @@ pub struct Search {
     pub stop: StopReason,
 }
 
-/// Runs the warm start and the Nelder-Mead loop on `obj`.
-pub fn search(obj: Objective, campaign: &Campaign) -> Result<Search> {
+/// `n` points of a Latin hypercube in [0, 1]^dim: each axis cut into `n` strata, each
+/// stratum holding one point, the strata paired at random (seeded).
+pub fn latin_hypercube(n: usize, dim: usize, seed: u64) -> Vec<Vec<f64>> {
+    let mut rng = Rng::new(seed);
+    let mut pts = vec![vec![0.0; dim]; n];
+    for d in 0..dim {
+        let mut strata: Vec<usize> = (0..n).collect();
+        for i in (1..n).rev() {
+            strata.swap(i, (rng.next_u64() % (i as u64 + 1)) as usize);
+        }
+        for (p, k) in pts.iter_mut().zip(strata) {
+            p[d] = (k as f64 + rng.uniform()) / n as f64;
+        }
+    }
+    pts
+}
+
+/// Runs the design, the warm start and the Nelder-Mead loop on `obj`; `accept` runs a
+/// candidate met on its seeds on the held-out ones and says whether it holds there too.
+pub fn search(
+    obj: Objective,
+    campaign: &Campaign,
+    accept: &dyn Fn(&Evaluation) -> Result<bool>,
+) -> Result<Search> {
     let n = obj.free.len();
     let book = obj.book.clone();
     let mut u0: Vec<f64> = obj
@@ -41,6 +68,52 @@ pub fn search(obj: Objective, campaign: &Campaign) -> Result<Search> {
         .iter()
         .map(|f| f.coord(f.key.get(&obj.template)).clamp(0.0, 1.0))
         .collect();
+    if campaign.design_points > 0 {
+        // The template is a point of the design too: the search starts from the best.
+        let mut points = latin_hypercube(campaign.design_points, n, obj.seeds[0]);
+        points.push(u0.clone());
+        let screened = obj.screen(&points)?;
+        let best = (0..points.len())
+            .min_by(|&a, &b| screened[a].cost.total_cmp(&screened[b].cost))
+            .expect("a design point");
+        u0 = points[best].clone();
+    }
+    let rejected = std::cell::RefCell::new(Vec::<usize>::new());
+    // The best-ranked candidate met on its seeds and not yet tried on the held-out ones.
+    let held = |book: &Arc<Mutex<Book>>| -> Result<Option<Evaluation>> {
+        loop {
+            let pending = {
+                let b = book.lock().expect("book");
+                let r = rejected.borrow();
+                b.history
+                    .iter()
+                    .filter(|e| e.meets && !r.contains(&e.index))
+                    .min_by(|a, c| a.cost.total_cmp(&c.cost))
+                    .cloned()
+            };
+            match pending {
+                None => return Ok(None),
+                Some(e) if accept(&e)? => return Ok(Some(e)),
+                Some(e) => rejected.borrow_mut().push(e.index),
+            }
+        }
+    };
+    // The search's end once a candidate holds on the held-out seeds too, or once trying
+    // one has spent the budget.
+    let ended = |book: &Arc<Mutex<Book>>| -> Result<Option<Search>> {
+        match held(book) {
+            Ok(Some(best)) => Ok(Some(Search {
+                best,
+                stop: StopReason::TargetsMet,
+            })),
+            Ok(None) => Ok(None),
+            Err(Error::BudgetSpent) => Ok(Some(Search {
+                best: best_of(book, &rejected.borrow()),
+                stop: StopReason::Budget,
+            })),
+            Err(e) => Err(e),
+        }
+    };
     if campaign.warm_start {
         // Ratio updates (MatDEM style): at fixed geometry the disc strength is proportional
         // to the bond strengths (PBN_S, PBS_S) and Young's modulus to the bond stiffness
@@ -80,11 +153,8 @@ pub fn search(obj: Objective, campaign: &Campaign) -> Result<Search> {
                 break;
             }
         }
-        if best_of(&book).meets {
-            return Ok(Search {
-                best: best_of(&book),
-                stop: StopReason::TargetsMet,
-            });
+        if let Some(done) = ended(&book)? {
+            return Ok(done);
         }
     }
     // Initial simplex from the bounds: the start plus one step along each axis, turned back
@@ -114,10 +184,13 @@ pub fn search(obj: Objective, campaign: &Campaign) -> Result<Search> {
     let mut best_cost = f64::INFINITY;
     let mut best_at = 0usize;
     let stop = loop {
-        let (best, evals) = (best_of(&book), book.lock().expect("book").history.len());
-        if best.meets {
-            break StopReason::TargetsMet;
+        if let Some(done) = ended(&book)? {
+            return Ok(done);
         }
+        let (best, evals) = (
+            best_of(&book, &rejected.borrow()),
+            book.lock().expect("book").history.len(),
+        );
         if best.cost < best_cost - best.cost_noise.max(1e-3) {
             best_cost = best.cost;
             best_at = evals;
@@ -136,29 +209,20 @@ pub fn search(obj: Objective, campaign: &Campaign) -> Result<Search> {
         state.update();
         state.increment_iter();
     };
-    Ok(Search {
-        best: best_of(&book),
-        stop,
-    })
+    let best = best_of(&book, &rejected.borrow());
+    Ok(Search { best, stop })
 }
 
-/// The best candidate evaluated so far (at least one has been).
-fn best_of(book: &Arc<Mutex<Book>>) -> Evaluation {
+/// The best candidate evaluated so far (at least one has been): those met on their seeds
+/// and not `rejected` on the held-out ones first, then by cost.
+fn best_of(book: &Arc<Mutex<Book>>, rejected: &[usize]) -> Evaluation {
     let b = book.lock().expect("book");
+    let met = |e: &Evaluation| e.meets && !rejected.contains(&e.index);
     b.history
         .iter()
-        .min_by(|a, c| rank(a).total_cmp(&rank(c)))
+        .min_by(|a, c| met(c).cmp(&met(a)).then(a.cost.total_cmp(&c.cost)))
         .cloned()
         .expect("at least one evaluation")
-}
-
-/// Orders candidates: those meeting the targets first (closest to the centres), then by cost.
-fn rank(e: &Evaluation) -> f64 {
-    if e.meets {
-        e.cost - 1.0
-    } else {
-        e.cost
-    }
 }
 
 fn argmin_err(e: argmin::core::Error) -> Error {

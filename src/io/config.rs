@@ -337,15 +337,15 @@ pub struct LoadingConfig {
     #[serde(default = "d_ramp")]
     pub ramp_mm: f64,
     /// Without `until_split`: stop once the force has dropped below this fraction of the
-    /// peak, 0-1 (default: 0.7).
+    /// peak, as a lab machine ends the test, 0-1 (default: 0.3).
     #[serde(default = "d_stop")]
     pub stop_fraction: f64,
     /// Stop at this platen travel whatever happens [mm] (default: 4).
     #[serde(default = "d_max_disp")]
     pub max_displacement_mm: f64,
     /// Load until a crack has cut through the disc and then `post_split_mm` further, whatever
-    /// the force does (default: true).
-    #[serde(default = "d_true")]
+    /// the force does, instead of the lab's end at `stop_fraction` (default: false).
+    #[serde(default)]
     pub until_split: bool,
     /// Platen travel between two curve samples [mm] (default: 0.002).
     #[serde(default = "d_sample")]
@@ -401,9 +401,6 @@ fn one_u64() -> u64 {
 }
 fn d_one() -> f64 {
     1.0
-}
-fn d_true() -> bool {
-    true
 }
 fn d_diameter() -> f64 {
     50.0
@@ -496,7 +493,7 @@ fn d_ramp() -> f64 {
     0.01
 }
 fn d_stop() -> f64 {
-    0.7
+    0.3
 }
 fn d_max_disp() -> f64 {
     4.0
@@ -579,7 +576,7 @@ impl Default for LoadingConfig {
             ramp_mm: d_ramp(),
             stop_fraction: d_stop(),
             max_displacement_mm: d_max_disp(),
-            until_split: true,
+            until_split: false,
             sample_mm: d_sample(),
             post_split_mm: d_post_split(),
             lab_rate_kn_s: None,

@@ -142,12 +142,6 @@ impl Target {
     pub fn half(&self) -> f64 {
         0.5 * (self.range[1] - self.range[0])
     }
-
-    /// The in-band rule: the mean lies inside the range by at least the seed spread,
-    /// |mean − centre| + sd ≤ half-width.
-    pub fn holds(&self, mean: f64, sd: f64) -> bool {
-        (mean - self.centre()).abs() + sd <= self.half()
-    }
 }
 
 /// What a calibration aims at: ranges of named measures, and a failure mode.

@@ -72,6 +72,7 @@ pub fn summary_json(m: &Measurements) -> serde_json::Value {
         "contact_zone_fraction": m.failure.contact_zone_fraction,
         "initiation_height": m.failure.initiation_height,
         "main_crack_cut": m.failure.clusters.first().map(|c| c.cut),
+        "central_pieces": m.failure.pieces,
         "diameter_mm": m.geometry.0 / MM,
         "thickness_mm": m.geometry.1 / MM,
         "particles": m.packing.particles,
@@ -152,6 +153,10 @@ pub fn summary_md(m: &Measurements, title: &str) -> String {
                     ""
                 }
             ),
+        ),
+        (
+            "pieces across the central zone",
+            format!("{} (3 or more: a second crack cut one out)", f.pieces),
         ),
         (
             "disc",

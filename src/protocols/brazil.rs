@@ -1,10 +1,12 @@
 //! The Brazilian test: a disc loaded across its diameter by the shared platen driver
 //! (`loading`), σ = 2P / (π D t) (ISRM 1978), and the `Measurements` a run returns.
 //!
-//! The disc is cut through when a crack runs through it (`failure`): the peak is the
-//! splitting load, taken before the cut (once split, the halves carry load only by crushing
-//! at the platens, which is no tensile strength). With `until_split` the run goes on
-//! `post_split_mm` past the cut, so that secondary cracks and branches can form.
+//! By default the run ends as a lab machine ends it, once the force has fallen below
+//! `loading.stop_fraction` of the peak, and the failure mode is read off that end state, as
+//! the lab reads it off the broken specimen. With `until_split` the disc is watched for the
+//! cut instead (`failure`): the peak is the splitting load, taken before the cut (once split,
+//! the halves carry load only by crushing at the platens, which is no tensile strength), and
+//! the run goes on `post_split_mm` past the cut.
 //!
 //! Displacements in the curve and at the peak are what the lab would read: the platen
 //! travel plus the `test_system` terms (seating, machine compliance; zero by default).

@@ -12,13 +12,21 @@
 //! The central zone |v̂| < 0.7 is cut into 7 slices across the load. In each slice a
 //! cluster's points, sorted by û and split at gaps wider than `link`, form its crack traces
 //! (3 points or more). A cluster is a through-crack when it has a trace in every slice and
-//! at least 80 % of the bonds whose particles lie on either side of a trace are broken:
-//! the disc is cut, not merely damaged. It is a central crack when it is a through-crack
+//! at least 80 % of the bonds whose particles lie on either side of a trace are broken, or
+//! when the disc has come apart into two central pieces or more (below): the disc is cut,
+//! not merely damaged. It is a central crack when it is a through-crack
 //! with |θ| ≤ 15°, |ū| ≤ 0.15, a point in the central box |û|, |v̂| < 0.2 and a span ≥ 1.2.
+//!
+//! The cracks cut the disc into pieces: connected components of the intact-bond graph, at
+//! their positions now (counted only where all bonds, broken or not, make one piece). A piece of at least 5 particles whose centroid lies in the central
+//! zone and which reaches ≥ 0.6 R along v̂ is a central piece; two halves make two, and a
+//! sliver cut out between two sub-parallel cracks a third. A wedge loosened under a platen
+//! is no central piece.
 //!
 //! Labels, after the rock-mechanics usage (Basu et al. 2013): `central-multiple` = a
 //! central crack plus sub-parallel cracks or branches in the central zone, i.e. two
-//! neighbouring slices that each hold two or more traces, or another cluster spanning ≥ 0.6;
+//! neighbouring slices that each hold two or more traces, another cluster spanning ≥ 0.6,
+//! or three central pieces or more;
 //! `central-layer-activation` = a central crack plus a cluster within 10° of the layer
 //! direction made of ≥ 60 % layer bonds; `central` = a central crack alone; `non-central` =
 //! a through-crack that is not central (offset, curved or inclined); `none` otherwise (the
@@ -76,11 +84,12 @@ impl FailureMode {
 
     /// The most frequent of `modes` (ties go to the label first in alphabetical order).
     pub fn most_frequent(modes: impl IntoIterator<Item = FailureMode>) -> Option<FailureMode> {
-        let mut modes: Vec<FailureMode> = modes.into_iter().collect();
-        modes.sort_by_key(|m| m.label());
+        let modes: Vec<FailureMode> = modes.into_iter().collect();
+        let count = |m: &FailureMode| modes.iter().filter(|x| *x == m).count();
+        // `min_by` keeps the first of equals, so the larger count wins, then the earlier label.
         modes
             .iter()
-            .max_by_key(|m| modes.iter().filter(|x| x == m).count())
+            .min_by(|a, b| count(b).cmp(&count(a)).then(a.label().cmp(b.label())))
             .copied()
     }
 
@@ -135,6 +144,8 @@ pub struct FailureReport {
     /// `split` and `mode` are those of the moment the disc was first cut through, because
     /// the end state no longer shows the cut ([`settle`]).
     pub mode_at_cut: bool,
+    /// Central pieces: the disc's pieces that reach across the central zone (module doc).
+    pub pieces: usize,
 }
 
 /// The final report of a disc: `end`, the classification of the end state, unless the
@@ -285,6 +296,43 @@ const TRACE_POINTS: usize = 3;
 /// Broken share of the bonds across a crack's traces that makes it a through-crack.
 const CUT: Real = 0.8;
 
+/// Fewest particles of a central piece.
+const PIECE: usize = 5;
+/// Extent along v̂ of a second crack or a central piece, in R (model.md §3.6).
+const SECOND_SPAN: Real = 0.6;
+
+/// Central pieces of `d` held together by `bonds`: components of their graph of at least
+/// [`PIECE`] particles, centroid within the central zone, reaching [`SECOND_SPAN`] along v̂.
+fn pieces(d: &Damage, th: &Thresholds, bonds: impl Iterator<Item = (u32, u32)>) -> usize {
+    let n = d.pos.len();
+    let mut parent: Vec<usize> = (0..n).collect();
+    fn root(p: &mut [usize], mut i: usize) -> usize {
+        while p[i] != i {
+            p[i] = p[p[i]];
+            i = p[i];
+        }
+        i
+    }
+    for (i, j) in bonds {
+        let (a, b) = (root(&mut parent, i as usize), root(&mut parent, j as usize));
+        if a != b {
+            parent[a.max(b)] = a.min(b);
+        }
+    }
+    // Per root: particle count, sum of v̂, lowest and highest v̂.
+    let mut acc = vec![(0usize, 0.0, Real::INFINITY, Real::NEG_INFINITY); n];
+    for k in 0..n {
+        let v = th.uv(d.pos[k], d.travel).1;
+        let a = &mut acc[root(&mut parent, k)];
+        *a = (a.0 + 1, a.1 + v, a.2.min(v), a.3.max(v));
+    }
+    acc.iter()
+        .filter(|&&(m, sum, lo, hi)| {
+            m >= PIECE && (sum / m as Real).abs() < ZONE && hi - lo >= SECOND_SPAN
+        })
+        .count()
+}
+
 /// The slice of the central zone holding v̂, if any.
 fn slice(v: Real) -> Option<usize> {
     (v.abs() < ZONE)
@@ -372,6 +420,18 @@ pub fn classify(d: &Damage, th: Thresholds) -> FailureReport {
     let gap = th.link / th.radius;
     let inner_pts: Vec<Vec3> = inner.iter().map(|&k| pts[k]).collect();
     let min_points = 5.max((0.05 * inner.len() as Real).ceil() as usize);
+    // Two central pieces or more: the intact bonds no longer hold together a disc that its
+    // bonds, broken or not, held as one piece.
+    let pieces = pieces(d, &th, d.intact.iter().copied());
+    let whole = self::pieces(
+        d,
+        &th,
+        d.intact
+            .iter()
+            .copied()
+            .chain(d.cracks.iter().map(|c| (c.i, c.j))),
+    );
+    let apart = pieces >= 2 && whole <= 1;
     let clusters: Vec<Cluster> = components(&inner_pts, th.link)
         .into_iter()
         .filter(|g| g.len() >= min_points)
@@ -379,11 +439,11 @@ pub fn classify(d: &Damage, th: Thresholds) -> FailureReport {
             let g: Vec<usize> = g.into_iter().map(|k| inner[k]).collect();
             let mut c = fit(&uv, &layer, &g);
             c.cut = cut(d, &th, &traces(&uv, &g, gap));
-            c.central &= c.cut >= CUT;
+            c.central &= c.cut >= CUT || apart;
             c
         })
         .collect();
-    let split = clusters.iter().any(|c| c.cut >= CUT);
+    let split = apart || clusters.iter().any(|c| c.cut >= CUT);
     // Slices where the central zone holds two or more crack traces, in runs of neighbours.
     let doubled = traces(&uv, &inner, gap)
         .iter()
@@ -402,7 +462,10 @@ pub fn classify(d: &Damage, th: Thresholds) -> FailureReport {
             let mut others = clusters.iter().enumerate().filter(|&(m, _)| m != k);
             if others.clone().any(|(_, c)| layered(c)) {
                 FailureMode::CentralLayerActivation
-            } else if branched || others.any(|(_, c)| c.span >= 0.6) {
+            } else if branched
+                || (apart && pieces >= 3)
+                || others.any(|(_, c)| c.span >= SECOND_SPAN)
+            {
                 FailureMode::CentralMultiple
             } else {
                 FailureMode::Central
@@ -419,6 +482,7 @@ pub fn classify(d: &Damage, th: Thresholds) -> FailureReport {
         initiation_height,
         split,
         mode_at_cut: false,
+        pieces,
     }
 }
 
@@ -495,10 +559,123 @@ mod tests {
         }
     }
 
+    /// A disc of radius 24 mm as a square lattice of particles 1 mm apart, each bonded to its
+    /// four neighbours; a bond crossing one of the `cuts` (segments, mm) is broken.
+    fn lattice(cuts: &[((Real, Real), (Real, Real))]) -> Set {
+        let cross = |p: (Real, Real), q: (Real, Real), (a, b): ((Real, Real), (Real, Real))| {
+            let side = |o: (Real, Real), x: (Real, Real), y: (Real, Real)| {
+                ((x.0 - o.0) * (y.1 - o.1) - (x.1 - o.1) * (y.0 - o.0)).signum()
+            };
+            side(p, q, a) != side(p, q, b) && side(a, b, p) != side(a, b, q)
+        };
+        let mut s = Set::default();
+        let mut at = std::collections::HashMap::new();
+        for i in -24..24 {
+            for j in -24..24 {
+                let (x, y) = (i as Real + 0.5, j as Real + 0.5);
+                if x * x + y * y <= 24.0 * 24.0 {
+                    at.insert((i, j), s.pos.len() as u32);
+                    s.pos.push(Vec3::new(x * MM, y * MM, 0.0));
+                }
+            }
+        }
+        let mut keys: Vec<_> = at.keys().copied().collect();
+        keys.sort();
+        for (i, j) in keys {
+            for (di, dj) in [(1, 0), (0, 1)] {
+                let (Some(&a), Some(&b)) = (at.get(&(i, j)), at.get(&(i + di, j + dj))) else {
+                    continue;
+                };
+                let (p, q) = (s.pos[a as usize] / MM, s.pos[b as usize] / MM);
+                if cuts.iter().any(|&c| cross((p.x, p.y), (q.x, q.y), c)) {
+                    let m = 0.5 * (s.pos[a as usize] + s.pos[b as usize]);
+                    s.cracks.push(Crack {
+                        step: 0,
+                        time: 0.0,
+                        displacement: 0.0,
+                        position: [m.x, m.y, 0.0],
+                        mode: Mode::Tension,
+                        layer: false,
+                        i: a,
+                        j: b,
+                    });
+                } else {
+                    s.intact.push((a, b));
+                }
+            }
+        }
+        s
+    }
+
+    #[test]
+    fn a_sliver_cut_out_beside_the_central_crack_makes_it_central_multiple() {
+        // Two cracks 2 mm apart, platen to platen: closer than the link distance, so one
+        // cluster with one trace a slice, yet the strip between them is a piece of its own.
+        let s = lattice(&[((0.0, -30.0), (0.0, 30.0)), ((2.0, -30.0), (2.0, 30.0))]);
+        let r = s.classify(TH);
+        assert_eq!(r.clusters.len(), 1, "{r:?}");
+        assert_eq!(r.pieces, 3, "{r:?}");
+        assert_eq!(r.mode, FailureMode::CentralMultiple, "{r:?}");
+        // The main crack alone leaves the two halves.
+        let one = lattice(&[((0.0, -30.0), (0.0, 30.0))]).classify(TH);
+        assert_eq!((one.pieces, one.mode), (2, FailureMode::Central), "{one:?}");
+    }
+
+    #[test]
+    fn a_crack_wandering_across_a_band_splits_the_disc_by_its_pieces() {
+        // A zigzag 5 mm either side of the diameter, turning every 6 mm: the slices' median
+        // traces cross it, so the broken share across them stays low, yet the disc is in two.
+        let zig: Vec<((Real, Real), (Real, Real))> = (0..10)
+            .map(|k| {
+                let x = |k: i32| if k % 2 == 0 { -5.0 } else { 5.0 };
+                let y = |k: i32| -30.0 + 6.0 * k as Real;
+                ((x(k), y(k)), (x(k + 1), y(k + 1)))
+            })
+            .collect();
+        let r = lattice(&zig).classify(TH);
+        assert!(r.clusters[0].cut < CUT, "{r:?}");
+        assert_eq!(r.pieces, 2, "{r:?}");
+        assert!(r.split, "{r:?}");
+    }
+
+    #[test]
+    fn wedges_loosened_under_the_platens_leave_a_central_crack_central() {
+        // Fans from the platen edges to the crack 5 mm below each platen cut out wedges.
+        let s = lattice(&[
+            ((0.0, -30.0), (0.0, 30.0)),
+            ((-6.0, 25.0), (0.0, 19.0)),
+            ((6.0, 25.0), (0.0, 19.0)),
+            ((-6.0, -25.0), (0.0, -19.0)),
+            ((6.0, -25.0), (0.0, -19.0)),
+        ]);
+        let r = s.classify(TH);
+        assert_eq!(r.pieces, 2, "{r:?}");
+        assert_eq!(r.mode, FailureMode::Central, "{r:?}");
+    }
+
     fn diameter() -> Set {
         let mut s = Set::default();
         s.line((0.0, -24.0), (0.0, 24.0), 60);
         s
+    }
+
+    #[test]
+    fn the_most_frequent_mode_wins_and_a_tie_goes_to_the_first_label() {
+        use FailureMode::*;
+        assert_eq!(FailureMode::most_frequent([]), Option::None);
+        assert_eq!(
+            FailureMode::most_frequent([CentralMultiple, Central, CentralMultiple]),
+            Some(CentralMultiple)
+        );
+        // "central" < "central-multiple" < "non-central", whatever the order of the seeds.
+        assert_eq!(
+            FailureMode::most_frequent([CentralMultiple, Central]),
+            Some(Central)
+        );
+        assert_eq!(
+            FailureMode::most_frequent([NonCentral, CentralMultiple, CentralMultiple, NonCentral]),
+            Some(CentralMultiple)
+        );
     }
 
     #[test]
