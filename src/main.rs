@@ -95,6 +95,29 @@ enum Command {
         #[arg(long)]
         resume: bool,
     },
+    /// The recovery study: rocks made by bpmcal at parameter sets drawn over the campaign's
+    /// bounds, targets from their own seeds 201-206 with the reference dataset's relative band
+    /// widths, each calibrated from the campaign's start; table in OUT/recovery.md.
+    Recover {
+        /// Reference lab dataset: its bands' relative widths and whether a mode is a target.
+        #[arg(default_value = "lab_data/gemencheh_granite")]
+        reference: PathBuf,
+        /// Campaign config (default: the default calibration campaign).
+        #[arg(long)]
+        config: Option<PathBuf>,
+        /// Number of rocks.
+        #[arg(long, default_value_t = 5)]
+        rocks: usize,
+        /// Seed of the design that draws the rocks.
+        #[arg(long, default_value_t = 1)]
+        seed: u64,
+        /// Output folder.
+        #[arg(long, default_value = "out/recovery")]
+        out: PathBuf,
+        /// Replay the rocks' ledgers.
+        #[arg(long)]
+        resume: bool,
+    },
     /// Calibrate every dataset folder under LAB_ROOT (each with its campaign
     /// CAMPAIGNS/<folder>.toml, or the default), or merge shard outputs; summary in
     /// batch.{json,csv,md}. Exit 0: all targets met; 1: some not met or a regression; 2: error.
@@ -309,6 +332,14 @@ fn run(command: Command) -> Result<()> {
             json,
             resume,
         } => calibrate(&lab_dir, config, out, json, resume),
+        Command::Recover {
+            reference,
+            config,
+            rocks,
+            seed,
+            out,
+            resume,
+        } => recover(&reference, config, rocks, seed, &out, resume),
         Command::Diagnose {
             lab_dir,
             config,
@@ -610,6 +641,44 @@ fn calibrate(
         println!("{}", report::summary_md(&outcome));
         println!("outputs in {}", dir.display());
     }
+    Ok(())
+}
+
+fn recover(
+    reference: &Path,
+    config: Option<PathBuf>,
+    rocks: usize,
+    seed: u64,
+    out: &Path,
+    resume: bool,
+) -> Result<()> {
+    use bpmcal::calibration::{job, recovery, simulator};
+    if rocks == 0 {
+        return Err(bpmcal::Error::invalid("--rocks", "must be at least 1"));
+    }
+    let (campaign, template) = job::campaign(config.as_deref())?;
+    let reference = bpmcal::io::lab::Dataset::load(reference)?;
+    let done = recovery::run(
+        &reference,
+        &campaign,
+        &template,
+        rocks,
+        seed,
+        simulator(),
+        out,
+        resume,
+        &|k, r| {
+            eprintln!(
+                "rock {}: {} in {} simulations, {:.0} s",
+                k + 1,
+                if r.outcome.meets() { "met" } else { "not met" },
+                r.outcome.simulations,
+                r.outcome.wall_s
+            )
+        },
+    )?;
+    print!("{}", recovery::table(&campaign, &done));
+    println!("outputs in {}", out.display());
     Ok(())
 }
 

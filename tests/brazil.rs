@@ -259,12 +259,14 @@ fn the_fast_elastic_branch_ends_before_the_first_break_and_saves_steps() {
 #[test]
 fn a_run_that_stops_on_the_split_reports_the_disc_split() {
     // Seed 21 of split10 stopped on the in-run cut, and its end state, 0.3 mm later, showed a
-    // through-crack only 77 % cut: it was reported `none` before `failure::settle`.
+    // through-crack only 77 % cut: it was reported `none` before `failure::settle`. Its end
+    // state is in two pieces or more, which now shows the split by itself.
     let mut c = Config::load(Path::new("calibration/bench/split10.toml")).unwrap();
     c.seed = 21;
+    c.loading.until_split = true;
     let (r, _) = brazil::run(&Model::from_config(&c).unwrap(), |_| {}).unwrap();
     assert_eq!(r.stop, bpmcal::protocols::loading::StopReason::Split);
-    assert!(r.failure.split && r.failure.mode_at_cut, "{:?}", r.failure);
+    assert!(r.failure.split && r.failure.pieces >= 2, "{:?}", r.failure);
     assert_ne!(r.failure.mode, FailureMode::None, "{:?}", r.failure);
 }
 

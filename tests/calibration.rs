@@ -605,6 +605,7 @@ fn seeds_are_added_where_the_verdict_is_open_and_nowhere_else() {
         })),
         on_eval: Arc::new(|_| {}),
         held_out: false,
+        tie: None,
     };
     assert_eq!(campaign.more_seeds(), vec![4, 5, 6, 7, 8]);
     let u = campaign.free[0].coord(30.0);
@@ -674,4 +675,36 @@ fn the_design_finds_targets_far_from_the_start_that_the_local_search_alone_misse
         "PBN_S {}",
         with.best.params[1]
     );
+}
+
+#[test]
+fn the_recovery_study_meets_rocks_made_over_the_default_bounds_on_a_standin() {
+    // The study's pipeline on the stand-in: five rocks drawn over the default campaign's six
+    // bounds, the granite's relative band widths and its mode target, 150 simulations each.
+    let reference = Dataset::load(Path::new("lab_data/gemencheh_granite")).unwrap();
+    let campaign = Campaign::default_for(PathBuf::from("calibration/trials/trial3.toml"));
+    let out = scratch("recovery");
+    let rocks = calibration::recovery::run(
+        &reference,
+        &campaign,
+        &template(),
+        5,
+        1,
+        noisy(0.01),
+        &out,
+        false,
+        &|_, _| {},
+    )
+    .unwrap();
+    assert_eq!(rocks.len(), 5);
+    for r in &rocks {
+        // Bands as narrow as the granite's: ±8.9 % and ±10.8 % about the rock's own means.
+        let s = r.targets.get(Measure::TensileStrength).unwrap();
+        assert!((s.half() / s.centre() - 0.855 / 9.565).abs() < 1e-9);
+        assert!(r.outcome.simulations <= 150, "{}", r.outcome.simulations);
+    }
+    let met = rocks.iter().filter(|r| r.outcome.meets()).count();
+    let table = std::fs::read_to_string(out.join("recovery.md")).unwrap();
+    assert!(met >= 4, "{met} of 5 met\n{table}");
+    assert!(table.contains(&format!("{met} of 5 rocks met")), "{table}");
 }

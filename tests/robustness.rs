@@ -632,7 +632,7 @@ fn dataset_cases() -> Vec<Case> {
     out
 }
 
-const CAMPAIGN: &str = "version = 1\ntemplate = \"tiny.toml\"\nseeds = [1]\nvalidation_seeds = [2]\nmax_simulations = 8\n[[free]]\nkey = \"bond.pbn_s\"\nmin = 3.0\nmax = 30.0\nscale = \"log\"\n";
+const CAMPAIGN: &str = "version = 1\ntemplate = \"tiny.toml\"\nseeds = [1]\nvalidation_seeds = [2, 3]\nmax_simulations = 8\ndesign_points = 0\n[[free]]\nkey = \"bond.pbn_s\"\nmin = 3.0\nmax = 30.0\nscale = \"log\"\n";
 
 /// A campaign `camp.toml` over the tiny disc; `calibrate ds --config camp.toml` must refuse it.
 fn campaign_case(name: &str, text: &str, names: &str, needles: &[&str]) -> Case {
@@ -677,8 +677,13 @@ fn campaign_cases() -> Vec<Case> {
         ("camp-strengths-and-pbn-s", free("[[free]]\nkey = \"bond.strengths\"\nmin = 1.0\nmax = 20.0\n[[free]]\nkey = \"bond.pbn_s\"\nmin = 1.0\nmax = 3.0\n"), "camp.toml", vec!["free[1] (bond.pbn_s)", "bond.strengths"]),
         ("camp-seeds-empty", CAMPAIGN.replace("seeds = [1]", "seeds = []"), "camp.toml", vec!["seeds", "at least one seed"]),
         ("camp-seeds-negative", CAMPAIGN.replace("seeds = [1]", "seeds = [-1]"), "camp.toml", vec!["seeds", "line"]),
-        ("camp-validation-overlap", CAMPAIGN.replace("validation_seeds = [2]", "validation_seeds = [1]"), "camp.toml", vec!["validation_seeds", "held out"]),
+        ("camp-validation-overlap", CAMPAIGN.replace("validation_seeds = [2, 3]", "validation_seeds = [1, 2]"),
+        "camp.toml", vec!["validation_seeds", "held out"]),
+        ("camp-validation-one", CAMPAIGN.replace("validation_seeds = [2, 3]", "validation_seeds = [2]"), "camp.toml", vec!["validation_seeds", "at least 2"]),
         ("camp-budget", CAMPAIGN.replace("max_simulations = 8", "max_simulations = 2"), "camp.toml", vec!["max_simulations", "at least"]),
+        ("camp-budget-design", CAMPAIGN.replace("design_points = 0", "design_points = 16"), "camp.toml", vec!["max_simulations", "design_points"]),
+        ("camp-max-seeds", CAMPAIGN.replace("design_points = 0", "design_points = 0\nmax_seeds = 0"), "camp.toml", vec!["max_seeds", "at least"]),
+        ("camp-free-sfp", free("[[free]]\nkey = \"platen.sfpp\"\nmin = 1.0\nmax = 2.0\n"), "camp.toml", vec!["unknown variant", "platen.sfpp", "platen.sfp"]),
         ("camp-step-zero", CAMPAIGN.replace("[[free]]", "simplex_step = 0.0\n[[free]]"), "camp.toml", vec!["simplex_step", "(0, 0.5]"]),
         ("camp-weight-negative", format!("{CAMPAIGN}[weights]\ntensile_strength_mpa = -1.0\n"), "camp.toml", vec!["weights.tensile_strength_mpa", ">= 0"]),
         ("camp-weight-nan", format!("{CAMPAIGN}[weights]\nfailure_mode = nan\n"), "camp.toml", vec!["weights.failure_mode", ">= 0"]),
@@ -897,7 +902,7 @@ fn a_calibration_killed_by_sigint_or_sigkill_resumes_to_the_same_result() {
     std::fs::write(
         &campaign,
         format!(
-            "version = 1\ntemplate = {:?}\nseeds = [1, 2]\nvalidation_seeds = [3]\nmax_simulations = 30\nstall_evaluations = 100\nwarm_start = false\n[[free]]\nkey = \"bond.strengths\"\nmin = 3.0\nmax = 30.0\nscale = \"log\"\n[[free]]\nkey = \"bond.sfa\"\nmin = 1.0\nmax = 1.6\n",
+            "version = 1\ntemplate = {:?}\nseeds = [1, 2]\nvalidation_seeds = [3, 4]\nmax_simulations = 32\nmax_seeds = 2\ndesign_points = 0\nstall_evaluations = 100\nwarm_start = false\n[[free]]\nkey = \"bond.strengths\"\nmin = 3.0\nmax = 30.0\nscale = \"log\"\n[[free]]\nkey = \"bond.sfa\"\nmin = 1.0\nmax = 1.6\n",
             template.to_str().unwrap()
         ),
     )

@@ -118,6 +118,39 @@ impl Key {
     }
 }
 
+/// PBN held to the lab's E: set from one compression test of the template (E ∝ PBN at fixed
+/// geometry) and moved with each candidate's SFA so that the bond's axial stiffness, ∝ PBN SFA²
+/// (Ā = π (SFA r)²), stays; E then still moves with the coordination that MAXGAP sets (on the
+/// granite, MAXGAP -0.36 mm against the template's -1.35 mm left E at 57 % of the lab's).
+#[derive(Clone, Copy, Debug, Serialize)]
+pub struct ModulusTie {
+    /// The lab's E [GPa].
+    pub lab_gpa: f64,
+    /// The template's E from its compression test [GPa].
+    pub template_gpa: f64,
+    /// PBN at the template's SFA [GPa].
+    pub pbn: f64,
+    /// The template's SFA.
+    pub sfa: f64,
+}
+
+impl ModulusTie {
+    /// The tie from the template's measured E.
+    pub fn new(template: &Config, template_gpa: f64, lab_gpa: f64) -> ModulusTie {
+        ModulusTie {
+            lab_gpa,
+            template_gpa,
+            pbn: template.bond.pbn * lab_gpa / template_gpa,
+            sfa: template.bond.sfa,
+        }
+    }
+
+    /// Sets PBN of `c` for its SFA.
+    pub fn apply(&self, c: &mut Config) {
+        c.bond.pbn = self.pbn * (self.sfa / c.bond.sfa).powi(2);
+    }
+}
+
 /// How a parameter maps onto [0, 1].
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(rename_all = "kebab-case")]
@@ -243,7 +276,8 @@ pub struct Campaign {
     #[serde(default = "d_seeds")]
     pub seeds: Vec<u64>,
     /// Most seeds a candidate runs on: one whose verdict is open gets the next seeds after
-    /// the largest of `seeds`, doubling its count up to this (default: 8).
+    /// the largest of `seeds` (the held-out ones skipped), doubling its count up to this
+    /// (default: 8).
     #[serde(default = "d_max_seeds")]
     pub max_seeds: usize,
     /// Held-out seeds for validating the best set (default: [101, ..., 108]).
@@ -263,6 +297,11 @@ pub struct Campaign {
     /// Ratio update of the strengths toward the target before the simplex (default: true).
     #[serde(default = "d_true")]
     pub warm_start: bool,
+    /// Hold PBN to the lab's E when `[material]` gives one that is no target ([`ModulusTie`]);
+    /// PBN then leaves the search. It holds E only while MAXGAP, which sets the coordination,
+    /// stays put (default: false).
+    #[serde(default)]
+    pub pbn_from_e: bool,
     /// Initial simplex step in normalised coordinates (default: 0.15).
     #[serde(default = "d_step")]
     pub simplex_step: f64,
@@ -328,17 +367,20 @@ impl Campaign {
             design_points: d_design(),
             stall_evaluations: d_stall(),
             warm_start: true,
+            pbn_from_e: false,
             simplex_step: d_step(),
             weights: Weights::default(),
             free: default_free(),
         }
     }
 
-    /// The seeds added in turn to an open candidate: those after the largest search seed.
+    /// The seeds added in turn to an open candidate: those after the largest search seed that
+    /// are not held out.
     pub fn more_seeds(&self) -> Vec<u64> {
         let last = self.seeds.iter().copied().max().unwrap_or(0);
-        (1..=self.max_seeds.saturating_sub(self.seeds.len()) as u64)
-            .map(|k| last + k)
+        (last + 1..)
+            .filter(|s| !self.validation_seeds.contains(s))
+            .take(self.max_seeds.saturating_sub(self.seeds.len()))
             .collect()
     }
 
@@ -358,6 +400,12 @@ impl Campaign {
         }
         if self.seeds.is_empty() {
             return Err(Error::invalid("seeds", "must list at least one seed"));
+        }
+        if self.validation_seeds.len() < 2 {
+            return Err(Error::invalid(
+                "validation_seeds",
+                "must list at least 2 seeds: the met rule needs the interval of their mean",
+            ));
         }
         if self.validation_seeds.iter().any(|s| self.seeds.contains(s)) {
             return Err(Error::invalid(
@@ -391,19 +439,6 @@ impl Campaign {
                     "must be at least the {} search seeds, got {}",
                     self.seeds.len(),
                     self.max_seeds
-                ),
-            ));
-        }
-        if self
-            .more_seeds()
-            .iter()
-            .any(|s| self.validation_seeds.contains(s))
-        {
-            return Err(Error::invalid(
-                "validation_seeds",
-                format!(
-                    "must not repeat the seeds added to open candidates, {:?}",
-                    self.more_seeds()
                 ),
             ));
         }

@@ -14,16 +14,17 @@ pub mod job;
 pub mod ledger;
 pub mod met;
 pub mod objective;
+pub mod recovery;
 pub mod report;
 pub mod search;
 pub mod simulator;
 pub mod validation;
 
-use crate::error::Result;
+use crate::error::{Error, Result};
 use crate::io::config::Config;
 use crate::io::lab::{Dataset, Targets};
 use crate::protocols::measure::{Measure, Test};
-pub use campaign::{default_free, Campaign, FreeParam, Key, Scale, Weights};
+pub use campaign::{default_free, Campaign, FreeParam, Key, ModulusTie, Scale, Weights};
 use ledger::Ledger;
 pub use objective::{score, Book, Evaluation, Objective};
 pub use search::{search, StopReason};
@@ -56,6 +57,8 @@ pub struct Outcome {
     /// The best set's compression test on the first search seed, when the lab gives E, ν or
     /// UCS that no target made the candidates run.
     pub compression: Option<RunSummary>,
+    /// PBN held to the lab's E, if it was.
+    pub tie: Option<ModulusTie>,
     /// The lab's own scatter of each target, beside the model's seed spread.
     pub lab_scatter: Vec<met::Scatter>,
     /// The design points screened on the first seed before the local search.
@@ -86,6 +89,37 @@ pub fn calibrate(
 ) -> Result<Outcome> {
     campaign.check()?;
     let t0 = std::time::Instant::now();
+    // PBN held to the lab's E, from one compression test of the template.
+    let lab_e = dataset.material.youngs_modulus_gpa;
+    let tie = match lab_e {
+        Some(lab)
+            if campaign.pbn_from_e
+                && dataset.targets.get(Measure::YoungsModulus).is_none()
+                && campaign.free.iter().any(|f| f.key == Key::Pbn) =>
+        {
+            let mut c = template.clone();
+            c.seed = campaign.seeds[0];
+            let r = simulator(&c, &[Test::Ucs]);
+            match r.get(Measure::YoungsModulus) {
+                Some(e) if e > 0.0 && e.is_finite() => Some(ModulusTie::new(template, e, lab)),
+                _ => {
+                    return Err(Error::invalid(
+                        "pbn_from_e",
+                        format!(
+                            "the template's compression test gave no Young's modulus ({}); set pbn_from_e = false",
+                            r.error.unwrap_or_default()
+                        ),
+                    ))
+                }
+            }
+        }
+        _ => None,
+    };
+    let mut campaign = campaign.clone();
+    if tie.is_some() {
+        campaign.free.retain(|f| f.key != Key::Pbn);
+    }
+    let campaign = &campaign;
     let book = Arc::new(Mutex::new(Book {
         ledger,
         history: Vec::new(),
@@ -106,12 +140,16 @@ pub fn calibrate(
         book,
         on_eval: on_eval.clone(),
         held_out,
+        tie,
     };
     let checker = make(book.clone(), true);
     let config_of = |params: &[f64]| {
         let mut c = template.clone();
         for (f, &v) in campaign.free.iter().zip(params) {
             f.key.set(&mut c, v);
+        }
+        if let Some(t) = &tie {
+            t.apply(&mut c);
         }
         c.seed = campaign.seeds[0];
         c
@@ -165,6 +203,7 @@ pub fn calibrate(
         screened: b.screened.clone(),
         lab_scatter: met::lab_scatter(dataset),
         compression,
+        tie,
         validation,
         simulations,
         replayed,

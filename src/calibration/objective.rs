@@ -13,7 +13,7 @@
 //! band's edge is run on more seeds, up to the campaign's `max_seeds`, so that its verdict is
 //! taken on them all.
 
-use super::campaign::{FreeParam, Weights};
+use super::campaign::{FreeParam, ModulusTie, Weights};
 use super::ledger::{self, Ledger};
 use super::met::{self, Verdict};
 use super::simulator::{RunSummary, Simulator};
@@ -187,6 +187,8 @@ pub struct Objective {
     pub on_eval: Arc<dyn Fn(&Evaluation) + Send + Sync>,
     /// Runs the held-out seeds: it may spend the budget's reserve.
     pub held_out: bool,
+    /// PBN held to the lab's E, if so.
+    pub tie: Option<ModulusTie>,
 }
 
 impl Objective {
@@ -195,6 +197,9 @@ impl Objective {
         let mut c = self.template.clone();
         for (f, &x) in self.free.iter().zip(u) {
             f.key.set(&mut c, f.value(x));
+        }
+        if let Some(t) = &self.tie {
+            t.apply(&mut c);
         }
         c
     }

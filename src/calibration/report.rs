@@ -47,6 +47,7 @@ pub fn outcome_json(o: &Outcome) -> serde_json::Value {
         "compression": o.compression.as_ref().map(|r| r.values.iter().map(|(m, x)| (m.name(), *x)).collect::<BTreeMap<_, _>>()),
         "lab_scatter": o.lab_scatter,
         "design_points": o.screened.len(),
+        "pbn_from_e": o.tie,
         "failure_mode": o.best.mode.label(),
         "cost": o.best.cost,
         "evaluations": o.history.len(),
@@ -191,6 +192,10 @@ pub fn summary_md(o: &Outcome) -> String {
             }
         );
     }
+    if let Some(t) = &o.tie {
+        let _ = writeln!(s, "\nPBN is held to the lab's E {:.2} GPa (not searched): the template's compression test gave {:.2} GPa at PBN {:.3}, so PBN = {:.3} GPa x ({:.4} / SFA)^2, which keeps the bond's axial stiffness PBN SFA^2.",
+            t.lab_gpa, t.template_gpa, t.pbn * t.template_gpa / t.lab_gpa, t.pbn, t.sfa);
+    }
     let _ = writeln!(s, "\nThe search: {} design points (a Latin hypercube over the bounds, and the template) screened on the first search seed, then {} candidates.",
         o.screened.len(), o.history.len());
     if !met {
@@ -268,6 +273,23 @@ pub fn summary_md(o: &Outcome) -> String {
                 }
             );
         }
+        let carriers: Vec<String> = targeted
+            .iter()
+            .filter_map(|&m| {
+                let k = sens.iter().max_by(|a, b| {
+                    let e = |x: &crate::calibration::Sensitivity| {
+                        x.effects.get(&m).map_or(0.0, |v| v.abs())
+                    };
+                    e(a).total_cmp(&e(b))
+                })?;
+                Some(format!("{} by {}", m.label(), k.key))
+            })
+            .collect();
+        let _ = writeln!(
+            s,
+            "\nCarried most (largest change over its range): {}.",
+            carriers.join("; ")
+        );
         let _ = writeln!(s, "\n{} free parameters against {} scalar targets and a mode: at least {} combinations of them are left free by these data.",
             o.free.len(), targeted.len(), o.free.len().saturating_sub(targeted.len()));
     }

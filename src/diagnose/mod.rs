@@ -751,6 +751,8 @@ pub fn diagnose(
     let t0 = std::time::Instant::now();
     let mut template = template.clone();
     let mut campaign = campaign.clone();
+    // Step 1 sets PBN from E on its own compression seeds: the calibration must not again.
+    campaign.pbn_from_e = false;
     // 1. E sets PBN.
     let modulus = match ds.material.youngs_modulus_gpa {
         Some(lab) => {

@@ -100,6 +100,19 @@ pub fn cards(c: &Config, sid: i64) -> String {
         int(6),
         int(k.parallel as i64)
     );
+    let p = &c.platen;
+    let _ = writeln!(
+        s,
+        "$ bpmcal: platen coupling (*DEFINE_DE_TO_SURFACE_COUPLING, not written as a card yet): SFP {}, FRICS {}, DAMP {}",
+        p.sfp, p.fric, p.damp
+    );
+    if c.test_system.compliance_mm_per_kn != 0.0 {
+        let _ = writeln!(
+            s,
+            "$ bpmcal: machine compliance {} mm/kN added to the platen travel (no LS-DYNA field)",
+            c.test_system.compliance_mm_per_kn
+        );
+    }
     s
 }
 
