@@ -75,8 +75,8 @@ fn targets_of(truth: &Config, reference: &Targets, simulator: &Simulator) -> Res
 }
 
 /// Makes `rocks` rocks over `campaign`'s bounds (design seed `seed`) with the bands of
-/// `reference`, and calibrates each from `template` with `campaign`, its outputs and ledger in
-/// `out/rock_<k>` (`resume` replays the ledgers).
+/// `reference`, and calibrates each from `template` with `campaign`, its hidden set
+/// (`truth.toml`), outputs and ledger in `out/rock_<k>` (`resume` replays the ledgers).
 #[allow(clippy::too_many_arguments)]
 pub fn run(
     reference: &Dataset,
@@ -106,6 +106,10 @@ pub fn run(
             tests: reference.tests.clone(),
         };
         std::fs::create_dir_all(&dataset.dir).map_err(|e| Error::io(&dataset.dir, e))?;
+        write_atomic(
+            &dataset.dir.join("truth.toml"),
+            format!("# the hidden set of {}\n{}", dataset.name, truth.to_toml()).as_bytes(),
+        )?;
         let ledger = Ledger::open(&dataset.dir.join("ledger.jsonl"), resume)?;
         let outcome = calibrate(
             &dataset,
