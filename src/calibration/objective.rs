@@ -128,16 +128,21 @@ pub fn score(runs: &[RunSummary], targets: &Targets, w: &Weights) -> (f64, f64, 
     (cost, noise, meets)
 }
 
+/// The values of `m` over the successful runs (0 where one did not measure it, as in
+/// [`score`]): what the met rule judges.
+pub fn seed_values(runs: &[RunSummary], m: Measure) -> Vec<f64> {
+    runs.iter()
+        .filter(|r| r.error.is_none())
+        .map(|r| r.get(m).unwrap_or(0.0))
+        .collect()
+}
+
 /// The [`met`] verdict of each target range on the successful runs.
 pub fn verdicts(runs: &[RunSummary], targets: &Targets) -> Vec<(Measure, Verdict)> {
-    let ok: Vec<&RunSummary> = runs.iter().filter(|r| r.error.is_none()).collect();
     targets
         .ranges
         .iter()
-        .map(|t| {
-            let v: Vec<f64> = ok.iter().map(|r| r.get(t.measure).unwrap_or(0.0)).collect();
-            (t.measure, met::verdict(t, &v))
-        })
+        .map(|t| (t.measure, met::verdict(t, &seed_values(runs, t.measure))))
         .collect()
 }
 
@@ -287,21 +292,38 @@ impl Objective {
         let mut out = Vec::new();
         for (config, runs) in configs.iter().zip(all) {
             let (cost, noise, _) = score(&runs, &self.targets, &self.weights);
-            let e = Evaluation {
-                index: book.screened.len(),
-                params: self.free.iter().map(|f| f.key.get(config)).collect(),
-                stats: stats(&runs),
-                mode: FailureMode::most_frequent(runs.iter().map(|r| r.failure_mode))
-                    .unwrap_or(FailureMode::None),
-                cost,
-                cost_noise: noise,
-                meets: false,
-                runs,
-            };
+            let e = self.evaluation(book.screened.len(), config, runs, cost, noise, false);
             book.screened.push(e.clone());
             out.push(e);
         }
         Ok(out)
+    }
+
+    /// The evaluation of `config` from its `runs` and their score.
+    fn evaluation(
+        &self,
+        index: usize,
+        config: &Config,
+        runs: Vec<RunSummary>,
+        cost: f64,
+        cost_noise: f64,
+        meets: bool,
+    ) -> Evaluation {
+        Evaluation {
+            index,
+            params: self.free.iter().map(|f| f.key.get(config)).collect(),
+            stats: stats(&runs),
+            mode: FailureMode::most_frequent(
+                runs.iter()
+                    .filter(|r| r.error.is_none())
+                    .map(|r| r.failure_mode),
+            )
+            .unwrap_or(FailureMode::None),
+            cost,
+            cost_noise,
+            meets,
+            runs,
+        }
     }
 
     /// Evaluates normalised point `u`: runs, score, history entry.
@@ -319,23 +341,9 @@ impl Objective {
         let (_, _, meets) = score(&runs, &self.targets, &self.weights);
         let outside: f64 = u.iter().map(|x| (x - x.clamp(0.0, 1.0)).powi(2)).sum();
         cost += 10.0 * outside;
-        let mode = FailureMode::most_frequent(
-            runs.iter()
-                .filter(|r| r.error.is_none())
-                .map(|r| r.failure_mode),
-        )
-        .unwrap_or(FailureMode::None);
         let mut book = self.book.lock().expect("book");
-        let e = Evaluation {
-            index: book.history.len(),
-            params: self.free.iter().map(|f| f.key.get(&config)).collect(),
-            stats: stats(&runs),
-            mode,
-            cost,
-            cost_noise: noise,
-            meets: meets && outside == 0.0,
-            runs,
-        };
+        let index = book.history.len();
+        let e = self.evaluation(index, &config, runs, cost, noise, meets && outside == 0.0);
         book.history.push(e.clone());
         drop(book);
         (self.on_eval)(&e);

@@ -2,7 +2,7 @@
 //! and the public JSON object of `calibrate --json`.
 
 use crate::calibration::met::{self, Verdict};
-use crate::calibration::objective::verdicts;
+use crate::calibration::objective::{seed_values, verdicts};
 use crate::calibration::{Key, Outcome};
 use crate::error::Result;
 use crate::io::keyword;
@@ -112,18 +112,12 @@ pub fn summary_md(o: &Outcome) -> String {
     let _ = writeln!(s, "Met means: for each range, the 90 % interval of the seed mean, mean ± t(0.95, n - 1) sd / sqrt(n), lies inside the band, on the candidate's {} seeds and on the {} held-out seeds; the target mode is the most frequent one. The seed sd is the model's scatter from one specimen to the next, set beside the lab's below.\n",
         o.best.runs.len(), v.seeds.len());
     s.push_str("| target | lab | best (its seeds: mean ± sd, 90 % interval) | held-out seeds (mean ± sd, 90 % interval) | seed sd / lab sd |\n|---|---|---|---|---|\n");
-    let values = |runs: &[crate::calibration::RunSummary], m: Measure| -> Vec<f64> {
-        runs.iter()
-            .filter(|r| r.error.is_none())
-            .filter_map(|r| r.get(m))
-            .collect()
-    };
     for t in &o.targets.ranges {
         let m = t.measure;
         let ((b, bs), (h, hs)) = (o.best.stat(m), v.stat(m));
         let d = m.digits();
-        let (ba, bb) = met::interval(&values(&o.best.runs, m));
-        let (ha, hb) = met::interval(&values(&v.runs, m));
+        let (ba, bb) = met::interval(&seed_values(&o.best.runs, m));
+        let (ha, hb) = met::interval(&seed_values(&v.runs, m));
         let ratio = o
             .lab_scatter
             .iter()
@@ -303,12 +297,7 @@ pub fn unmet(o: &Outcome) -> Vec<String> {
     for (t, (_, v)) in o.targets.ranges.iter().zip(verdicts(&e.runs, &o.targets)) {
         if v != Verdict::Met {
             let m = t.measure;
-            let ok: Vec<f64> = e
-                .runs
-                .iter()
-                .filter(|r| r.error.is_none())
-                .filter_map(|r| r.get(m))
-                .collect();
+            let ok = seed_values(&e.runs, m);
             let (a, b) = met::interval(&ok);
             out.push(format!(
                 "{} {}: its 90 % interval {}-{} over {} seeds is {} {}-{}{}",

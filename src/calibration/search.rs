@@ -87,7 +87,7 @@ pub fn search(
                 let r = rejected.borrow();
                 b.history
                     .iter()
-                    .filter(|e| e.meets && !r.contains(&e.index))
+                    .filter(|e| standing(e, &r))
                     .min_by(|a, c| a.cost.total_cmp(&c.cost))
                     .cloned()
             };
@@ -213,11 +213,16 @@ pub fn search(
     Ok(Search { best, stop })
 }
 
-/// The best candidate evaluated so far (at least one has been): those met on their seeds
-/// and not `rejected` on the held-out ones first, then by cost.
+/// Met on its seeds and not `rejected` on the held-out ones.
+fn standing(e: &Evaluation, rejected: &[usize]) -> bool {
+    e.meets && !rejected.contains(&e.index)
+}
+
+/// The best candidate evaluated so far (at least one has been): the [`standing`] ones first,
+/// then by cost.
 fn best_of(book: &Arc<Mutex<Book>>, rejected: &[usize]) -> Evaluation {
     let b = book.lock().expect("book");
-    let met = |e: &Evaluation| e.meets && !rejected.contains(&e.index);
+    let met = |e: &Evaluation| standing(e, rejected);
     b.history
         .iter()
         .min_by(|a, c| met(c).cmp(&met(a)).then(a.cost.total_cmp(&c.cost)))

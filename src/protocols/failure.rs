@@ -204,29 +204,45 @@ pub struct Damage<'a> {
     pub travel: Real,
 }
 
-/// Groups points into connected components of the `link`-distance graph; returns member lists.
-fn components(pts: &[Vec3], link: Real) -> Vec<Vec<usize>> {
-    let mut parent: Vec<usize> = (0..pts.len()).collect();
-    fn root(p: &mut [usize], mut i: usize) -> usize {
+/// Disjoint sets over `0..n` (union-find): each set's root is its smallest member.
+struct Forest(Vec<usize>);
+
+impl Forest {
+    fn new(n: usize) -> Forest {
+        Forest((0..n).collect())
+    }
+
+    /// The root of `i`'s set.
+    fn root(&mut self, mut i: usize) -> usize {
+        let p = &mut self.0;
         while p[i] != i {
             p[i] = p[p[i]];
             i = p[i];
         }
         i
     }
+
+    /// Joins the sets of `i` and `j`.
+    fn join(&mut self, i: usize, j: usize) {
+        let (a, b) = (self.root(i), self.root(j));
+        if a != b {
+            self.0[a.max(b)] = a.min(b);
+        }
+    }
+}
+
+/// Groups points into connected components of the `link`-distance graph; returns member lists.
+fn components(pts: &[Vec3], link: Real) -> Vec<Vec<usize>> {
+    let mut forest = Forest::new(pts.len());
     let grid = Grid::build(pts, link);
     grid.for_each_candidate(|i, j| {
         if (pts[i] - pts[j]).norm() < link {
-            let (a, b) = (root(&mut parent, i), root(&mut parent, j));
-            if a != b {
-                parent[a.max(b)] = a.min(b);
-            }
+            forest.join(i, j);
         }
     });
     let mut groups: Vec<Vec<usize>> = vec![Vec::new(); pts.len()];
     for i in 0..pts.len() {
-        let r = root(&mut parent, i);
-        groups[r].push(i);
+        groups[forest.root(i)].push(i);
     }
     groups.retain(|g| !g.is_empty());
     groups.sort_by_key(|g| std::cmp::Reverse(g.len()));
@@ -305,25 +321,15 @@ const SECOND_SPAN: Real = 0.6;
 /// [`PIECE`] particles, centroid within the central zone, reaching [`SECOND_SPAN`] along v̂.
 fn pieces(d: &Damage, th: &Thresholds, bonds: impl Iterator<Item = (u32, u32)>) -> usize {
     let n = d.pos.len();
-    let mut parent: Vec<usize> = (0..n).collect();
-    fn root(p: &mut [usize], mut i: usize) -> usize {
-        while p[i] != i {
-            p[i] = p[p[i]];
-            i = p[i];
-        }
-        i
-    }
+    let mut forest = Forest::new(n);
     for (i, j) in bonds {
-        let (a, b) = (root(&mut parent, i as usize), root(&mut parent, j as usize));
-        if a != b {
-            parent[a.max(b)] = a.min(b);
-        }
+        forest.join(i as usize, j as usize);
     }
     // Per root: particle count, sum of v̂, lowest and highest v̂.
     let mut acc = vec![(0usize, 0.0, Real::INFINITY, Real::NEG_INFINITY); n];
     for k in 0..n {
         let v = th.uv(d.pos[k], d.travel).1;
-        let a = &mut acc[root(&mut parent, k)];
+        let a = &mut acc[forest.root(k)];
         *a = (a.0 + 1, a.1 + v, a.2.min(v), a.3.max(v));
     }
     acc.iter()
