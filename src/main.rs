@@ -209,18 +209,24 @@ enum Command {
         #[arg(long, default_value_t = 3)]
         confirm: usize,
     },
-    /// Write the packed, bonded specimen as text for other DEM codes (packing.txt, bonds.txt).
+    /// Write the packed, bonded specimen as text for other DEM codes (packing.txt, bonds.txt)
+    /// and/or as a complete LS-DYNA deck (bpmcal.k, with the config beside it).
     Export {
-        /// Simulation config (TOML).
+        /// Simulation config (TOML), e.g. a calibration's best.toml.
         config: PathBuf,
         /// Packing seed (overrides the config's).
         #[arg(long)]
         seed: Option<u64>,
-        /// Output folder.
+        /// Folder for packing.txt and bonds.txt.
+        #[arg(long, required_unless_present = "lsdyna")]
+        out: Option<PathBuf>,
+        /// Folder for the LS-DYNA deck bpmcal.k and the config.toml it was written from.
         #[arg(long)]
-        out: PathBuf,
+        lsdyna: Option<PathBuf>,
     },
-    /// Read *DEFINE_DE_BOND and *CONTROL_DISCRETE_ELEMENT from an LS-DYNA deck into a config.
+    /// Read an LS-DYNA deck into a config: *DEFINE_DE_BOND, *CONTROL_DISCRETE_ELEMENT,
+    /// *DEFINE_DE_TO_SURFACE_COUPLING, the DES part's *MAT_ELASTIC and sphere radii; names the
+    /// keywords it ignores.
     ImportK {
         /// The deck (.k).
         deck: PathBuf,
@@ -363,7 +369,12 @@ fn run(command: Command) -> Result<()> {
             confirm,
         } => paper(out, json, seeds, readings, confirm),
         Command::ImportK { deck, base } => import_k(&deck, base),
-        Command::Export { config, seed, out } => export(&config, seed, &out),
+        Command::Export {
+            config,
+            seed,
+            out,
+            lsdyna,
+        } => export(&config, seed, out.as_deref(), lsdyna.as_deref()),
         Command::Batch { .. } => unreachable!("dispatched in main"),
     }
 }
@@ -953,17 +964,25 @@ fn paper(
     Ok(())
 }
 
-fn export(path: &Path, seed: Option<u64>, out: &Path) -> Result<()> {
-    let (_, m) = load(path, seed)?;
-    let (w, _) = bpmcal::protocols::brazil::specimen(&m)?;
-    output::write_specimen_text(out, &w)?;
-    println!(
-        "{} particles, {} bonds, dt {:.4e} s: {}/packing.txt, bonds.txt",
-        w.particles.len(),
-        w.bonds.len(),
-        w.dt,
-        out.display()
-    );
+fn export(path: &Path, seed: Option<u64>, out: Option<&Path>, lsdyna: Option<&Path>) -> Result<()> {
+    let (c, m) = load(path, seed)?;
+    if let Some(out) = out {
+        let (w, _) = brazil::specimen(&m)?;
+        output::write_specimen_text(out, &w)?;
+        println!(
+            "{} particles, {} bonds, dt {:.4e} s: {}/packing.txt, bonds.txt",
+            w.particles.len(),
+            w.bonds.len(),
+            w.dt,
+            out.display()
+        );
+    }
+    if let Some(dir) = lsdyna {
+        std::fs::create_dir_all(dir).map_err(|e| bpmcal::Error::io(dir, e))?;
+        output::write_atomic(&dir.join("bpmcal.k"), brazil::deck(&c)?.as_bytes())?;
+        output::write_atomic(&dir.join("config.toml"), c.to_toml().as_bytes())?;
+        println!("LS-DYNA deck (mm, ms, kg, kN): {}/bpmcal.k", dir.display());
+    }
     Ok(())
 }
 
@@ -972,6 +991,13 @@ fn import_k(deck: &Path, base: Option<PathBuf>) -> Result<()> {
         Some(p) => Config::load(p)?,
         None => bpmcal::calibration::job::trial3()?,
     };
-    print!("{}", bpmcal::io::keyword::read(deck, &base)?.to_toml());
+    let k = bpmcal::io::keyword::read(deck, &base)?;
+    for r in &k.read {
+        eprintln!("read {r}");
+    }
+    for (kw, n) in &k.ignored {
+        eprintln!("ignored {kw} ({n}x): bpmcal takes nothing from it");
+    }
+    print!("{}", k.config.to_toml());
     Ok(())
 }

@@ -5,7 +5,6 @@ use crate::calibration::met::{self, Verdict};
 use crate::calibration::objective::{seed_values, verdicts};
 use crate::calibration::{Key, Outcome};
 use crate::error::Result;
-use crate::io::keyword;
 use crate::io::lab::Source;
 use crate::io::output::{self, write_atomic};
 use crate::protocols::brazil::Measurements;
@@ -405,7 +404,7 @@ pub fn write(dir: &Path, o: &Outcome, best_run: Option<&Measurements>) -> Result
     write_atomic(&dir.join("summary.md"), summary_md(o).as_bytes())?;
     write_atomic(
         &dir.join("lsdyna.k"),
-        keyword::cards(&o.best_config, 1).as_bytes(),
+        crate::protocols::brazil::deck(&o.best_config)?.as_bytes(),
     )?;
     write_atomic(
         &dir.join("outcome.json"),

@@ -5,7 +5,6 @@
 
 use super::{Diagnosis, Status};
 use crate::error::Result;
-use crate::io::keyword;
 use crate::io::output::{write_atomic, xy_svg};
 use serde_json::json;
 use std::fmt::Write as _;
@@ -186,7 +185,7 @@ pub fn write(dir: &Path, d: &Diagnosis) -> Result<()> {
     )?;
     write_atomic(
         &dir.join("lsdyna.k"),
-        keyword::cards(&d.config, 1).as_bytes(),
+        crate::protocols::brazil::deck(&d.config)?.as_bytes(),
     )?;
     let mut rows: Vec<_> = d.rows.iter().collect();
     rows.sort_by(|a, b| a.size_mm.0.total_cmp(&b.size_mm.0));

@@ -15,6 +15,7 @@ use crate::engine::packing::{self, PackingStats};
 use crate::engine::world::World;
 use crate::error::Result;
 use crate::io::config::Config;
+use crate::io::keyword;
 use crate::math::{Real, KN, MM, MPA};
 use crate::model::Model;
 use crate::protocols::failure::{self, FailureReport, Thresholds};
@@ -113,6 +114,23 @@ impl Protocol for Disc {
 pub fn specimen(model: &Model) -> Result<(World, PackingStats)> {
     let (particles, stats) = packing::pack(model)?;
     Ok((World::loaded(model, particles), stats))
+}
+
+/// The LS-DYNA deck of the Brazilian test of `c` on its packing (seed `c.seed`): the specimen
+/// this run would build, in deck units (`keyword::deck`).
+pub fn deck(c: &Config) -> Result<String> {
+    let (w, _) = specimen(&Model::from_config(c)?)?;
+    let p = &w.particles;
+    let spheres = (0..p.len())
+        .map(|i| keyword::Sphere {
+            pos: [p.pos[i].x / MM, p.pos[i].y / MM, p.pos[i].z / MM],
+            radius: p.radius[i] / MM,
+            mass: p.mass[i],
+            inertia: 1.0 / p.inv_inertia[i] / (MM * MM),
+        })
+        .collect();
+    let faces = (w.platens[0].y / MM, w.platens[1].y / MM);
+    Ok(keyword::deck(c, &keyword::Specimen { spheres, faces }))
 }
 
 /// Runs the Brazilian test of `model`, reporting progress at every sample.
