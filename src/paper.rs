@@ -63,16 +63,21 @@ const TRIALS: [(&str, &str, f64, f64); 4] = [
 /// The trials used to choose a reading; the others are predictions.
 pub const SELECTION: [&str; 2] = ["trial2", "trial3"];
 
-/// The four trials, read from `calibration/trials/` when present, else the built-in copies.
+/// The study's lab ranges (Table 3) and the failure mode it observed.
+pub const LAB_STRENGTH_MPA: [f64; 2] = [8.71, 10.42];
+/// Displacement at peak, the study's "maximum tensile strain" [mm].
+pub const LAB_DISPLACEMENT_MM: [f64; 2] = [0.95, 1.18];
+/// The lab's failure mode.
+pub const LAB_MODE: &str = "central multiple";
+
+/// The four trials as the study gives them: the copies of `calibration/trials/` built into the
+/// binary, so that `paper` runs the same trials from any working directory.
 pub fn trials() -> Result<Vec<Trial>> {
     TRIALS
         .iter()
         .map(|&(name, text, strength_mpa, displacement_mm)| {
             let path = PathBuf::from(format!("calibration/trials/{name}.toml"));
-            let config = match std::fs::read_to_string(&path) {
-                Ok(t) => Config::from_toml(&t, &path)?,
-                Err(_) => Config::from_toml(text, &path)?,
-            };
+            let config = Config::from_toml(text, &path)?;
             Model::from_config(&config).map_err(|e| e.in_file(&path))?;
             Ok(Trial {
                 name,
@@ -370,6 +375,18 @@ pub fn accepted(all: &[Outcome]) -> bool {
     misses(all).is_empty()
 }
 
+/// Simulations `readings` runs: every combination on the selection trials, and the `confirm`
+/// nearest on the others, each on `seeds` seeds.
+pub fn readings_runs(trials: &[Trial], axes: &[Axis], seeds: u64, confirm: usize) -> u64 {
+    let combos = Reading::all(axes).len();
+    let chosen = trials
+        .iter()
+        .filter(|t| SELECTION.contains(&t.name))
+        .count();
+    let others = trials.len() - chosen;
+    ((combos * chosen + confirm.min(combos) * others) as u64) * seeds.max(1)
+}
+
 /// Ranks every combination of `axes` on the selection trials, then confirms the `confirm`
 /// nearest on all four trials. `done` is called after each simulation.
 pub fn readings(
@@ -474,7 +491,7 @@ pub fn trials_svg(path: &Path, outcomes: &[Outcome]) -> Result<()> {
         path,
         "The study's four trials in bpmcal (seed 1)",
         &curves,
-        Some(([8.71, 10.42], [0.95, 1.18])),
+        Some((LAB_STRENGTH_MPA, LAB_DISPLACEMENT_MM)),
     )
 }
 

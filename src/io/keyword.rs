@@ -73,7 +73,11 @@ fn short(v: f64, width: usize) -> String {
             return format!("{m}{e}");
         }
         let m = m.trim_end_matches('0');
-        let m = if m.ends_with('.') { format!("{m}0") } else { m.to_string() };
+        let m = if m.ends_with('.') {
+            format!("{m}0")
+        } else {
+            m.to_string()
+        };
         format!("{m}{e}")
     };
     let plain = (0..=12)
@@ -536,7 +540,10 @@ pub fn deck(c: &Config, specimen: &Specimen) -> String {
     s.push_str(&shells);
     // One keyword per sphere: LS-DYNA reads either form, and the 0.12.1 schema reads one
     // card per *ELEMENT_DISCRETE_SPHERE, so only this form lets the library see every sphere.
-    note(&mut s, "DES spheres: NID PID MASS [kg] INERTIA [kg mm^2] RADII [mm]");
+    note(
+        &mut s,
+        "DES spheres: NID PID MASS [kg] INERTIA [kg mm^2] RADII [mm]",
+    );
     for (i, q) in sp.iter().enumerate() {
         let _ = writeln!(
             s,
