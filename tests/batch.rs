@@ -72,8 +72,12 @@ fn shards_merge_into_the_unsharded_batch_bit_for_bit_on_one_and_two_threads() {
     }
 
     let (s1, s2) = (scratch("s1"), scratch("s2"));
-    let (c1, _, e1) = batch(&s1, &["--shard", "1/2"], "1");
-    let (c2, _, e2) = batch(&s2, &["--shard", "2/2"], "1");
+    // The shards run side by side, as two jobs of an array would, each on one thread.
+    let ((c1, _, e1), (c2, _, e2)) = std::thread::scope(|t| {
+        let one = t.spawn(|| batch(&s1, &["--shard", "1/2"], "1"));
+        let two = t.spawn(|| batch(&s2, &["--shard", "2/2"], "1"));
+        (one.join().unwrap(), two.join().unwrap())
+    });
     assert_eq!((c1, c2), (0, 0), "{e1}\n{e2}");
     let n1 = summary(&s1)["rows"].as_array().unwrap().len();
     let n2 = summary(&s2)["rows"].as_array().unwrap().len();

@@ -346,6 +346,10 @@ fn bad_lab_data_and_campaigns_get_clear_errors() {
 }
 
 #[test]
+#[cfg_attr(
+    not(feature = "physics"),
+    ignore = "physics tier: cargo test --release --features physics"
+)]
 fn recovers_the_bond_strength_of_a_small_real_disc_from_its_own_results() {
     // Targets from the simulator itself at PBN_S = 10 MPa (seeds 1, 2); the search starts at 20.
     let truth = Config::load(Path::new("tests/data/small_disc.toml")).unwrap();

@@ -229,6 +229,10 @@ fn export_writes_the_specimen_that_bench_steps() {
 }
 
 #[test]
+#[cfg_attr(
+    not(feature = "physics"),
+    ignore = "physics tier: cargo test --release --features physics"
+)]
 fn paper_readings_ranks_the_combinations_and_confirms_the_nearest_on_all_four_trials() {
     let axes = scratch(
         "axes.toml",

@@ -14,17 +14,36 @@ fn scratch(name: &str) -> PathBuf {
     d
 }
 
-/// Builds the dataset of `cause` at strength `u` and diagnoses it.
+/// Builds the dataset of `cause` at strength `u` on the 30 mm disc and diagnoses it.
 pub fn case(cause: &str, u: f64, seed: u64) -> Diagnosis {
-    let (campaign, template) =
-        Campaign::load(Path::new("tests/data/diagnose_campaign.toml")).unwrap();
     // The small disc peaks near 7 kN at about 1 mm.
-    let effect = synthetic::Effect::at(cause, u, 7.0, 1.0).unwrap();
-    let dir = scratch(&format!("{cause}-{seed}"));
+    on(
+        "tests/data/diagnose_campaign.toml",
+        (7.0, 1.0),
+        6,
+        cause,
+        u,
+        seed,
+    )
+}
+
+/// Builds the dataset of `cause` at strength `u` (scaled to a peak of `peak` kN, mm) with
+/// `specimens` specimens of the campaign's template and diagnoses it.
+fn on(
+    campaign: &str,
+    peak: (f64, f64),
+    specimens: usize,
+    cause: &str,
+    u: f64,
+    seed: u64,
+) -> Diagnosis {
+    let (campaign, template) = Campaign::load(Path::new(campaign)).unwrap();
+    let effect = synthetic::Effect::at(cause, u, peak.0, peak.1).unwrap();
+    let dir = scratch(&format!("{cause}-{seed}-{specimens}"));
     let plan = synthetic::Plan {
         base: template.clone(),
         effect,
-        specimens: 6,
+        specimens,
         seed,
     };
     let ds = synthetic::write(&plan, &dir).unwrap();
@@ -66,6 +85,10 @@ fn magnitude(seed: u64) -> f64 {
 macro_rules! named {
     ($test:ident, $cause:expr, $seed:expr) => {
         #[test]
+        #[cfg_attr(
+            not(feature = "physics"),
+            ignore = "physics tier: cargo test --release --features physics"
+        )]
         fn $test() {
             let u = magnitude($seed);
             let d = case($cause, u, $seed);
@@ -94,6 +117,24 @@ macro_rules! named {
             }
         }
     };
+}
+
+/// The fast tier's one real-physics diagnosis: a series spring hidden in 4 specimens of the
+/// 21 mm tiny disc (peak about 3.3 kN at 0.9 mm), at a drawn magnitude.
+#[test]
+fn a_hidden_series_spring_on_the_tiny_disc_is_named_compliance() {
+    let u = magnitude(3);
+    let d = on(
+        "tests/data/diagnose_tiny_campaign.toml",
+        (3.3, 0.9),
+        4,
+        "compliance",
+        u,
+        3,
+    );
+    assert_eq!(d.cause, "compliance", "magnitude {u:.2}: {}", summary(&d));
+    let g = d.gain.as_ref().expect("a named cause has a measured gain");
+    assert!(g.error_after < g.error_before, "gain {g:?}");
 }
 
 named!(clean_data_comes_back_none, "none", 1);

@@ -24,8 +24,12 @@ fn python() -> PathBuf {
     let stamp = venv.join("requirements.txt");
     let pinned = std::fs::read_to_string(&req).unwrap();
     if std::fs::read_to_string(&stamp).ok().as_deref() != Some(pinned.as_str()) {
-        run(Command::new("python3").args(["-m", "venv", "--clear"]).arg(&venv));
-        run(Command::new(&py).args(["-m", "pip", "install", "-q", "-r"]).arg(&req));
+        run(Command::new("python3")
+            .args(["-m", "venv", "--clear"])
+            .arg(&venv));
+        run(Command::new(&py)
+            .args(["-m", "pip", "install", "-q", "-r"])
+            .arg(&req));
         std::fs::write(&stamp, pinned).unwrap();
     }
     py

@@ -117,3 +117,23 @@ fn acceptance_needs_every_trial_in_its_band_a_central_mode_and_the_study_order()
     let o = outcome("trial3", (10.0, 1.0), (11.5, 1.25), FailureMode::Central);
     assert!((o.distance() - 2.0).abs() < 1e-9, "{}", o.distance());
 }
+
+#[test]
+fn the_shipped_granite_dataset_holds_the_studys_lab_band() {
+    use bpmcal::protocols::measure::Measure;
+    let ds =
+        bpmcal::io::lab::Dataset::load(std::path::Path::new("lab_data/gemencheh_granite")).unwrap();
+    let t = &ds.targets;
+    assert_eq!(
+        t.range(Measure::TensileStrength),
+        Some(paper::LAB_STRENGTH_MPA)
+    );
+    assert_eq!(
+        t.range(Measure::PeakDisplacement),
+        Some(paper::LAB_DISPLACEMENT_MM)
+    );
+    assert_eq!(
+        t.failure_mode.map(|m| m.label().replace('-', " ")),
+        Some(paper::LAB_MODE.to_string())
+    );
+}

@@ -1,4 +1,4 @@
-# CI: the test suite, then a batch calibration split over a matrix of shards, merged and
+# CI: the test suite and its whole-physics second tier, then a batch calibration split over a matrix of shards, merged and
 # compared with the stored baseline (exit 1 when a status, parameter or measure moved by more
 # than 2 %). To calibrate your own datasets, point LAB and CAMPAIGNS at lab_data/ and
 # calibration/ and store their merged batch.json as the baseline (README, "Batch").
@@ -18,6 +18,13 @@ jobs:
       - uses: actions/checkout@v4
       - uses: dtolnay/rust-toolchain@stable
       - run: .ci/run
+
+  physics:
+    runs-on: ubuntu-latest
+    steps:
+      - uses: actions/checkout@v4
+      - uses: dtolnay/rust-toolchain@stable
+      - run: .ci/physics
 
   batch:
     runs-on: ubuntu-latest

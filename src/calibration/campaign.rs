@@ -206,7 +206,7 @@ pub struct Weights {
     /// Tensile strength range (default: 1).
     #[serde(default = "w_one", alias = "tensile_strength")]
     pub tensile_strength_mpa: f64,
-    /// Displacement at peak range (default: 0.5; it depends on contact modelling, model.md 3.7).
+    /// Displacement at peak range (default: 0.5; it depends on contact modelling, ../shared/reference/model.md 3.7).
     #[serde(default = "w_half", alias = "peak_displacement")]
     pub peak_displacement_mm: f64,
     /// Young's modulus range, when a target (default: 1).

@@ -1,5 +1,5 @@
 //! The named causes of a model-lab mismatch, each a compact extension fitted to the residuals
-//! and scored by Akaike's criterion against the model alone (calibration.md §3).
+//! and scored by Akaike's criterion against the model alone (reference notes ../shared/reference/calibration.md §3).
 //!
 //! Every residual carries its noise: the model's own seed variance (of one specimen around
 //! the seed mean, plus the mean's own variance) and a measurement floor. With that noise

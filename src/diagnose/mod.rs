@@ -1,5 +1,5 @@
 //! Diagnosis: what a calibrated model gets wrong on a lab dataset, which named cause explains
-//! it, and what its extension gains (calibration.md §3.3).
+//! it, and what its extension gains (reference notes ../shared/reference/calibration.md §3.3).
 //!
 //! 1. If the dataset gives E, the compression test of the template sets PBN so that the
 //!    model's gauge modulus matches it (E is linear in the bond stiffness), and PBN leaves

@@ -66,7 +66,7 @@ pub fn kick_drift(
 }
 
 /// End of a step, one pass: Cundall local damping on every degree of freedom of bonded
-/// particles, F_k -= α |F_k| sign(v_k) (Potyondy & Cundall 2004; LS-DYNA ALPHA, model.md
+/// particles, F_k -= α |F_k| sign(v_k) (Potyondy & Cundall 2004; LS-DYNA ALPHA, ../shared/reference/model.md
 /// 1.3.6 a), then v += dt/2 F/m and ω += dt/2 T/I, then the stability check of [`check`].
 /// Runs in work items of `c` particles.
 pub fn damp_kick(

@@ -1,4 +1,4 @@
-//! Disc specimen generation: radius growth with geometric overlap relaxation (model.md 4.4).
+//! Disc specimen generation: radius growth with geometric overlap relaxation (reference notes ../shared/reference/model.md 4.4).
 //!
 //! Radii are drawn uniformly in [r_min, r_max] until the solid volume reaches the target
 //! fraction of the disc. Centres start at random inside the disc with radii shrunk by `s`;

@@ -97,7 +97,7 @@ pub struct MaterialConfig {
     pub poisson_ratio: f64,
 }
 
-/// How the bond normal stiffness per area is derived from PBN (model.md Q2).
+/// How the bond normal stiffness per area is derived from PBN (reference notes ../shared/reference/model.md Q2).
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(rename_all = "kebab-case")]
 pub enum BondLength {
@@ -107,7 +107,7 @@ pub enum BondLength {
     InitialLength,
 }
 
-/// What ALPHA means (model.md 1.3.6, Q3).
+/// What ALPHA means (reference notes ../shared/reference/model.md 1.3.6, Q3).
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(rename_all = "kebab-case")]
 pub enum BondDamping {
@@ -117,7 +117,7 @@ pub enum BondDamping {
     Dashpot,
 }
 
-/// How MAXGAP is read (model.md 1.2, Q1).
+/// How MAXGAP is read (reference notes ../shared/reference/model.md 1.2, Q1).
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(rename_all = "kebab-case")]
 pub enum GapRule {

@@ -260,7 +260,7 @@ pub fn cards(c: &Config) -> String {
 }
 
 /// What each field was written under: bpmcal's readings of the fields LS-DYNA's manual leaves
-/// open (`model.md` §0 of the reference), and what the deck cannot carry.
+/// open (the project's reference notes, `../shared/reference/model.md` §0), and what the deck cannot carry.
 fn readings(c: &Config) -> Vec<String> {
     let b = &c.bond;
     let mut v = vec![

@@ -1,4 +1,4 @@
-//! Failure-mode classification from broken-bond positions (model.md 3.6).
+//! Failure-mode classification from broken-bond positions (reference notes ../shared/reference/model.md 3.6).
 //!
 //! Points are broken-bond centres in disc units: û = x / R across the loaded diameter,
 //! v̂ = y / R along it, both from the disc centre at the time of the break (it sinks by half
@@ -314,7 +314,7 @@ const CUT: Real = 0.8;
 
 /// Fewest particles of a central piece.
 const PIECE: usize = 5;
-/// Extent along v̂ of a second crack or a central piece, in R (model.md §3.6).
+/// Extent along v̂ of a second crack or a central piece, in R (reference notes ../shared/reference/model.md §3.6).
 const SECOND_SPAN: Real = 0.6;
 
 /// Central pieces of `d` held together by `bonds`: components of their graph of at least

@@ -12,7 +12,7 @@
 //!
 //! Failure (every step): σ = F_n / Ā + β |M_b| R̄ / Ī ≥ PBN_S (tension), or
 //! τ = |F_s| / Ā + β |M_t| R̄ / J̄ ≥ PBS_S (shear); β = BENDSF (0 when BENDSF = -1).
-//! A broken bond is gone for good (model.md 1.3.4-1.3.5).
+//! A broken bond is gone for good (reference notes ../shared/reference/model.md 1.3.4-1.3.5).
 
 use crate::math::{Real, Vec3};
 use serde::Serialize;

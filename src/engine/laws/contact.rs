@@ -1,4 +1,4 @@
-//! Linear DES contact of `*CONTROL_DISCRETE_ELEMENT` (model.md 1.4), for unbonded or broken
+//! Linear DES contact of `*CONTROL_DISCRETE_ELEMENT` (reference notes ../shared/reference/model.md 1.4), for unbonded or broken
 //! pairs and for the platens.
 //!
 //! With overlap δ > 0, n from A to B and the motion of B relative to A:
