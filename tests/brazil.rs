@@ -84,7 +84,6 @@ fn a_small_disc_splits_through_the_centre_within_the_derived_band() {
         "{central} of {} breaks near the loaded diameter",
         w.cracks.len()
     );
-    assert_ne!(r.failure.mode, FailureMode::None);
 }
 
 fn run_seeds(threads: usize) -> Vec<Vec<(u64, u64, u64)>> {

@@ -267,7 +267,10 @@ fn paper_readings_ranks_the_combinations_and_confirms_the_nearest_on_all_four_tr
         .expect("confirmed on all trials");
     let names: Vec<&str> = all.iter().map(|o| o["name"].as_str().unwrap()).collect();
     assert_eq!(names, ["trial1", "trial2", "trial3", "trial4"]);
-    assert!(j["readings"][0]["accepted"].is_boolean());
+    // The verdict is the misses': accepted exactly when no trial missed its band or mode.
+    let r = &j["readings"][0];
+    let misses = r["misses"].as_array().expect("misses");
+    assert_eq!(r["accepted"].as_bool(), Some(misses.is_empty()), "{r}");
     assert!(out.join("readings.svg").exists());
 }
 

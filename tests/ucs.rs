@@ -9,6 +9,10 @@ use std::f64::consts::PI;
 use std::path::Path;
 
 #[test]
+#[cfg_attr(
+    not(feature = "physics"),
+    ignore = "physics tier: cargo test --release --features physics"
+)]
 fn a_small_cylinder_has_the_modulus_of_its_bond_network() {
     let rough = Config::load(Path::new("tests/data/small_disc.toml")).unwrap();
     let mut smooth = rough.clone();

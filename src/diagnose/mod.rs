@@ -122,7 +122,7 @@ pub struct Row {
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize)]
 #[serde(rename_all = "kebab-case")]
 pub enum Status {
-    /// Its extension beats the noise floor and pays for its parameters (ΔAIC < −2).
+    /// Its extension beats the noise floor and pays for its parameters (ΔAIC < `causes::SUPPORT`, −5).
     Supported,
     /// Tested; the extension does not pay.
     Rejected,
