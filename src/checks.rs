@@ -13,7 +13,7 @@
 
 use crate::error::{Error, Result};
 use crate::io::config::{Config, Moving};
-use crate::math::mean_sd;
+use crate::math::{mean_sd, mean_se};
 use crate::protocols::brazil::Measurements;
 use std::fmt::Write;
 
@@ -71,12 +71,6 @@ pub fn jobs(cases: &[Case], seeds: u64) -> Vec<(usize, Config)> {
         }
     }
     out
-}
-
-/// Mean and standard error of a sample.
-pub fn mean_se(x: &[f64]) -> (f64, f64) {
-    let (m, sd) = mean_sd(x);
-    (m, sd / (x.len().max(1) as f64).sqrt())
 }
 
 /// The tolerances a numerical shortcut must meet on a paired change: < 1 % for the mean peak

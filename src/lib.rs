@@ -3,6 +3,7 @@
 //! calibration of those parameters against lab data.
 //!
 //! Data flows one way, and the folders show the layers:
+//! `readings` (the open readings of LS-DYNA's fields, the bottom layer) →
 //! `io::config` (TOML) → `model` (validated, SI) → `engine` (specimen: `packing`, `bonds`;
 //! time stepping: `world` with `laws`, `contacts`, `platens`, `integrate`, `stability`) →
 //! `protocols` (lab tests on the engine through one `loading` driver: `brazil` with its
@@ -32,6 +33,7 @@ pub mod math;
 pub mod model;
 pub mod paper;
 pub mod protocols;
+pub mod readings;
 pub mod rng;
 
 pub use error::{Error, Result};

@@ -43,3 +43,9 @@ pub fn mean_sd(x: &[f64]) -> (f64, f64) {
     };
     (m, sd)
 }
+
+/// Mean and standard error of a sample.
+pub fn mean_se(x: &[f64]) -> (f64, f64) {
+    let (m, sd) = mean_sd(x);
+    (m, sd / (x.len().max(1) as f64).sqrt())
+}

@@ -3,10 +3,9 @@
 //! The engine never sees a config unit; this is the only place they are converted.
 
 use crate::error::{Error, Result};
-use crate::io::config::{
-    BondDamping, BondLength, BondRadius, Config, GapRule, Moving, PlatenStiffness,
-};
+use crate::io::config::Config;
 use crate::math::{Real, GPA, G_CM3, KN, MM, MPA};
+use crate::readings::{BondDamping, BondLength, BondRadius, GapRule, Moving, PlatenStiffness};
 use std::f64::consts::PI;
 
 /// Validated simulation parameters, SI units.

@@ -4,9 +4,9 @@
 use crate::engine::grid::Grid;
 use crate::engine::laws::bond::{self, Core, CoreGroup, Mode, Section, State, StateGroup, LANES};
 use crate::engine::particles::Particles;
-use crate::io::config::{BondDamping, BondLength};
 use crate::math::{Real, Vec3};
 use crate::model::{Model, Scatter};
+use crate::readings::{BondDamping, BondLength};
 use crate::rng::Rng;
 use serde::Serialize;
 use std::f64::consts::PI;

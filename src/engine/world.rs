@@ -22,9 +22,9 @@ use crate::engine::particles::Particles;
 use crate::engine::platens::Platen;
 use crate::engine::stability;
 use crate::error::Result;
-use crate::io::config::{BondDamping, Moving, PlatenStiffness};
 use crate::math::{Real, Vec3};
 use crate::model::Model;
+use crate::readings::{BondDamping, Moving, PlatenStiffness};
 use std::time::Instant;
 
 /// The whole simulated state.

@@ -7,6 +7,7 @@ use crate::engine::world::World;
 use crate::error::{Error, Result};
 use crate::math::{Real, GPA, MM};
 use crate::protocols::brazil::Measurements;
+use crate::protocols::field;
 use crate::protocols::ucs::Compression;
 use plotters::prelude::*;
 use serde_json::json;
@@ -666,4 +667,44 @@ pub fn write_ucs_run(dir: &Path, w: &World, m: &Compression, title: &str) -> Res
         false,
     )?;
     write_atomic(&dir.join("specimen.vtk"), vtk(w).as_bytes())
+}
+
+/// Plots the profiles of each line, measured (points joined) against Hondros (a fine curve),
+/// into `path` (SVG).
+pub fn field_svg(path: &Path, title: &str, rows: &[field::Row]) -> Result<()> {
+    use field::{hondros, Line};
+    let alpha = rows.first().map_or(0.0, |r| r.alpha);
+    let fine: Vec<Real> = (0..=80).map(|k| -0.8 + 0.02 * k as Real).collect();
+    let mut series = Vec::new();
+    for line in [Line::Loaded, Line::Across] {
+        let on: Vec<&field::Row> = rows.iter().filter(|r| r.line == line).collect();
+        let name = line.label();
+        series.push((
+            format!("σ_xx, {name} line"),
+            on.iter().map(|r| (r.position, r.sxx.0)).collect(),
+        ));
+        series.push((
+            format!("σ_yy, {name} line"),
+            on.iter().map(|r| (r.position, r.syy.0)).collect(),
+        ));
+        let h: Vec<(Real, (Real, Real))> = fine
+            .iter()
+            .map(|&x| (x, hondros(line, x.abs(), alpha)))
+            .collect();
+        series.push((
+            format!("Hondros σ_xx, {name}"),
+            h.iter().map(|&(x, v)| (x, v.0)).collect(),
+        ));
+        series.push((
+            format!("Hondros σ_yy, {name}"),
+            h.iter().map(|&(x, v)| (x, v.1)).collect(),
+        ));
+    }
+    xy_svg(
+        path,
+        title,
+        ("position / R", "stress / (2P / (π D t))"),
+        &series,
+        false,
+    )
 }

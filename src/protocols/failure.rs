@@ -177,7 +177,7 @@ pub struct Thresholds {
     /// y of the disc centre before loading [m].
     pub centre_y: Real,
     /// How far the centre sinks per unit of platen travel
-    /// ([`Moving::sink`](crate::io::config::Moving::sink)).
+    /// ([`Moving::sink`](crate::readings::Moving::sink)).
     pub sink: Real,
 }
 

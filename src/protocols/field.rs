@@ -193,7 +193,7 @@ pub struct Row {
 pub fn rows(seeds: &[Seed], pick: impl Fn(&Seed) -> &Profiles) -> Vec<Row> {
     let n = seeds.len() as Real;
     let alpha = seeds.iter().map(|s| pick(s).alpha).sum::<Real>() / n;
-    let stat = |v: Vec<Real>| crate::checks::mean_se(&v);
+    let stat = |v: Vec<Real>| crate::math::mean_se(&v);
     let mut out = Vec::new();
     for (l, line) in [Line::Loaded, Line::Across].into_iter().enumerate() {
         for (k, &rho) in POSITIONS.iter().enumerate() {
@@ -233,43 +233,4 @@ pub fn table(title: &str, rows: &[Row], seeds: usize) -> String {
         ));
     }
     s
-}
-
-/// Plots the profiles of each line, measured (points joined) against Hondros (a fine curve),
-/// into `path` (SVG).
-pub fn svg(path: &std::path::Path, title: &str, rows: &[Row]) -> Result<()> {
-    let alpha = rows.first().map_or(0.0, |r| r.alpha);
-    let fine: Vec<Real> = (0..=80).map(|k| -0.8 + 0.02 * k as Real).collect();
-    let mut series = Vec::new();
-    for line in [Line::Loaded, Line::Across] {
-        let on: Vec<&Row> = rows.iter().filter(|r| r.line == line).collect();
-        let name = line.label();
-        series.push((
-            format!("σ_xx, {name} line"),
-            on.iter().map(|r| (r.position, r.sxx.0)).collect(),
-        ));
-        series.push((
-            format!("σ_yy, {name} line"),
-            on.iter().map(|r| (r.position, r.syy.0)).collect(),
-        ));
-        let h: Vec<(Real, (Real, Real))> = fine
-            .iter()
-            .map(|&x| (x, hondros(line, x.abs(), alpha)))
-            .collect();
-        series.push((
-            format!("Hondros σ_xx, {name}"),
-            h.iter().map(|&(x, v)| (x, v.0)).collect(),
-        ));
-        series.push((
-            format!("Hondros σ_yy, {name}"),
-            h.iter().map(|&(x, v)| (x, v.1)).collect(),
-        ));
-    }
-    crate::io::output::xy_svg(
-        path,
-        title,
-        ("position / R", "stress / (2P / (π D t))"),
-        &series,
-        false,
-    )
 }
