@@ -45,12 +45,12 @@ enum Command {
     Batch(commands::batch::Args),
 
     /// Diagnose a dataset: calibrate the base model, show what it gets wrong beside its seed
-    /// noise, test the named causes (seating, compliance, heterogeneity, size, rate,
+    /// noise, test the named causes (seating, compliance, coupling, heterogeneity, size, rate,
     /// ucs_bts_ratio), fit the winner's extension and measure its gain.
     Diagnose(commands::diagnose::Args),
 
     /// Write a synthetic lab dataset built by the simulator, with one hidden effect
-    /// (none, seating, compliance, heterogeneity, size, rate, ucs_bts_ratio).
+    /// (none, seating, compliance, coupling, heterogeneity, size, rate, ucs_bts_ratio).
     Synthesize(commands::synthesize::Args),
 
     /// Run the study's four trials on several seeds and set them beside its Table 3.

@@ -96,7 +96,7 @@ macro_rules! named {
             let j = diagnose::report::json(&d);
             assert_eq!(j["cause"], $cause);
             let tested = j["causes_tested"].as_array().expect("causes_tested");
-            assert_eq!(tested.len(), 6, "{j}");
+            assert_eq!(tested.len(), 7, "{j}");
             assert!(tested
                 .iter()
                 .all(|c| c["name"].is_string() && c["status"].is_string()));
@@ -133,6 +133,39 @@ fn a_hidden_series_spring_on_the_tiny_disc_is_named_compliance() {
         3,
     );
     assert_eq!(d.cause, "compliance", "magnitude {u:.2}: {}", summary(&d));
+    let g = d.gain.as_ref().expect("a named cause has a measured gain");
+    assert!(g.error_after < g.error_before, "gain {g:?}");
+}
+
+/// A lab whose platen coupling is stiffer than the model's (the dataset made at a higher SFP
+/// than the template's 1): the model is the softer one, and the cause names its coupling,
+/// with the SFP fitted within 20 % of the hidden one.
+#[test]
+#[cfg_attr(
+    not(feature = "physics"),
+    ignore = "physics tier: cargo test --release --features physics"
+)]
+fn a_stiffer_lab_coupling_is_named_coupling_with_its_sfp() {
+    let u = magnitude(8);
+    let synthetic::Effect::Coupling(k) = synthetic::Effect::at("coupling", u, 3.3, 0.9).unwrap()
+    else {
+        unreachable!()
+    };
+    let d = on(
+        "tests/data/diagnose_tiny_campaign.toml",
+        (3.3, 0.9),
+        6,
+        "coupling",
+        u,
+        8,
+    );
+    assert_eq!(d.cause, "coupling", "SFP x {k:.2}: {}", summary(&d));
+    let sfp = d.extension_params[0].1;
+    assert!(
+        (sfp / k - 1.0).abs() <= 0.2,
+        "SFP {sfp:.2} against the hidden {k:.2}: {}",
+        summary(&d)
+    );
     let g = d.gain.as_ref().expect("a named cause has a measured gain");
     assert!(g.error_after < g.error_before, "gain {g:?}");
 }

@@ -1,5 +1,5 @@
 //! Diagnose a dataset: calibrate the base model, show what it gets wrong beside its seed
-//! noise, test the named causes (seating, compliance, heterogeneity, size, rate,
+//! noise, test the named causes (seating, compliance, coupling, heterogeneity, size, rate,
 //! ucs_bts_ratio), fit the winner's extension and measure its gain.
 
 use super::*;

@@ -1,5 +1,5 @@
 //! Write a synthetic lab dataset built by the simulator, with one hidden effect
-//! (none, seating, compliance, heterogeneity, size, rate, ucs_bts_ratio).
+//! (none, seating, compliance, coupling, heterogeneity, size, rate, ucs_bts_ratio).
 
 use super::*;
 

@@ -5,8 +5,8 @@
 //! the seed mean, plus the mean's own variance) and a measurement floor. With that noise
 //! known, −2 ln L = χ² + Σ ln σ², and an extension of k parameters scores
 //! ΔAIC = Δ(−2 ln L) + 2k. A cause is supported when ΔAIC < −5: for one parameter that is
-//! Δχ² > 7, a chance of 0.8 % on clean data, so that over the six causes a clean dataset
-//! raises a false alarm in about 5 % of cases (Bonferroni). The winner is the supported
+//! Δχ² > 7, a chance of 0.8 % on clean data, so that over the seven causes a clean dataset
+//! raises a false alarm in about 6 % of cases (Bonferroni). The winner is the supported
 //! cause of lowest ΔAIC.
 
 use serde::Serialize;
@@ -79,6 +79,42 @@ pub fn compliance(d: &[Residual]) -> Fit {
         delta_aic: chi2(d, |x| c * x) - chi2(d, |_| 0.0) + 2.0,
         rms_before: rms(d.iter().map(|p| p.r)),
         rms_after: rms(d.iter().map(|p| p.r - c * p.x)),
+    }
+}
+
+/// The weighted level a of the residuals, of either sign: r = a, or r = a x with `per_force`.
+pub fn signed_level(d: &[Residual], per_force: bool) -> f64 {
+    let g = |x: f64| if per_force { x } else { 1.0 };
+    let num: f64 = d.iter().map(|p| p.r * g(p.x) / p.var).sum();
+    let den: f64 = d.iter().map(|p| g(p.x).powi(2) / p.var).sum();
+    if den > 0.0 {
+        num / den
+    } else {
+        0.0
+    }
+}
+
+/// The model's own platen coupling softer than the lab's: the residuals (lab − model slopes
+/// [mm/kN], or peak displacements over their force) share a level a < 0, which the coupling
+/// takes up. Its compliance `c_p` [mm/kN] scales as 1 / SFP, so SFP' = SFP c_p / (c_p + a), at
+/// most 10 SFP (1 param). `per_force`: the residuals are peak displacements, r = a F. A level
+/// ≥ 0 is no evidence for it (that is a lab-side compliance).
+pub fn coupling(d: &[Residual], c_p: f64, sfp: f64, per_force: bool) -> Fit {
+    let g = |x: f64| if per_force { x } else { 1.0 };
+    let a = signed_level(d, per_force).min(0.0);
+    let left = c_p + a;
+    let sfp_new = if a == 0.0 || c_p <= 0.0 {
+        sfp
+    } else if left > 0.1 * c_p {
+        sfp * c_p / left
+    } else {
+        10.0 * sfp
+    };
+    Fit {
+        params: vec![("platen.sfp".into(), sfp_new)],
+        delta_aic: chi2(d, |x| a * g(x)) - chi2(d, |_| 0.0) + 2.0,
+        rms_before: rms(d.iter().map(|p| p.r)),
+        rms_after: rms(d.iter().map(|p| p.r - a * g(p.x))),
     }
 }
 
@@ -198,6 +234,26 @@ mod tests {
                 Residual { x, r: f(x), var }
             })
             .collect()
+    }
+
+    #[test]
+    fn a_stiffer_lab_names_the_coupling_and_a_softer_one_does_not() {
+        let at = |r: f64| Residual {
+            x: 5.0,
+            r,
+            var: 1e-4,
+        };
+        // The lab's slope is 0.05 mm/kN below the model's, whose coupling gives 0.1 of it.
+        let f = coupling(&[at(-0.05), at(-0.048), at(-0.052)], 0.1, 1.0, false);
+        assert!(f.delta_aic < SUPPORT, "{f:?}");
+        assert!((f.params[0].1 - 2.0).abs() < 1e-9, "{f:?}");
+        // A lab softer than the model is a compliance, not the coupling: no change, no support.
+        let g = coupling(&[at(0.05), at(0.048), at(0.052)], 0.1, 1.0, false);
+        assert_eq!(g.params[0].1, 1.0);
+        assert!((g.delta_aic - 2.0).abs() < 1e-9, "{g:?}");
+        // More than the coupling holds: SFP stops at ten times.
+        let h = coupling(&[at(-0.2)], 0.1, 1.5, false);
+        assert_eq!(h.params[0].1, 15.0);
     }
 
     #[test]

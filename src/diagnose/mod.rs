@@ -554,6 +554,21 @@ impl Covariates {
 }
 
 /// Tests every cause on the residuals of `sims`.
+/// The model's platen coupling compliance [mm/kN]: its indentation at the peak over the peak
+/// force, the mean over every disc and seed.
+fn coupling_compliance(sims: &[Sims]) -> f64 {
+    let v: Vec<f64> = sims
+        .iter()
+        .flat_map(|s| {
+            s.curves
+                .iter()
+                .zip(&s.indentation)
+                .map(|(c, i)| i / peak_force(c).max(1e-9))
+        })
+        .collect();
+    mean_sd(&v).0
+}
+
 fn test_causes(
     ds: &Dataset,
     discs: &[Disc],
@@ -561,6 +576,7 @@ fn test_causes(
     modulus: Option<&Modulus>,
     compression: Option<&Compression>,
     ucs_spread: f64,
+    sfp: f64,
 ) -> Vec<Cause> {
     let cov = Covariates::of(discs);
     let curves = curve_features(discs, sims);
@@ -613,6 +629,35 @@ fn test_causes(
             let note = format!("peak displacement residual against peak force on {} specimens, E matched", peaks.len());
             tested("compliance", f, note)
         }
+    });
+    // coupling: the model's own platen coupling softer than the lab's (slopes or peak
+    // displacements below the model's), taken up by a stiffer SFP.
+    let c_p = coupling_compliance(sims);
+    let e_note = match modulus {
+        Some(m) if m.matched => "E matched",
+        _ => "E not matched or not given: a bond modulus too soft would show the same",
+    };
+    out.push(if curves.slopes.len() >= 3 {
+        let f = causes::coupling(&curves.slopes, c_p, sfp, false);
+        let note = format!(
+            "slope of the line on {} curves against the model's, whose coupling gives {:.2e} mm/kN of it; {e_note}",
+            curves.slopes.len(),
+            c_p
+        );
+        tested("coupling", f, note)
+    } else if peaks.len() >= 3 {
+        let f = causes::coupling(&peaks, c_p, sfp, true);
+        let note = format!(
+            "peak displacement residual against peak force on {} specimens, coupling {:.2e} mm/kN; {e_note}",
+            peaks.len(),
+            c_p
+        );
+        tested("coupling", f, note)
+    } else {
+        untestable(
+            "coupling",
+            "needs 3 curves or 3 specimens with peak displacements",
+        )
     });
     // heterogeneity
     let plain = strength_residuals(discs, sims, |_| Some(0.0));
@@ -708,6 +753,13 @@ fn test_causes(
     out
 }
 
+/// Whether the dataset has measured curves.
+fn curves_given(discs: &[Disc]) -> bool {
+    discs
+        .iter()
+        .any(|d| d.lab.is_some_and(|l| l.curve.is_some()))
+}
+
 /// Applies a cause's fitted parameters to `c`.
 fn extend(c: &mut Config, cause: &str, params: &[(String, f64)]) {
     let get = |k: &str| params.iter().find(|p| p.0 == k).map(|p| p.1);
@@ -716,6 +768,7 @@ fn extend(c: &mut Config, cause: &str, params: &[(String, f64)]) {
             c.test_system.closure_mm = get("test_system.closure_mm").unwrap_or(0.0);
             c.test_system.closure_kn = get("test_system.closure_kn").unwrap_or(1.0);
         }
+        "coupling" => c.platen.sfp = get("platen.sfp").unwrap_or(c.platen.sfp),
         "compliance" => {
             c.test_system.compliance_mm_per_kn =
                 get("test_system.compliance_mm_per_kn").unwrap_or(0.0)
@@ -845,6 +898,7 @@ pub fn diagnose(
         modulus.as_ref(),
         compression.as_ref(),
         ucs_spread,
+        base.platen.sfp,
     );
     let winner = causes
         .iter()
@@ -873,20 +927,47 @@ pub fn diagnose(
                 units: "ln(UCS/BTS)",
             });
         } else {
-            let after = if matches!(w.name, "seating" | "compliance") {
+            let mut after = if matches!(w.name, "seating" | "compliance") {
                 let ts = Model::from_config(&config)?.test_system;
                 sims.iter().map(|s| s.read_through(&ts)).collect()
             } else {
                 simulate(&config, &discs, &opts.noise_seeds)?
             };
-            let again = test_causes(
-                ds,
-                &discs,
-                &after,
-                modulus.as_ref(),
-                compression.as_ref(),
-                ucs_spread,
-            );
+            let retest = |after: &[Sims], sfp: f64| {
+                test_causes(
+                    ds,
+                    &discs,
+                    after,
+                    modulus.as_ref(),
+                    compression.as_ref(),
+                    ucs_spread,
+                    sfp,
+                )
+            };
+            let mut again = retest(&after, config.platen.sfp);
+            // The coupling's first SFP rests on the compliance read at the peak, a secant where
+            // the slope is a tangent. One secant step in ln SFP, through the level before and
+            // after the first rerun, to a level of zero; then the gain is measured on its rerun.
+            if w.name == "coupling" {
+                let level = |s: &[Sims]| {
+                    let slopes = curve_features(&discs, s).slopes;
+                    if slopes.len() >= 3 {
+                        causes::signed_level(&slopes, false)
+                    } else {
+                        causes::signed_level(&peak_residuals(&discs, s), true)
+                    }
+                };
+                let (s0, s1) = (base.platen.sfp, config.platen.sfp);
+                let (a0, a1) = (level(&sims), level(&after));
+                if s1 != s0 && a1 != a0 {
+                    let t = a0 / (a0 - a1);
+                    let s2 = (s0.ln() + t * (s1 / s0).ln()).exp().clamp(s0, 10.0 * s0);
+                    extension_params = vec![("platen.sfp".into(), s2)];
+                    extend(&mut config, w.name, &extension_params);
+                    after = simulate(&config, &discs, &opts.noise_seeds)?;
+                    again = retest(&after, config.platen.sfp);
+                }
+            }
             let refit = again
                 .iter()
                 .find(|c| c.name == w.name)
@@ -895,6 +976,8 @@ pub fn diagnose(
                 // The rerun's residuals against the model alone, as before: what is left.
                 let units = match w.name {
                     "seating" | "compliance" => "mm",
+                    "coupling" if !curves_given(&discs) => "mm",
+                    "coupling" => "mm/kN",
                     "heterogeneity" => "strength spread / model noise",
                     _ => "ln(strength)",
                 };

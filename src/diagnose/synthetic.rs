@@ -28,6 +28,9 @@ pub enum Effect {
     Seating(f64, f64),
     /// A series spring [mm/kN].
     Compliance(f64),
+    /// The lab's platen coupling stiffer than the model's: the dataset is made at this
+    /// factor times the base config's SFP.
+    Coupling(f64),
     /// Specimen-to-specimen strength scatter (CoV of a per-specimen factor on the bond strengths).
     Heterogeneity(f64),
     /// Bond strengths scale as (D_ref / D)^n.
@@ -45,6 +48,7 @@ impl Effect {
             Effect::None => "none",
             Effect::Seating(..) => "seating",
             Effect::Compliance(_) => "compliance",
+            Effect::Coupling(_) => "coupling",
             Effect::Heterogeneity(_) => "heterogeneity",
             Effect::Size(_) => "size",
             Effect::Rate(_) => "rate",
@@ -62,6 +66,7 @@ impl Effect {
             "none" => Effect::None,
             "seating" => Effect::Seating(lerp(0.1, 0.4) * peak_mm, 0.15 * peak_kn),
             "compliance" => Effect::Compliance(lerp(0.15, 0.6) * peak_mm / peak_kn),
+            "coupling" => Effect::Coupling(lerp(2.0, 5.0)),
             "heterogeneity" => Effect::Heterogeneity(lerp(0.18, 0.4)),
             "size" => Effect::Size(lerp(0.8, 1.6)),
             "rate" => Effect::Rate(lerp(0.06, 0.15)),
@@ -72,10 +77,11 @@ impl Effect {
 }
 
 /// Every cause `diagnose` tests, and `none`.
-pub const CAUSES: [&str; 7] = [
+pub const CAUSES: [&str; 8] = [
     "none",
     "seating",
     "compliance",
+    "coupling",
     "heterogeneity",
     "size",
     "rate",
@@ -124,6 +130,7 @@ pub fn write(plan: &Plan, dir: &Path) -> Result<Dataset> {
                     c.test_system.closure_kn = kn;
                 }
                 Effect::Compliance(k) => c.test_system.compliance_mm_per_kn = k,
+                Effect::Coupling(k) => c.platen.sfp *= k,
                 Effect::Heterogeneity(cov) => {
                     let f = (1.0 + cov * rng.normal()).max(0.3);
                     c.bond.pbn_s *= f;
