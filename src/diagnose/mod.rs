@@ -764,13 +764,15 @@ fn curves_given(discs: &[Disc]) -> bool {
 fn extend(c: &mut Config, cause: &str, params: &[(String, f64)]) {
     let get = |k: &str| params.iter().find(|p| p.0 == k).map(|p| p.1);
     match cause {
+        // The test-system terms are fitted to the residual on top of the base's own, so they
+        // add to it (a closure on top of a closure keeps the fitted closing force).
         "seating" => {
-            c.test_system.closure_mm = get("test_system.closure_mm").unwrap_or(0.0);
+            c.test_system.closure_mm += get("test_system.closure_mm").unwrap_or(0.0);
             c.test_system.closure_kn = get("test_system.closure_kn").unwrap_or(1.0);
         }
         "coupling" => c.platen.sfp = get("platen.sfp").unwrap_or(c.platen.sfp),
         "compliance" => {
-            c.test_system.compliance_mm_per_kn =
+            c.test_system.compliance_mm_per_kn +=
                 get("test_system.compliance_mm_per_kn").unwrap_or(0.0)
         }
         "size" => {
@@ -928,7 +930,12 @@ pub fn diagnose(
             });
         } else {
             let mut after = if matches!(w.name, "seating" | "compliance") {
-                let ts = Model::from_config(&config)?.test_system;
+                // The base runs already read through the base's test system: only the fitted
+                // terms are added.
+                let mut delta = base.clone();
+                delta.test_system = Default::default();
+                extend(&mut delta, w.name, &extension_params);
+                let ts = Model::from_config(&delta)?.test_system;
                 sims.iter().map(|s| s.read_through(&ts)).collect()
             } else {
                 simulate(&config, &discs, &opts.noise_seeds)?
@@ -1085,4 +1092,37 @@ fn heterogeneity_extension(
         ("bond.strength_cov".into(), cov),
         ("specimen_scatter".into(), tau),
     ])
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_fitted_test_system_adds_to_the_one_the_base_runs_already_read_through() {
+        let mut c = crate::calibration::job::trial3().unwrap();
+        c.test_system.compliance_mm_per_kn = 0.01;
+        c.test_system.closure_mm = 0.1;
+        c.test_system.closure_kn = 2.0;
+        let fit = |k: &str, v: f64| vec![(k.to_string(), v)];
+        extend(
+            &mut c,
+            "compliance",
+            &fit("test_system.compliance_mm_per_kn", 0.02),
+        );
+        assert!((c.test_system.compliance_mm_per_kn - 0.03).abs() < 1e-12);
+        assert_eq!(
+            c.test_system.closure_mm, 0.1,
+            "compliance leaves the closure alone"
+        );
+        let seat = [
+            ("test_system.closure_mm".to_string(), 0.2),
+            ("test_system.closure_kn".to_string(), 1.5),
+        ];
+        extend(&mut c, "seating", &seat);
+        assert!((c.test_system.closure_mm - 0.3).abs() < 1e-12);
+        assert_eq!(c.test_system.closure_kn, 1.5);
+        extend(&mut c, "coupling", &fit("platen.sfp", 2.5));
+        assert_eq!(c.platen.sfp, 2.5);
+    }
 }
