@@ -637,27 +637,29 @@ fn test_causes(
         Some(m) if m.matched => "E matched",
         _ => "E not matched or not given: a bond modulus too soft would show the same",
     };
-    out.push(if curves.slopes.len() >= 3 {
-        let f = causes::coupling(&curves.slopes, c_p, sfp, false);
-        let note = format!(
-            "slope of the line on {} curves against the model's, whose coupling gives {:.2e} mm/kN of it; {e_note}",
-            curves.slopes.len(),
-            c_p
-        );
-        tested("coupling", f, note)
-    } else if peaks.len() >= 3 {
-        let f = causes::coupling(&peaks, c_p, sfp, true);
-        let note = format!(
-            "peak displacement residual against peak force on {} specimens, coupling {:.2e} mm/kN; {e_note}",
-            peaks.len(),
-            c_p
-        );
-        tested("coupling", f, note)
-    } else {
-        untestable(
+    out.push(match coupling_data(curves.slopes.clone(), peaks.clone()) {
+        Some((d, false)) => {
+            let f = causes::coupling(&d, c_p, sfp, false);
+            let note = format!(
+                "slope of the line on {} curves against the model's, whose coupling gives {:.2e} mm/kN of it; {e_note}",
+                d.len(),
+                c_p
+            );
+            tested("coupling", f, note)
+        }
+        Some((d, true)) => {
+            let f = causes::coupling(&d, c_p, sfp, true);
+            let note = format!(
+                "peak displacement residual against peak force on {} specimens, coupling {:.2e} mm/kN; {e_note}",
+                d.len(),
+                c_p
+            );
+            tested("coupling", f, note)
+        }
+        None => untestable(
             "coupling",
             "needs 3 curves or 3 specimens with peak displacements",
-        )
+        ),
     });
     // heterogeneity
     let plain = strength_residuals(discs, sims, |_| Some(0.0));
@@ -753,11 +755,16 @@ fn test_causes(
     out
 }
 
-/// Whether the dataset has measured curves.
-fn curves_given(discs: &[Disc]) -> bool {
-    discs
-        .iter()
-        .any(|d| d.lab.is_some_and(|l| l.curve.is_some()))
+/// The residuals the coupling is judged on: the curves' slopes when 3 or more, else the peak
+/// displacements (`true`: per force) when 3 or more.
+fn coupling_data(slopes: Vec<Residual>, peaks: Vec<Residual>) -> Option<(Vec<Residual>, bool)> {
+    if slopes.len() >= 3 {
+        Some((slopes, false))
+    } else if peaks.len() >= 3 {
+        Some((peaks, true))
+    } else {
+        None
+    }
 }
 
 /// Applies a cause's fitted parameters to `c`.
@@ -957,12 +964,8 @@ pub fn diagnose(
             // after the first rerun, to a level of zero; then the gain is measured on its rerun.
             if w.name == "coupling" {
                 let level = |s: &[Sims]| {
-                    let slopes = curve_features(&discs, s).slopes;
-                    if slopes.len() >= 3 {
-                        causes::signed_level(&slopes, false)
-                    } else {
-                        causes::signed_level(&peak_residuals(&discs, s), true)
-                    }
+                    coupling_data(curve_features(&discs, s).slopes, peak_residuals(&discs, s))
+                        .map_or(0.0, |(d, per_force)| causes::signed_level(&d, per_force))
                 };
                 let (s0, s1) = (base.platen.sfp, config.platen.sfp);
                 let (a0, a1) = (level(&sims), level(&after));
@@ -983,8 +986,13 @@ pub fn diagnose(
                 // The rerun's residuals against the model alone, as before: what is left.
                 let units = match w.name {
                     "seating" | "compliance" => "mm",
-                    "coupling" if !curves_given(&discs) => "mm",
-                    "coupling" => "mm/kN",
+                    "coupling" => match coupling_data(
+                        curve_features(&discs, &after).slopes,
+                        peak_residuals(&discs, &after),
+                    ) {
+                        Some((_, false)) => "mm/kN",
+                        _ => "mm",
+                    },
                     "heterogeneity" => "strength spread / model noise",
                     _ => "ln(strength)",
                 };

@@ -188,22 +188,12 @@ pub fn deck(c: &Config, specimen: &Specimen) -> String {
     let sp = &specimen.spheres;
     s.push_str("*NODE\n$#   nid               x               y               z      tc      rc\n");
     for (i, q) in sp.iter().enumerate() {
-        let _ = writeln!(
-            s,
-            "{:>8}{:>16}{:>16}{:>16}{:>8}{:>8}",
-            i + 1,
-            short(q.pos[0], 16),
-            short(q.pos[1], 16),
-            short(q.pos[2], 16),
-            0,
-            0
-        );
+        node(&mut s, i + 1, q.pos);
     }
     let (lo, hi) = extent(sp);
-    let platen_nodes = sp.len() + 1;
     let mut shells = String::new();
     let mut eid = sp.len() + 1;
-    let mut nid = platen_nodes;
+    let mut nid = sp.len() + 1;
     for (pid, y, up) in [
         (BOTTOM, specimen.faces.0 - 0.5 * SHELL_T, true),
         (TOP, specimen.faces.1 + 0.5 * SHELL_T, false),
@@ -214,16 +204,7 @@ pub fn deck(c: &Config, specimen: &Specimen) -> String {
             for i in 0..=nx {
                 let x = lo[0] + (hi[0] - lo[0]) * i as f64 / nx as f64;
                 let z = lo[2] + (hi[2] - lo[2]) * j as f64 / nz as f64;
-                let _ = writeln!(
-                    s,
-                    "{:>8}{:>16}{:>16}{:>16}{:>8}{:>8}",
-                    nid,
-                    short(x, 16),
-                    short(y, 16),
-                    short(z, 16),
-                    0,
-                    0
-                );
+                node(&mut s, nid, [x, y, z]);
                 nid += 1;
             }
         }
@@ -263,6 +244,19 @@ pub fn deck(c: &Config, specimen: &Specimen) -> String {
     }
     s.push_str("*END\n");
     s
+}
+
+/// A `*NODE` card: id and position [mm], no constraints.
+fn node(s: &mut String, id: usize, p: [f64; 3]) {
+    let _ = writeln!(
+        s,
+        "{id:>8}{:>16}{:>16}{:>16}{:>8}{:>8}",
+        short(p[0], 16),
+        short(p[1], 16),
+        short(p[2], 16),
+        0,
+        0
+    );
 }
 
 /// The platens' extent in x and z: the spheres' bounding box, 20 % wider each way [mm].
