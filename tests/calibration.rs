@@ -633,19 +633,26 @@ fn seeds_are_added_where_the_verdict_is_open_and_nowhere_else() {
 }
 
 #[test]
-fn the_design_finds_targets_far_from_the_start_that_the_local_search_alone_misses() {
-    // Truth: PBN 50 GPa, PBN_S 6 MPa, far from trial 3's 20.76 GPa and 30 MPa; bands of ±2 %.
+fn the_design_finds_targets_far_from_the_start() {
+    // Truth: PBN 50 GPa, PBN_S 6 MPa, far from trial 3's 20.76 GPa and 30 MPa; bands of ±4 %
+    // (at ±2 % the stand-in's 1.2 % seed sd leaves the held-out interval a 0.8 % window).
     let sim = noisy(0.01);
     let mut truth = template();
     truth.bond.pbn = 50.0;
     truth.bond.pbn_s = 6.0;
     truth.bond.pbs_s = 12.0;
-    let r = sim(&truth, &[Test::Brazil]);
-    let (s, d) = (r.strength(), r.displacement());
+    // The targets centre on the truth's mean over the search's and the held-out seeds.
+    let (mut s, mut d) = (0.0, 0.0);
+    for seed in (1..=8).chain(101..=108) {
+        truth.seed = seed;
+        let r = sim(&truth, &[Test::Brazil]);
+        s += r.strength() / 16.0;
+        d += r.displacement() / 16.0;
+    }
     let ds = dataset(
         &scratch("design"),
-        [0.98 * s, 1.02 * s],
-        [0.98 * d, 1.02 * d],
+        [0.96 * s, 1.04 * s],
+        [0.96 * d, 1.04 * d],
     );
     let mut campaign = two_free();
     campaign.max_simulations = 150;
@@ -663,11 +670,10 @@ fn the_design_finds_targets_far_from_the_start_that_the_local_search_alone_misse
         )
         .unwrap()
     };
-    let without = run(0);
-    assert!(!without.meets(), "{:?}", without.best);
     let with = run(16);
     assert!(with.meets(), "stop {:?}, best {:?}", with.stop, with.best);
-    assert_eq!(with.screened.len(), 17);
+    // 16 points and the template, then the best 4 again with their strengths scaled.
+    assert_eq!(with.screened.len(), 21);
     assert!(with.simulations <= 150, "{}", with.simulations);
     assert!(
         (with.best.params[0] / 50.0 - 1.0).abs() < 0.15,
@@ -714,4 +720,110 @@ fn the_recovery_study_meets_rocks_made_over_the_default_bounds_on_a_standin() {
     let truth = Config::load(&out.join("rock_1/truth.toml")).unwrap();
     assert_eq!(truth.bond.pbn, rocks[0].truth[0]);
     assert!(table.contains(&format!("{met} of 5 rocks met")), "{table}");
+}
+
+#[test]
+fn pbn_is_held_to_the_lab_modulus_by_the_affine_modulus_of_each_candidate() {
+    // The lab gives E but no E target: PBN leaves the search and follows E. The stand-in's
+    // template gives E = 2.3 x 20.76 GPa, so at the template's SFA and MAXGAP PBN is 27.6 / 2.3.
+    let dir = scratch("tie");
+    let ds = material_dataset(&dir, "youngs_modulus_gpa = 27.6").unwrap();
+    let o = calibration::calibrate(
+        &ds,
+        &two_free(),
+        &template(),
+        standin(Arc::new(AtomicUsize::new(0))),
+        Ledger::memory(),
+        Arc::new(|_| {}),
+    )
+    .unwrap();
+    assert!(o.free.iter().all(|f| f.key != Key::Pbn), "{:?}", o.free);
+    let tie = o.tie.clone().expect("PBN is tied to E");
+    let noise = tie.template_gpa / (2.3 * 20.76);
+    assert!((noise - 1.0).abs() <= 0.01, "stand-in noise {noise}");
+    let pbn = o.best_config.bond.pbn;
+    assert!((pbn * noise / 12.0 - 1.0).abs() < 1e-9, "PBN {pbn}");
+    assert!(calibration::report::summary_md(&o).contains("PBN is held to the lab's E 27.60 GPa"));
+    // Away from the template, PBN moves so that the expected E stays the lab's.
+    let mut c = template();
+    c.bond.sfa = 1.0;
+    c.bond.maxgap = -0.4;
+    tie.apply(&mut c);
+    assert!((tie.expected_gpa(&c).unwrap() / 27.6 - 1.0).abs() < 1e-9);
+    assert!(
+        c.bond.pbn > 2.0 * pbn,
+        "a thinner, sparser network needs a stiffer bond: PBN {}",
+        c.bond.pbn
+    );
+}
+
+/// A stand-in with a platen coupling: strength ∝ PBN_S SFP^-0.27 (a stiffer coupling loads
+/// fewer spheres), displacement at peak = strength x (0.05 + 0.08 / SFP) mm/MPa (rock and
+/// platen contacts in series); ±1 % seed noise; central-multiple always.
+fn coupled() -> Simulator {
+    Arc::new(|c: &Config, _: &[Test]| {
+        let noise = 1.0 + 0.01 * (((c.seed * 7919) % 13) as f64 / 6.0 - 1.0);
+        let sfp = c.platen.sfp;
+        let s = 0.33 * c.bond.pbn_s * sfp.powf(-0.27) * noise;
+        RunSummary {
+            values: std::collections::BTreeMap::from([
+                (Measure::TensileStrength, s),
+                (Measure::PeakDisplacement, s * (0.05 + 0.08 / sfp) * noise),
+            ]),
+            failure_mode: FailureMode::CentralMultiple,
+            crushing: false,
+            post_peak: true,
+            error: None,
+            wall_s: 0.0,
+        }
+    })
+}
+
+#[test]
+fn the_warm_start_moves_the_platen_coupling_to_carry_the_displacement() {
+    // Strength 9.5 MPa at 0.728 mm needs SFP 3 (0.05 + 0.08 / 3 = 0.0767 mm/MPa); the
+    // template has SFP 1 and PBN_S 30 MPa, so both targets are off at the start.
+    let ds = dataset(&scratch("coupling"), [9.0, 10.0], [0.69, 0.77]);
+    let mut campaign = Campaign::default_for(PathBuf::from("calibration/trials/trial3.toml"));
+    campaign.free = vec![
+        FreeParam {
+            key: Key::PbnS,
+            min: 1.0,
+            max: 60.0,
+            scale: Scale::Log,
+        },
+        FreeParam {
+            key: Key::Sfp,
+            min: 1.0,
+            max: 8.0,
+            scale: Scale::Log,
+        },
+    ];
+    campaign.design_points = 0;
+    let run = |warm: bool| {
+        let mut c = campaign.clone();
+        c.warm_start = warm;
+        calibration::calibrate(
+            &ds,
+            &c,
+            &template(),
+            coupled(),
+            Ledger::memory(),
+            Arc::new(|_| {}),
+        )
+        .unwrap()
+    };
+    let warm = run(true);
+    assert!(warm.meets(), "stop {:?}, best {:?}", warm.stop, warm.best);
+    assert!(warm.history.len() <= 4, "{} candidates", warm.history.len());
+    let sfp = warm.best_config.platen.sfp;
+    assert!((sfp / 3.0 - 1.0).abs() < 0.25, "SFP {sfp}");
+    // Without the warm start, Nelder-Mead spends more candidates.
+    let cold = run(false);
+    assert!(
+        cold.history.len() > warm.history.len(),
+        "{} against {}",
+        cold.history.len(),
+        warm.history.len()
+    );
 }

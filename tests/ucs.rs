@@ -85,3 +85,42 @@ fn a_small_cylinder_has_the_modulus_of_its_bond_network() {
         b.tensile_strength / MPA
     );
 }
+
+#[test]
+fn the_affine_modulus_is_the_voigt_sum_of_the_bonds_and_scales_as_pbn_and_sfa_squared() {
+    let c = Config::load(Path::new("tests/data/small_disc.toml")).unwrap();
+    let m = Model::from_config(&c).unwrap();
+    let cylinder = ucs::cylinder(&m).unwrap();
+    // By hand from the bonds the specimen makes (model.md 2.6): E = C0 (2 + 3a) / (3 (4 + a)).
+    let (w, _) = ucs::specimen(&m).unwrap();
+    let volume = PI * m.disc_radius * m.disc_radius * m.ucs_height;
+    let c0: Real = w
+        .bonds
+        .info
+        .iter()
+        .map(|b| b.section.kn * b.l0 * b.l0)
+        .sum::<Real>()
+        / volume;
+    let a = m.bond.pbs;
+    let e = ucs::affine_modulus(&m, &cylinder);
+    crate::util::assert_rel(
+        e,
+        c0 * (2.0 + 3.0 * a) / (3.0 * (4.0 + a)),
+        1e-12,
+        "affine E",
+    );
+    let with = |edit: &dyn Fn(&mut Config)| {
+        let mut d = c.clone();
+        edit(&mut d);
+        ucs::affine_modulus(&Model::from_config(&d).unwrap(), &cylinder)
+    };
+    crate::util::assert_rel(with(&|d| d.bond.pbn *= 2.0), 2.0 * e, 1e-12, "2 PBN");
+    // The bond radius is SFA times the smaller radius: its area, so k_n, goes as SFA².
+    crate::util::assert_rel(with(&|d| d.bond.sfa *= 1.1), 1.21 * e, 1e-12, "1.1 SFA");
+    // A shorter MAXGAP bonds fewer pairs.
+    let fewer = with(&|d| d.bond.maxgap = -0.3);
+    assert!(
+        fewer < 0.9 * e,
+        "MAXGAP -0.3 mm: {fewer:.3e} Pa against {e:.3e} Pa"
+    );
+}

@@ -1,11 +1,16 @@
 //! A calibration campaign: which parameters are free, within which bounds and scale, on which
 //! seeds, with which budget and cost weights (`calibration/<rock>.toml`).
 
+use crate::engine::particles::Particles;
 use crate::error::{Error, Result};
 use crate::io::config::Config;
+use crate::math::GPA;
+use crate::model::Model;
 use crate::protocols::measure::Measure;
+use crate::protocols::ucs;
 use serde::{Deserialize, Serialize};
 use std::path::{Path, PathBuf};
+use std::sync::Arc;
 
 /// A parameter the calibration may change, addressed by its config key.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
@@ -118,36 +123,60 @@ impl Key {
     }
 }
 
-/// PBN held to the lab's E: set from one compression test of the template (E ∝ PBN at fixed
-/// geometry) and moved with each candidate's SFA so that the bond's axial stiffness, ∝ PBN SFA²
-/// (Ā = π (SFA r)²), stays; E then still moves with the coordination that MAXGAP sets (on the
-/// granite, MAXGAP -0.36 mm against the template's -1.35 mm left E at 57 % of the lab's).
-#[derive(Clone, Copy, Debug, Serialize)]
+/// PBN held to the lab's E: the template's compression test on `seed` gives E, and the
+/// affine (Voigt) modulus of its bond network on that seed's cylinder (`ucs::affine_modulus`)
+/// gives E's shape, so that each candidate's PBN is scaled until its own affine modulus, times
+/// the template's E over its affine modulus, is the lab's E. The affine modulus is
+/// proportional to PBN and follows SFA, the bond length reading and MAXGAP's coordination.
+#[derive(Clone, Debug, Serialize)]
 pub struct ModulusTie {
     /// The lab's E [GPa].
     pub lab_gpa: f64,
     /// The template's E from its compression test [GPa].
     pub template_gpa: f64,
-    /// PBN at the template's SFA [GPa].
-    pub pbn: f64,
-    /// The template's SFA.
-    pub sfa: f64,
+    /// The template's affine modulus [GPa].
+    pub template_affine_gpa: f64,
+    /// The seed of the compression test and of the cylinder.
+    pub seed: u64,
+    /// The unbonded cylinder of that seed.
+    #[serde(skip)]
+    cylinder: Arc<Particles>,
 }
 
 impl ModulusTie {
-    /// The tie from the template's measured E.
-    pub fn new(template: &Config, template_gpa: f64, lab_gpa: f64) -> ModulusTie {
-        ModulusTie {
+    /// The tie from the template's measured E on `seed`.
+    pub fn new(
+        template: &Config,
+        seed: u64,
+        template_gpa: f64,
+        lab_gpa: f64,
+    ) -> Result<ModulusTie> {
+        let mut c = template.clone();
+        c.seed = seed;
+        let model = Model::from_config(&c)?;
+        let cylinder = Arc::new(ucs::cylinder(&model)?);
+        Ok(ModulusTie {
             lab_gpa,
             template_gpa,
-            pbn: template.bond.pbn * lab_gpa / template_gpa,
-            sfa: template.bond.sfa,
-        }
+            template_affine_gpa: ucs::affine_modulus(&model, &cylinder) / GPA,
+            seed,
+            cylinder,
+        })
     }
 
-    /// Sets PBN of `c` for its SFA.
+    /// The E that `c` is expected to have [GPa], from its affine modulus.
+    pub fn expected_gpa(&self, c: &Config) -> Option<f64> {
+        let model = Model::from_config(c).ok()?;
+        let affine = ucs::affine_modulus(&model, &self.cylinder) / GPA;
+        Some(affine * self.template_gpa / self.template_affine_gpa)
+    }
+
+    /// Sets PBN of `c` so that its expected E is the lab's (left as it is when `c` is no
+    /// valid model or makes no bond; its run reports that).
     pub fn apply(&self, c: &mut Config) {
-        c.bond.pbn = self.pbn * (self.sfa / c.bond.sfa).powi(2);
+        if let Some(e) = self.expected_gpa(c).filter(|e| *e > 0.0 && e.is_finite()) {
+            c.bond.pbn *= self.lab_gpa / e;
+        }
     }
 }
 
@@ -298,9 +327,8 @@ pub struct Campaign {
     #[serde(default = "d_true")]
     pub warm_start: bool,
     /// Hold PBN to the lab's E when `[material]` gives one that is no target ([`ModulusTie`]);
-    /// PBN then leaves the search. It holds E only while MAXGAP, which sets the coordination,
-    /// stays put (default: false).
-    #[serde(default)]
+    /// PBN then leaves the search (default: true).
+    #[serde(default = "d_true")]
     pub pbn_from_e: bool,
     /// Initial simplex step in normalised coordinates (default: 0.15).
     #[serde(default = "d_step")]
@@ -367,7 +395,7 @@ impl Campaign {
             design_points: d_design(),
             stall_evaluations: d_stall(),
             warm_start: true,
-            pbn_from_e: false,
+            pbn_from_e: true,
             simplex_step: d_step(),
             weights: Weights::default(),
             free: default_free(),

@@ -101,7 +101,9 @@ pub fn calibrate(
             c.seed = campaign.seeds[0];
             let r = simulator(&c, &[Test::Ucs]);
             match r.get(Measure::YoungsModulus) {
-                Some(e) if e > 0.0 && e.is_finite() => Some(ModulusTie::new(template, e, lab)),
+                Some(e) if e > 0.0 && e.is_finite() => {
+                    Some(ModulusTie::new(template, c.seed, e, lab)?)
+                }
                 _ => {
                     return Err(Error::invalid(
                         "pbn_from_e",
@@ -140,7 +142,7 @@ pub fn calibrate(
         book,
         on_eval: on_eval.clone(),
         held_out,
-        tie,
+        tie: tie.clone(),
     };
     let checker = make(book.clone(), true);
     let config_of = |params: &[f64]| {

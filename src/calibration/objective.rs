@@ -171,6 +171,7 @@ pub struct Book {
 }
 
 /// The argmin cost function over normalised coordinates.
+#[derive(Clone)]
 pub struct Objective {
     /// Template config.
     pub template: Config,

@@ -186,11 +186,11 @@ pub fn summary_md(o: &Outcome) -> String {
         );
     }
     if let Some(t) = &o.tie {
-        let _ = writeln!(s, "\nPBN is held to the lab's E {:.2} GPa (not searched): the template's compression test gave {:.2} GPa at PBN {:.3}, so PBN = {:.3} GPa x ({:.4} / SFA)^2, which keeps the bond's axial stiffness PBN SFA^2.",
-            t.lab_gpa, t.template_gpa, t.pbn * t.template_gpa / t.lab_gpa, t.pbn, t.sfa);
+        let _ = writeln!(s, "\nPBN is held to the lab's E {:.2} GPa (not searched): each candidate's PBN is scaled until its bond network's affine modulus, times {:.3} (the template's compression test on seed {}, {:.2} GPa, over its affine modulus {:.2} GPa), is the lab's E; the best set's PBN is {:.3} GPa.",
+            t.lab_gpa, t.template_gpa / t.template_affine_gpa, t.seed, t.template_gpa, t.template_affine_gpa, o.best_config.bond.pbn);
     }
-    let _ = writeln!(s, "\nThe search: {} design points (a Latin hypercube over the bounds, and the template) screened on the first search seed, then {} candidates.",
-        o.screened.len(), o.history.len());
+    let _ = writeln!(s, "\nThe search: {} screenings on the first search seed (a Latin hypercube over the bounds and the template, then the best {} of them again with their strengths scaled to the target strength), then {} candidates.",
+        o.screened.len(), super::search::RESCREENED, o.history.len());
     if !met {
         s.push_str("\n## What is not met, and why\n\n");
         for line in unmet(o) {
@@ -345,7 +345,7 @@ pub fn unmet(o: &Outcome) -> Vec<String> {
                 .map(|f| f.key.name())
                 .collect();
             out.push(format!(
-                "strength and displacement pulled against each other on what the search covered ({} candidates after {} design points screened on one seed over the bounds): every candidate reaching {slo} MPa had its peak at {:.2} mm or more, and every candidate peaking by {dhi} mm reached at most {:.2} MPa; {}",
+                "strength and displacement pulled against each other on what the search covered ({} candidates after {} design screenings on one seed over the bounds): every candidate reaching {slo} MPa had its peak at {:.2} mm or more, and every candidate peaking by {dhi} mm reached at most {:.2} MPa; {}",
                 o.history.len(),
                 o.screened.len(),
                 strong.iter().cloned().fold(f64::INFINITY, f64::min),

@@ -1,13 +1,14 @@
 //! The search: a Latin-hypercube design over the bounds screened on the first seed (the
-//! global phase), a ratio warm start of the strengths from the best design point (or from
-//! the template without a design), then argmin's Nelder-Mead over the normalised free
-//! parameters. It stops when a candidate meets the targets on its seeds and then on the
+//! global phase; its best points are screened again with their strengths scaled to the
+//! target), a warm start from the best design point (or from the template without a design)
+//! that moves the strengths and the platen coupling toward the targets they carry, then
+//! argmin's Nelder-Mead over the normalised free parameters. It stops when a candidate meets the targets on its seeds and then on the
 //! held-out seeds (`accept`), when nothing improves beyond the cost's seed noise, or at the
 //! simulation budget. A candidate met on its seeds but not on the held-out ones ranks
 //! with the others by its cost.
 
 use super::campaign::{Campaign, Key};
-use super::objective::{Book, Evaluation, Objective};
+use super::objective::{score, Book, Evaluation, Objective};
 use crate::error::{Error, Result};
 use crate::io::config::Config;
 use crate::protocols::measure::Measure;
@@ -72,14 +73,31 @@ pub fn search(
         // The template is a point of the design too: the search starts from the best.
         let mut points = latin_hypercube(campaign.design_points, n, obj.seeds[0]);
         points.push(u0.clone());
-        let screened = obj.screen(&points)?;
+        let mut screened = obj.screen(&points)?;
+        // The strengths are the cheap axis: the points ranked best once scaled to the target
+        // strength are screened again so scaled, and the start is the best of all.
+        let mut ranked: Vec<(f64, Vec<f64>)> = screened
+            .iter()
+            .zip(&points)
+            .filter_map(|(e, u)| strength_scaled(&obj, e, u))
+            .collect();
+        ranked.sort_by(|a, b| a.0.total_cmp(&b.0));
+        let again: Vec<Vec<f64>> = ranked.into_iter().take(RESCREENED).map(|r| r.1).collect();
+        if !again.is_empty() {
+            screened.extend(obj.screen(&again)?);
+            points.extend(again);
+        }
         let best = (0..points.len())
             .min_by(|&a, &b| screened[a].cost.total_cmp(&screened[b].cost))
             .expect("a design point");
         u0 = points[best].clone();
     }
     let rejected = std::cell::RefCell::new(Vec::<usize>::new());
-    // The best-ranked candidate met on its seeds and not yet tried on the held-out ones.
+    let centred = std::cell::RefCell::new(Vec::<usize>::new());
+    let probe = obj.clone();
+    // The best-ranked candidate met on its seeds and not yet tried on the held-out ones. One
+    // whose strength is 3 % or more off the band's centre is first moved there along the
+    // strength axis and the moved point evaluated: of the two, the better one met goes on.
     let held = |book: &Arc<Mutex<Book>>| -> Result<Option<Evaluation>> {
         loop {
             let pending = {
@@ -91,11 +109,32 @@ pub fn search(
                     .min_by(|a, c| a.cost.total_cmp(&c.cost))
                     .cloned()
             };
-            match pending {
-                None => return Ok(None),
-                Some(e) if accept(&e)? => return Ok(Some(e)),
-                Some(e) => rejected.borrow_mut().push(e.index),
+            let Some(e) = pending else {
+                return Ok(None);
+            };
+            if !centred.borrow().contains(&e.index) {
+                centred.borrow_mut().push(e.index);
+                let u: Vec<f64> = probe
+                    .free
+                    .iter()
+                    .zip(&e.params)
+                    .map(|(f, &v)| f.coord(v))
+                    .collect();
+                if let Some((_, v)) = strength_scaled(&probe, &e, &u).filter(|_| {
+                    probe
+                        .targets
+                        .get(Measure::TensileStrength)
+                        .is_some_and(|t| (t.centre() / e.strength().0 - 1.0).abs() >= 0.03)
+                }) {
+                    let moved = probe.evaluate(&v)?;
+                    centred.borrow_mut().push(moved.index);
+                    continue;
+                }
             }
+            if accept(&e)? {
+                return Ok(Some(e));
+            }
+            rejected.borrow_mut().push(e.index);
         }
     };
     // The search's end once a candidate holds on the held-out seeds too, or once trying
@@ -115,44 +154,7 @@ pub fn search(
         }
     };
     if campaign.warm_start {
-        // Ratio updates (MatDEM style): at fixed geometry the disc strength is proportional
-        // to the bond strengths (PBN_S, PBS_S) and Young's modulus to the bond stiffness
-        // PBN, so each free group with a target is scaled by target centre / measured mean.
-        const GROUPS: [(Measure, &[Key]); 2] = [
-            (
-                Measure::TensileStrength,
-                &[Key::PbnS, Key::PbsS, Key::Strengths],
-            ),
-            (Measure::YoungsModulus, &[Key::Pbn]),
-        ];
-        let groups: Vec<(Measure, f64, &[Key])> = GROUPS
-            .iter()
-            .filter(|(_, keys)| obj.free.iter().any(|f| keys.contains(&f.key)))
-            .filter_map(|(m, keys)| Some((*m, obj.targets.get(*m)?.centre(), *keys)))
-            .collect();
-        for _ in 0..2 {
-            if groups.is_empty() {
-                break;
-            }
-            let e = obj.evaluate(&u0)?;
-            let mut moved = false;
-            for (m, centre, keys) in &groups {
-                let x = e.stat(*m).0;
-                let ratio = centre / x;
-                if e.meets || x <= 0.0 || !x.is_finite() || (ratio - 1.0).abs() < 0.03 {
-                    continue;
-                }
-                for (f, u) in obj.free.iter().zip(u0.iter_mut()) {
-                    if keys.contains(&f.key) {
-                        *u = f.coord(f.value(*u) * ratio).clamp(0.0, 1.0);
-                        moved = true;
-                    }
-                }
-            }
-            if !moved {
-                break;
-            }
-        }
+        warm_start(&obj, &mut u0)?;
         if let Some(done) = ended(&book)? {
             return Ok(done);
         }
@@ -211,6 +213,151 @@ pub fn search(
     };
     let best = best_of(&book, &rejected.borrow());
     Ok(Search { best, stop })
+}
+
+/// Design points screened again with their strengths scaled to the target.
+pub const RESCREENED: usize = 4;
+
+/// The strength axis of design point `u`, evaluated as `e`: the bond strengths (PBN_S,
+/// PBS_S) scaled by the target strength's centre over the point's strength, within their
+/// bounds, and the cost the point would have there if force and displacement scaled alike
+/// (a brittle network's curve is self-similar in the bond strengths; the platen contact's
+/// toe does not scale, so this only ranks). `None` without a strength target, free strengths,
+/// or a measured strength.
+fn strength_scaled(obj: &Objective, e: &Evaluation, u: &[f64]) -> Option<(f64, Vec<f64>)> {
+    const STRENGTHS: &[Key] = &[Key::PbnS, Key::PbsS, Key::Strengths];
+    let centre = obj.targets.get(Measure::TensileStrength)?.centre();
+    let x = e.strength().0;
+    if !(x > 0.0 && x.is_finite()) || !obj.free.iter().any(|f| STRENGTHS.contains(&f.key)) {
+        return None;
+    }
+    // The ratio the bounds allow, the same for every strength.
+    let mut k = centre / x;
+    for (f, &v) in obj.free.iter().zip(u) {
+        if STRENGTHS.contains(&f.key) {
+            k = k.clamp(f.min / f.value(v), f.max / f.value(v));
+        }
+    }
+    let scaled: Vec<_> = e
+        .runs
+        .iter()
+        .map(|r| {
+            let mut r = r.clone();
+            for m in [
+                Measure::TensileStrength,
+                Measure::PeakDisplacement,
+                Measure::Ucs,
+            ] {
+                if let Some(v) = r.values.get_mut(&m) {
+                    *v *= k;
+                }
+            }
+            r
+        })
+        .collect();
+    let cost = score(&scaled, &obj.targets, &obj.weights).0;
+    let v: Vec<f64> = obj
+        .free
+        .iter()
+        .zip(u)
+        .map(|(f, &v)| {
+            if STRENGTHS.contains(&f.key) {
+                f.coord(f.value(v) * k).clamp(0.0, 1.0)
+            } else {
+                v
+            }
+        })
+        .collect();
+    Some((cost, v))
+}
+
+/// Warm-start evaluations at most.
+const WARM_STEPS: usize = 4;
+
+/// The warm start from `u0`: each target moved by the parameter that carries it, a few times.
+/// - Ratio updates (MatDEM style): at fixed geometry the disc strength is proportional to the
+///   bond strengths (PBN_S, PBS_S), and E to the bond stiffness PBN; each group is scaled by
+///   the target's centre over the measured mean.
+/// - The loading branch by the platen coupling: at a given strength the displacement at peak
+///   is set by the stiffness in series, rock and platen contacts, so ln(displacement /
+///   strength) is stepped to the targets' ratio along ln SFP with the secant slope of the
+///   steps so far (first guess −0.5: half the travel in the contacts); the step is at most a
+///   factor 3. Where the strengths are not free, ln(displacement) is stepped to its centre.
+///   A step that leaves the branch further from its target is taken back, and SFP stays.
+/// It stops when a candidate meets its targets or nothing moves by 3 % or more.
+fn warm_start(obj: &Objective, u0: &mut [f64]) -> Result<()> {
+    const STRENGTHS: &[Key] = &[Key::PbnS, Key::PbsS, Key::Strengths];
+    let free = |keys: &[Key]| obj.free.iter().any(|f| keys.contains(&f.key));
+    let centre = |m: Measure| obj.targets.get(m).map(|t| t.centre());
+    let strength = centre(Measure::TensileStrength).filter(|_| free(STRENGTHS));
+    let modulus = centre(Measure::YoungsModulus).filter(|_| free(&[Key::Pbn]));
+    let branch = centre(Measure::PeakDisplacement)
+        .filter(|_| free(&[Key::Sfp]))
+        .map(|d| (d / strength.unwrap_or(1.0)).ln());
+    let sfp = obj.free.iter().position(|f| f.key == Key::Sfp);
+    let mut slope = -0.5;
+    // ln SFP, ln(displacement / strength) and SFP's coordinate at the last evaluation.
+    let mut last: Option<(f64, f64, f64)> = None;
+    let mut stepping = true;
+    for _ in 0..WARM_STEPS {
+        let e = obj.evaluate(u0)?;
+        if e.meets {
+            break;
+        }
+        let mut moved = false;
+        let mut scale = |keys: &[Key], ratio: f64, u0: &mut [f64]| {
+            for (f, u) in obj.free.iter().zip(u0.iter_mut()) {
+                if keys.contains(&f.key) {
+                    *u = f.coord(f.value(*u) * ratio).clamp(0.0, 1.0);
+                    moved = true;
+                }
+            }
+        };
+        let usable = |x: f64| x > 0.0 && x.is_finite();
+        for (m, target, keys) in [
+            (Measure::TensileStrength, strength, STRENGTHS),
+            (Measure::YoungsModulus, modulus, &[Key::Pbn][..]),
+        ] {
+            let x = e.stat(m).0;
+            if let Some(c) = target.filter(|c| usable(x) && (c / x - 1.0).abs() >= 0.03) {
+                scale(keys, c / x, u0);
+            }
+        }
+        let (d, s) = (
+            e.stat(Measure::PeakDisplacement).0,
+            e.stat(Measure::TensileStrength).0,
+        );
+        if let (Some(want), Some(k)) = (branch.filter(|_| stepping), sfp) {
+            if usable(d) && (usable(s) || strength.is_none()) {
+                let f = &obj.free[k];
+                let ln_sfp = f.value(u0[k]).ln();
+                let q = (d / if strength.is_some() { s } else { 1.0 }).ln();
+                match last {
+                    // The last step went the wrong way: back to where it was, and no more.
+                    Some((_, q0, u)) if (want - q).abs() > (want - q0).abs() => {
+                        u0[k] = u;
+                        stepping = false;
+                    }
+                    _ => {
+                        if let Some((l0, q0, _)) =
+                            last.filter(|(l0, ..)| (ln_sfp - l0).abs() > 1e-3)
+                        {
+                            slope = ((q - q0) / (ln_sfp - l0)).clamp(-1.0, -0.05);
+                        }
+                        last = Some((ln_sfp, q, u0[k]));
+                        if (want - q).abs() >= 0.03 {
+                            let step = ((want - q) / slope).clamp(-3f64.ln(), 3f64.ln());
+                            scale(&[Key::Sfp], step.exp(), u0);
+                        }
+                    }
+                }
+            }
+        }
+        if !moved {
+            break;
+        }
+    }
+    Ok(())
 }
 
 /// Met on its seeds and not `rejected` on the held-out ones.

@@ -256,7 +256,8 @@ pub struct LoadingConfig {
     #[serde(default = "d_ramp")]
     pub ramp_mm: f64,
     /// Without `until_split`: stop once the force has dropped below this fraction of the
-    /// peak, as a lab machine ends the test, 0-1 (default: 0.3).
+    /// peak, as a lab machine ends the test, 0-1 (default: 0.1, where the broken disc's
+    /// mode no longer changes: docs/model.md, "The end of the test").
     #[serde(default = "d_stop")]
     pub stop_fraction: f64,
     /// Stop at this platen travel whatever happens [mm] (default: 4).
@@ -412,7 +413,7 @@ fn d_ramp() -> f64 {
     0.01
 }
 fn d_stop() -> f64 {
-    0.3
+    0.1
 }
 fn d_max_disp() -> f64 {
     4.0

@@ -15,7 +15,9 @@
 //! the secant modulus with the platen travel over H as strain: what a crosshead reading
 //! would give, the platen contacts included.
 
+use crate::engine::bonds;
 use crate::engine::packing::{self, PackingStats};
+use crate::engine::particles::Particles;
 use crate::engine::world::World;
 use crate::error::{Error, Result};
 use crate::math::{Real, GPA, MM, MPA};
@@ -155,6 +157,31 @@ impl Protocol for Cylinder {
 pub fn specimen(model: &Model) -> Result<(World, PackingStats)> {
     let (particles, stats) = packing::column(model, model.disc_radius, model.ucs_height)?;
     Ok((World::loaded(model, particles), stats))
+}
+
+/// The bond network's affine (Voigt) Young's modulus [Pa]: the isotropic network's
+/// C₀ = Σ k_n L₀² / V (V = π R² H) over the bonds the MAXGAP rule of `model` makes on the
+/// unbonded cylinder `particles` (`cylinder`), and E = C₀ (2 + 3a) / (3 (4 + a)) with a = PBS.
+/// It is proportional to PBN and follows SFA, the bond length reading and MAXGAP's
+/// coordination; it leaves out bending, twisting, the contacts and the non-affine relaxation,
+/// so it gives E's shape, not its level: over six granite sets the compression test's E
+/// over it was 0.96-1.04 (docs/calibration.md, "E").
+pub fn affine_modulus(model: &Model, particles: &Particles) -> Real {
+    let mut p = particles.clone();
+    let bonds = bonds::create(model, &mut p);
+    let c0: Real = bonds
+        .info
+        .iter()
+        .map(|b| b.section.kn * b.l0 * b.l0)
+        .sum::<Real>()
+        / (PI * model.disc_radius * model.disc_radius * model.ucs_height);
+    let a = model.bond.pbs;
+    c0 * (2.0 + 3.0 * a) / (3.0 * (4.0 + a))
+}
+
+/// The unbonded compression cylinder of `model` (its seed).
+pub fn cylinder(model: &Model) -> Result<Particles> {
+    Ok(packing::column(model, model.disc_radius, model.ucs_height)?.0)
 }
 
 /// Runs the compression test of `model`, reporting progress at every sample.
