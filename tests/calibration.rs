@@ -716,6 +716,8 @@ fn the_recovery_study_meets_rocks_made_over_the_default_bounds_on_a_standin() {
     let met = rocks.iter().filter(|r| r.outcome.meets()).count();
     let table = std::fs::read_to_string(out.join("recovery.md")).unwrap();
     assert!(met >= 4, "{met} of 5 met\n{table}");
+    // At 1 % seed noise every hidden set meets its own bands on the held-out seeds.
+    assert!(rocks.iter().all(|r| r.truth_meets), "{table}");
     // Each rock keeps its hidden set beside its calibration.
     let truth = Config::load(&out.join("rock_1/truth.toml")).unwrap();
     assert_eq!(truth.bond.pbn, rocks[0].truth[0]);

@@ -357,9 +357,10 @@ impl CostFunction for Objective {
     type Output = f64;
 
     fn cost(&self, u: &Self::Param) -> std::result::Result<f64, argmin::core::Error> {
-        // A candidate that meets every target beyond noise is pulled below all others, so the
-        // simplex keeps it as its best vertex.
+        // Ranked on (meets, cost): a met candidate maps into (-1, 0), in its cost's order, below
+        // every other (costs are >= 0), whatever the weights, so the simplex keeps it as its
+        // best vertex.
         let e = self.evaluate(u)?;
-        Ok(if e.meets { e.cost - 1.0 } else { e.cost })
+        Ok(if e.meets { -1.0 / (1.0 + e.cost) } else { e.cost })
     }
 }

@@ -1,12 +1,17 @@
 //! The recovery study: rocks made by bpmcal itself, at parameter sets drawn over a campaign's
 //! bounds (a Latin hypercube), with targets from their own seeds and bands as narrow,
 //! relative to their centres, as a reference dataset's; each is then calibrated from the
-//! campaign's start, as a user's rock would be. A target that bpmcal made is reachable by
-//! construction, so a rock not met is the search's failure, not the model's.
+//! campaign's start, as a user's rock would be. A target that bpmcal made is reachable in its
+//! means by construction; the met rule also asks the interval of the mean to fit in the band,
+//! which a rock that scatters too much from one packing to the next cannot do even at its
+//! hidden set. So the hidden set is judged on the held-out seeds too: a rock whose hidden set
+//! meets there and whose calibration does not is the search's failure.
 
 use super::campaign::Campaign;
 use super::ledger::Ledger;
 use super::search::latin_hypercube;
+use super::met::Verdict;
+use super::objective::verdicts;
 use super::{calibrate, report, Outcome, Simulator};
 use crate::error::{Error, Result};
 use crate::io::config::Config;
@@ -29,6 +34,8 @@ pub struct Rock {
     pub truth: Vec<f64>,
     /// Its targets.
     pub targets: Targets,
+    /// The hidden set meets its own targets on the campaign's held-out seeds.
+    pub truth_meets: bool,
     /// The calibration.
     pub outcome: Outcome,
 }
@@ -74,6 +81,23 @@ fn targets_of(truth: &Config, reference: &Targets, simulator: &Simulator) -> Res
     })
 }
 
+/// Whether `config` meets `targets` on `seeds` by the met rule (ranges and mode).
+fn meets_on(config: &Config, targets: &Targets, seeds: &[u64], simulator: &Simulator) -> bool {
+    let runs: Vec<_> = seeds
+        .par_iter()
+        .map(|&s| {
+            let mut c = config.clone();
+            c.seed = s;
+            simulator(&c, &[Test::Brazil])
+        })
+        .collect();
+    runs.iter().all(|r| r.error.is_none())
+        && verdicts(&runs, targets).iter().all(|v| v.1 == Verdict::Met)
+        && targets.failure_mode.is_none_or(|m| {
+            FailureMode::most_frequent(runs.iter().map(|r| r.failure_mode)) == Some(m)
+        })
+}
+
 /// Makes `rocks` rocks over `campaign`'s bounds (design seed `seed`) with the bands of
 /// `reference`, and calibrates each from `template` with `campaign`, its hidden set
 /// (`truth.toml`), outputs and ledger in `out/rock_<k>` (`resume` replays the ledgers).
@@ -97,6 +121,7 @@ pub fn run(
             f.key.set(&mut truth, f.value(x));
         }
         let targets = targets_of(&truth, &reference.targets, &simulator)?;
+        let truth_meets = meets_on(&truth, &targets, &campaign.validation_seeds, &simulator);
         let dataset = Dataset {
             name: format!("rock_{}", k + 1),
             dir: out.join(format!("rock_{}", k + 1)),
@@ -123,6 +148,7 @@ pub fn run(
         let rock = Rock {
             truth: campaign.free.iter().map(|f| f.key.get(&truth)).collect(),
             targets,
+            truth_meets,
             outcome,
         };
         on_rock(k, &rock);
@@ -136,7 +162,7 @@ pub fn run(
 pub fn table(campaign: &Campaign, rocks: &[Rock]) -> String {
     let fields: Vec<&str> = campaign.free.iter().map(|f| f.key.field()).collect();
     let mut s = format!(
-        "| rock | hidden {} | targets | met | simulations | wall (s) | found {} | held-out means |\n|---|---|---|---|---|---|---|---|\n",
+        "| rock | hidden {} | targets | hidden set met on the held-out seeds | met | simulations | wall (s) | found {} | held-out means |\n|---|---|---|---|---|---|---|---|---|\n",
         fields.join(", "),
         fields.join(", ")
     );
@@ -171,10 +197,11 @@ pub fn table(campaign: &Campaign, rocks: &[Rock]) -> String {
             .collect();
         let _ = writeln!(
             s,
-            "| {} | {} | {} | {} | {} | {:.0} | {} | {} |",
+            "| {} | {} | {} | {} | {} | {} | {:.0} | {} | {} |",
             k + 1,
             show(&r.truth),
             targets.join("; "),
+            if r.truth_meets { "yes" } else { "no" },
             if o.meets() { "yes" } else { "no" },
             o.simulations,
             o.wall_s,
@@ -183,10 +210,13 @@ pub fn table(campaign: &Campaign, rocks: &[Rock]) -> String {
         );
     }
     let met = rocks.iter().filter(|r| r.outcome.meets()).count();
+    let fair: Vec<&Rock> = rocks.iter().filter(|r| r.truth_meets).collect();
     let _ = writeln!(
         s,
-        "\n{met} of {} rocks met on their held-out seeds.",
-        rocks.len()
+        "\n{met} of {} rocks met on their held-out seeds. The hidden set itself meets its targets there for {} of them, and the calibration met {} of those; a rock whose hidden set does not meet scatters too much for the met rule at this `max_seeds`.",
+        rocks.len(),
+        fair.len(),
+        fair.iter().filter(|r| r.outcome.meets()).count()
     );
     s
 }

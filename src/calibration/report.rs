@@ -8,6 +8,7 @@ use crate::error::Result;
 use crate::io::lab::Source;
 use crate::io::output::{self, write_atomic};
 use crate::protocols::brazil::Measurements;
+use crate::protocols::failure::FailureMode;
 use crate::protocols::measure::Measure;
 use serde_json::json;
 use std::collections::BTreeMap;
@@ -384,7 +385,34 @@ pub fn unmet(o: &Outcome) -> Vec<String> {
         ));
     }
     if !o.validation.meets_targets && e.meets {
-        out.push("the held-out seeds fall outside a band the search seeds met: the packing noise is comparable to the band".into());
+        let v = &o.validation;
+        for (m, verdict) in verdicts(&v.runs, &o.targets) {
+            if verdict != Verdict::Met {
+                let (a, b) = met::interval(&seed_values(&v.runs, m));
+                out.push(format!(
+                    "on the {} held-out seeds, {} {}: its 90 % interval {}-{} is not inside the band its own seeds met (sd {} there, against {} on its seeds)",
+                    v.seeds.len(),
+                    m.label(),
+                    m.show(v.stat(m).0),
+                    m.show(a),
+                    m.show(b),
+                    m.show(v.stat(m).1),
+                    m.show(e.stat(m).1),
+                ));
+            }
+        }
+        if let Some(m) = o.targets.failure_mode {
+            let modes = v.runs.iter().filter(|r| r.error.is_none()).map(|r| r.failure_mode);
+            let n = v.runs.iter().filter(|r| r.failure_mode == m).count();
+            if FailureMode::most_frequent(modes) != Some(m) {
+                out.push(format!(
+                    "on the {} held-out seeds, {} is not the most frequent mode ({n} of {})",
+                    v.seeds.len(),
+                    m.label(),
+                    v.runs.len()
+                ));
+            }
+        }
     }
     out
 }

@@ -2,9 +2,9 @@
 //! global phase; its best points are screened again with their strengths scaled to the
 //! target), a warm start from the best design point (or from the template without a design)
 //! that moves the strengths and the platen coupling toward the targets they carry, then
-//! argmin's Nelder-Mead over the normalised free parameters. It stops when a candidate meets the targets on its seeds and then on the
-//! held-out seeds (`accept`), when nothing improves beyond the cost's seed noise, or at the
-//! simulation budget. A candidate met on its seeds but not on the held-out ones ranks
+//! argmin's Nelder-Mead over the normalised free parameters. It stops when a candidate meets
+//! the targets on its seeds and then on the held-out seeds (`accept`), when nothing improves
+//! beyond the cost's seed noise, or at the simulation budget. A candidate met on its seeds but not on the held-out ones ranks
 //! with the others by its cost.
 
 use super::campaign::{Campaign, Key};
@@ -295,6 +295,9 @@ fn warm_start(obj: &Objective, u0: &mut [f64]) -> Result<()> {
         .filter(|_| free(&[Key::Sfp]))
         .map(|d| (d / strength.unwrap_or(1.0)).ln());
     let sfp = obj.free.iter().position(|f| f.key == Key::Sfp);
+    if strength.is_none() && modulus.is_none() && branch.is_none() {
+        return Ok(());
+    }
     let mut slope = -0.5;
     // ln SFP, ln(displacement / strength) and SFP's coordinate at the last evaluation.
     let mut last: Option<(f64, f64, f64)> = None;

@@ -58,9 +58,10 @@ fn recover(
         resume,
         &|k, r| {
             eprintln!(
-                "rock {}: {} in {} simulations, {:.0} s",
+                "rock {}: {} (its hidden set: {}) in {} simulations, {:.0} s",
                 k + 1,
                 if r.outcome.meets() { "met" } else { "not met" },
+                if r.truth_meets { "met" } else { "not met" },
                 r.outcome.simulations,
                 r.outcome.wall_s
             )
