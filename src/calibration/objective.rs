@@ -327,9 +327,16 @@ impl Objective {
         }
     }
 
-    /// Evaluates normalised point `u`: runs, score, history entry.
+    /// Evaluates normalised point `u`: runs, score, history entry. A point whose parameters
+    /// were evaluated before gets that evaluation back, with no new entry.
     pub fn evaluate(&self, u: &[f64]) -> Result<Evaluation> {
         let config = self.config_at(u);
+        let params: Vec<f64> = self.free.iter().map(|f| f.key.get(&config)).collect();
+        if let Some(e) =
+            (self.book.lock().expect("book").history.iter()).find(|e| e.params == params)
+        {
+            return Ok(e.clone());
+        }
         let mut runs = self.runs(&config, &self.seeds)?;
         let (mut cost, noise, _) = score(&runs, &self.targets, &self.weights);
         // Seeds where they decide: doubled while the verdict is open, up to `max_seeds`.
@@ -361,6 +368,10 @@ impl CostFunction for Objective {
         // every other (costs are >= 0), whatever the weights, so the simplex keeps it as its
         // best vertex.
         let e = self.evaluate(u)?;
-        Ok(if e.meets { -1.0 / (1.0 + e.cost) } else { e.cost })
+        Ok(if e.meets {
+            -1.0 / (1.0 + e.cost)
+        } else {
+            e.cost
+        })
     }
 }

@@ -9,9 +9,9 @@
 
 use super::campaign::Campaign;
 use super::ledger::Ledger;
-use super::search::latin_hypercube;
 use super::met::Verdict;
 use super::objective::verdicts;
+use super::search::latin_hypercube;
 use super::{calibrate, report, Outcome, Simulator};
 use crate::error::{Error, Result};
 use crate::io::config::Config;

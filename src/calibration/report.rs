@@ -402,7 +402,11 @@ pub fn unmet(o: &Outcome) -> Vec<String> {
             }
         }
         if let Some(m) = o.targets.failure_mode {
-            let modes = v.runs.iter().filter(|r| r.error.is_none()).map(|r| r.failure_mode);
+            let modes = v
+                .runs
+                .iter()
+                .filter(|r| r.error.is_none())
+                .map(|r| r.failure_mode);
             let n = v.runs.iter().filter(|r| r.failure_mode == m).count();
             if FailureMode::most_frequent(modes) != Some(m) {
                 out.push(format!(

@@ -170,10 +170,26 @@ pub fn search(
     }
     // The vertices are independent: run all their seeds in one batch so every core is busy;
     // Nelder-Mead then reads them back from the ledger. Past the budget, it stops as usual.
+    // argmin's `init` cannot take a failed cost, so the vertices are evaluated here first (it
+    // then gets them back unchanged); a budget spent on them ends the search.
     let vertices: Vec<Config> = simplex.iter().map(|u| obj.config_at(u)).collect();
-    match obj.batch(&vertices, &obj.seeds) {
-        Ok(_) | Err(Error::BudgetSpent) => {}
-        Err(e) => return Err(e),
+    let spent = |r: Result<()>| -> Result<Option<Search>> {
+        match r {
+            Ok(()) => Ok(None),
+            Err(Error::BudgetSpent) => Ok(Some(Search {
+                best: best_of(&book, &rejected.borrow()),
+                stop: StopReason::Budget,
+            })),
+            Err(e) => Err(e),
+        }
+    };
+    if let Some(done) = spent(obj.batch(&vertices, &obj.seeds).map(|_| ()))? {
+        return Ok(done);
+    }
+    for u in &simplex {
+        if let Some(done) = spent(obj.evaluate(u).map(|_| ()))? {
+            return Ok(done);
+        }
     }
     let mut solver = NelderMead::new(simplex)
         .with_sd_tolerance(0.0)
