@@ -17,6 +17,19 @@ fn template() -> Config {
 
 /// Analytic stand-in: strength ∝ PBN_S SFA², displacement grows with strength and softens
 /// with PBN; ±1 % seed noise; central-multiple above a strength ratio PBS_S / PBN_S of 0.5.
+/// Calibrates `ds` from Trial 3 with `campaign` on `sim`, with an in-memory ledger.
+fn calibrate(ds: &Dataset, campaign: &Campaign, sim: Simulator) -> calibration::Outcome {
+    calibration::calibrate(
+        ds,
+        campaign,
+        &template(),
+        sim,
+        Ledger::memory(),
+        Arc::new(|_| {}),
+    )
+    .unwrap()
+}
+
 /// A compression test, when asked for, gives E = 2.3 PBN, UCS = 6 x strength, ν = 0.2.
 fn standin(calls: Arc<AtomicUsize>) -> Simulator {
     Arc::new(move |c: &Config, tests: &[Test]| {
@@ -104,15 +117,7 @@ fn recovers_known_parameters_from_targets_the_standin_produced() {
         [0.96 * d, 1.04 * d],
     );
     let campaign = two_free();
-    let o = calibration::calibrate(
-        &ds,
-        &campaign,
-        &template(),
-        sim,
-        Ledger::memory(),
-        Arc::new(|_| {}),
-    )
-    .unwrap();
+    let o = calibrate(&ds, &campaign, sim);
     assert!(
         o.best.meets && o.validation.meets_targets,
         "stop {:?}, best {:?}",
@@ -140,15 +145,7 @@ fn a_target_out_of_reach_is_reported_not_met_with_the_reason() {
     let ds = dataset(&scratch("unreachable"), [9.0, 10.0], [5.0, 6.0]);
     let mut campaign = two_free();
     campaign.max_simulations = 90;
-    let o = calibration::calibrate(
-        &ds,
-        &campaign,
-        &template(),
-        standin(calls),
-        Ledger::memory(),
-        Arc::new(|_| {}),
-    )
-    .unwrap();
+    let o = calibrate(&ds, &campaign, standin(calls));
     assert!(!o.best.meets);
     assert_ne!(o.stop, calibration::StopReason::TargetsMet);
     let why = bpmcal::calibration::report::unmet(&o).join("\n");
@@ -161,15 +158,7 @@ fn an_interrupted_calibration_resumes_without_redoing_a_run_and_ends_the_same() 
     let ds = dataset(&scratch("resume-data"), [11.0, 12.0], [0.3, 0.36]);
     let campaign = two_free();
     let full_calls = Arc::new(AtomicUsize::new(0));
-    let full = calibration::calibrate(
-        &ds,
-        &campaign,
-        &template(),
-        standin(full_calls.clone()),
-        Ledger::memory(),
-        Arc::new(|_| {}),
-    )
-    .unwrap();
+    let full = calibrate(&ds, &campaign, standin(full_calls.clone()));
     let total = full_calls.load(Ordering::SeqCst);
     assert!(total > 12, "the search should take a while: {total} runs");
 
@@ -484,15 +473,7 @@ fn a_modulus_target_runs_the_compression_test_and_pins_the_bond_stiffness() {
         "youngs_modulus_gpa = 27.6\nucs_mpa = 80.0\ntargets = [\"youngs_modulus_gpa\"]\ntolerance = 0.05",
     )
     .unwrap();
-    let o = calibration::calibrate(
-        &ds,
-        &two_free(),
-        &template(),
-        standin(Arc::new(AtomicUsize::new(0))),
-        Ledger::memory(),
-        Arc::new(|_| {}),
-    )
-    .unwrap();
+    let o = calibrate(&ds, &two_free(), standin(Arc::new(AtomicUsize::new(0))));
     assert!(o.best.meets, "stop {:?}, best {:?}", o.stop, o.best);
     let e = o.best.stat(Measure::YoungsModulus).0;
     assert!((e / 27.6 - 1.0).abs() < 0.05, "E {e}");
@@ -660,15 +641,7 @@ fn the_design_finds_targets_far_from_the_start() {
     let run = |design: usize| {
         let mut c = campaign.clone();
         c.design_points = design;
-        calibration::calibrate(
-            &ds,
-            &c,
-            &template(),
-            sim.clone(),
-            Ledger::memory(),
-            Arc::new(|_| {}),
-        )
-        .unwrap()
+        calibrate(&ds, &c, sim.clone())
     };
     let with = run(16);
     assert!(with.meets(), "stop {:?}, best {:?}", with.stop, with.best);
@@ -730,15 +703,7 @@ fn pbn_is_held_to_the_lab_modulus_by_the_affine_modulus_of_each_candidate() {
     // template gives E = 2.3 x 20.76 GPa, so at the template's SFA and MAXGAP PBN is 27.6 / 2.3.
     let dir = scratch("tie");
     let ds = material_dataset(&dir, "youngs_modulus_gpa = 27.6").unwrap();
-    let o = calibration::calibrate(
-        &ds,
-        &two_free(),
-        &template(),
-        standin(Arc::new(AtomicUsize::new(0))),
-        Ledger::memory(),
-        Arc::new(|_| {}),
-    )
-    .unwrap();
+    let o = calibrate(&ds, &two_free(), standin(Arc::new(AtomicUsize::new(0))));
     assert!(o.free.iter().all(|f| f.key != Key::Pbn), "{:?}", o.free);
     let tie = o.tie.clone().expect("PBN is tied to E");
     let noise = tie.template_gpa / (2.3 * 20.76);
@@ -787,33 +752,16 @@ fn the_warm_start_moves_the_platen_coupling_to_carry_the_displacement() {
     // template has SFP 1 and PBN_S 30 MPa, so both targets are off at the start.
     let ds = dataset(&scratch("coupling"), [9.0, 10.0], [0.69, 0.77]);
     let mut campaign = Campaign::default_for(PathBuf::from("calibration/trials/trial3.toml"));
-    campaign.free = vec![
-        FreeParam {
-            key: Key::PbnS,
-            min: 1.0,
-            max: 60.0,
-            scale: Scale::Log,
-        },
-        FreeParam {
-            key: Key::Sfp,
-            min: 1.0,
-            max: 8.0,
-            scale: Scale::Log,
-        },
-    ];
+    // PBN_S and SFP with their default bounds.
+    campaign.free = calibration::default_free()
+        .into_iter()
+        .filter(|f| matches!(f.key, Key::PbnS | Key::Sfp))
+        .collect();
     campaign.design_points = 0;
     let run = |warm: bool| {
         let mut c = campaign.clone();
         c.warm_start = warm;
-        calibration::calibrate(
-            &ds,
-            &c,
-            &template(),
-            coupled(),
-            Ledger::memory(),
-            Arc::new(|_| {}),
-        )
-        .unwrap()
+        calibrate(&ds, &c, coupled())
     };
     let warm = run(true);
     assert!(warm.meets(), "stop {:?}, best {:?}", warm.stop, warm.best);

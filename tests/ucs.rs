@@ -18,22 +18,11 @@ fn a_small_cylinder_has_the_modulus_of_its_bond_network() {
     let mut smooth = rough.clone();
     smooth.platen.fric = 0.0;
     let m = Model::from_config(&smooth).unwrap();
-    let (w0, _) = ucs::specimen(&m).unwrap();
-    // Affine (Voigt) moduli of the network (model.md 2.6): C0 = Σ K_n ℓ² / V,
-    // E = C0 (2 + 3a) / (3 (4 + a)), ν = (1 - a) / (4 + a), a = PBS.
-    let volume = PI * m.disc_radius * m.disc_radius * m.ucs_height;
-    let c0: Real = w0
-        .bonds
-        .info
-        .iter()
-        .map(|b| b.section.kn * b.l0 * b.l0)
-        .sum::<Real>()
-        / volume;
+    // Affine (Voigt) moduli of the network (model.md 2.6; E checked against a hand sum of the
+    // bonds below): ν = (1 - a) / (4 + a), a = PBS.
+    let e_affine = ucs::affine_modulus(&m, &ucs::cylinder(&m).unwrap());
     let a = m.bond.pbs;
-    let (e_affine, nu_affine) = (
-        c0 * (2.0 + 3.0 * a) / (3.0 * (4.0 + a)),
-        (1.0 - a) / (4.0 + a),
-    );
+    let nu_affine = (1.0 - a) / (4.0 + a);
     let (r, _) = ucs::run(&m, |_| {}).unwrap();
     // Frictionless platens: uniaxial stress. A random network relaxes non-affinely, softer
     // than the Voigt bound (not by half); the soft contacts of touching unbonded pairs add

@@ -9,10 +9,9 @@
 
 use super::campaign::Campaign;
 use super::ledger::Ledger;
-use super::met::Verdict;
-use super::objective::verdicts;
+use super::objective::score;
 use super::search::latin_hypercube;
-use super::{calibrate, report, Outcome, Simulator};
+use super::{calibrate, report, Outcome, RunSummary, Simulator, Weights};
 use crate::error::{Error, Result};
 use crate::io::config::Config;
 use crate::io::lab::{Dataset, Source, Target, Targets};
@@ -44,14 +43,7 @@ pub struct Rock {
 /// seeds' mean with the reference's relative half-width, and their most frequent mode if the
 /// reference has a mode target.
 fn targets_of(truth: &Config, reference: &Targets, simulator: &Simulator) -> Result<Targets> {
-    let runs: Vec<_> = TRUTH_SEEDS
-        .par_iter()
-        .map(|&s| {
-            let mut c = truth.clone();
-            c.seed = s;
-            simulator(&c, &[Test::Brazil])
-        })
-        .collect();
+    let runs = brazil_runs(truth, &TRUTH_SEEDS, simulator);
     if let Some(e) = runs.iter().find_map(|r| r.error.clone()) {
         return Err(Error::invalid(
             "recovery",
@@ -81,21 +73,26 @@ fn targets_of(truth: &Config, reference: &Targets, simulator: &Simulator) -> Res
     })
 }
 
-/// Whether `config` meets `targets` on `seeds` by the met rule (ranges and mode).
-fn meets_on(config: &Config, targets: &Targets, seeds: &[u64], simulator: &Simulator) -> bool {
-    let runs: Vec<_> = seeds
+/// The Brazilian test of `config` on each of `seeds`, in parallel.
+fn brazil_runs(config: &Config, seeds: &[u64], simulator: &Simulator) -> Vec<RunSummary> {
+    seeds
         .par_iter()
         .map(|&s| {
             let mut c = config.clone();
             c.seed = s;
             simulator(&c, &[Test::Brazil])
         })
-        .collect();
-    runs.iter().all(|r| r.error.is_none())
-        && verdicts(&runs, targets).iter().all(|v| v.1 == Verdict::Met)
-        && targets.failure_mode.is_none_or(|m| {
-            FailureMode::most_frequent(runs.iter().map(|r| r.failure_mode)) == Some(m)
-        })
+        .collect()
+}
+
+/// Whether `config` meets `targets` on `seeds` by the candidates' met rule ([`score`]).
+fn meets_on(config: &Config, targets: &Targets, seeds: &[u64], simulator: &Simulator) -> bool {
+    score(
+        &brazil_runs(config, seeds, simulator),
+        targets,
+        &Weights::default(),
+    )
+    .2
 }
 
 /// Makes `rocks` rocks over `campaign`'s bounds (design seed `seed`) with the bands of

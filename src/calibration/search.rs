@@ -231,6 +231,9 @@ pub fn search(
     Ok(Search { best, stop })
 }
 
+/// The keys that carry the bond strengths.
+const STRENGTHS: &[Key] = &[Key::PbnS, Key::PbsS, Key::Strengths];
+
 /// Design points screened again with their strengths scaled to the target.
 pub const RESCREENED: usize = 4;
 
@@ -241,7 +244,6 @@ pub const RESCREENED: usize = 4;
 /// toe does not scale, so this only ranks). `None` without a strength target, free strengths,
 /// or a measured strength.
 fn strength_scaled(obj: &Objective, e: &Evaluation, u: &[f64]) -> Option<(f64, Vec<f64>)> {
-    const STRENGTHS: &[Key] = &[Key::PbnS, Key::PbsS, Key::Strengths];
     let centre = obj.targets.get(Measure::TensileStrength)?.centre();
     let x = e.strength().0;
     if !(x > 0.0 && x.is_finite()) || !obj.free.iter().any(|f| STRENGTHS.contains(&f.key)) {
@@ -302,7 +304,6 @@ const WARM_STEPS: usize = 4;
 ///   A step that leaves the branch further from its target is taken back, and SFP stays.
 /// It stops when a candidate meets its targets or nothing moves by 3 % or more.
 fn warm_start(obj: &Objective, u0: &mut [f64]) -> Result<()> {
-    const STRENGTHS: &[Key] = &[Key::PbnS, Key::PbsS, Key::Strengths];
     let free = |keys: &[Key]| obj.free.iter().any(|f| keys.contains(&f.key));
     let centre = |m: Measure| obj.targets.get(m).map(|t| t.centre());
     let strength = centre(Measure::TensileStrength).filter(|_| free(STRENGTHS));
