@@ -777,3 +777,79 @@ fn the_warm_start_moves_the_platen_coupling_to_carry_the_displacement() {
         warm.history.len()
     );
 }
+
+#[test]
+fn a_target_mode_on_a_minority_of_the_first_seeds_gets_more_seeds_to_decide_it() {
+    use bpmcal::calibration::objective::{Book, Objective};
+    use std::sync::Mutex;
+    // Central-multiple on seeds 3, 4, 5, 7 and 8: 1 of the first 3, 3 of 6 (a tie, which
+    // `most_frequent` gives to `central`), 5 of 8.
+    let inner = standin(Arc::new(AtomicUsize::new(0)));
+    let sim: Simulator = Arc::new(move |c: &Config, tests: &[Test]| {
+        let mut r = inner(c, tests);
+        r.failure_mode = if [3, 4, 5, 7, 8].contains(&c.seed) {
+            FailureMode::CentralMultiple
+        } else {
+            FailureMode::Central
+        };
+        r
+    });
+    let truth = template();
+    let at = |seed: u64| {
+        let mut c = truth.clone();
+        c.seed = seed;
+        sim(&c, &[Test::Brazil])
+    };
+    let (s, d) = (at(1).strength(), at(1).displacement());
+    // Wide bands: both ranges are met on the first three seeds already.
+    let ds = dataset(
+        &scratch("mode-seeds"),
+        [0.5 * s, 2.0 * s],
+        [0.5 * d, 2.0 * d],
+    );
+    let mut campaign = two_free();
+    campaign.free.truncate(1);
+    let obj = Objective {
+        template: truth.clone(),
+        free: campaign.free.clone(),
+        targets: ds.targets.clone(),
+        weights: campaign.weights.clone(),
+        seeds: campaign.seeds.clone(),
+        more_seeds: campaign.more_seeds(),
+        simulator: sim.clone(),
+        book: Arc::new(Mutex::new(Book {
+            ledger: Ledger::memory(),
+            history: Vec::new(),
+            used: Default::default(),
+            fresh: 0,
+            budget: None,
+            reserve: 0,
+            screened: Vec::new(),
+        })),
+        on_eval: Arc::new(|_| {}),
+        held_out: false,
+        tie: None,
+    };
+    let e = obj
+        .evaluate(&[campaign.free[0].coord(truth.bond.pbn)])
+        .unwrap();
+    assert_eq!(e.runs.len(), 8);
+    assert_eq!(e.mode, FailureMode::CentralMultiple);
+    assert!(e.meets, "{e:?}");
+    // Where the target mode is on no seed, three seeds decide.
+    let mut none = dataset(
+        &scratch("mode-none"),
+        [0.5 * s, 2.0 * s],
+        [0.5 * d, 2.0 * d],
+    );
+    none.targets.failure_mode = Some(FailureMode::NonCentral);
+    let obj = Objective {
+        targets: none.targets.clone(),
+        ..obj
+    };
+    let e = obj
+        .evaluate(&[campaign.free[0].coord(0.9 * truth.bond.pbn)])
+        .unwrap();
+    assert_eq!(e.runs.len(), 3);
+    assert!(!e.meets);
+}

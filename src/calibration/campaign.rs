@@ -304,7 +304,7 @@ pub struct Campaign {
     /// Seeds every candidate runs on (default: [1, 2, 3]).
     #[serde(default = "d_seeds")]
     pub seeds: Vec<u64>,
-    /// Most seeds a candidate runs on: one whose verdict is open gets the next seeds after
+    /// Most seeds a candidate runs on: one whose verdict is open (a range or the mode) gets the next seeds after
     /// the largest of `seeds` (the held-out ones skipped), doubling its count up to this
     /// (default: 8).
     #[serde(default = "d_max_seeds")]

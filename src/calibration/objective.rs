@@ -10,8 +10,9 @@
 //! which every candidate shares (common random numbers). A candidate meets the targets when
 //! every range is met by the interval of its seed mean ([`met`]), every seed passes its
 //! peak and the target mode is the most frequent one; a candidate whose intervals straddle a
-//! band's edge is run on more seeds, up to the campaign's `max_seeds`, so that its verdict is
-//! taken on them all.
+//! band's edge, or whose target mode is seen on some seeds without being the most frequent,
+//! is run on more seeds, up to the campaign's `max_seeds`, so that its verdict is taken on
+//! them all.
 
 use super::campaign::{FreeParam, ModulusTie, Weights};
 use super::ledger::{self, Ledger};
@@ -146,10 +147,21 @@ pub fn verdicts(runs: &[RunSummary], targets: &Targets) -> Vec<(Measure, Verdict
         .collect()
 }
 
-/// More seeds would decide: no range is missed and some are open.
+/// More seeds would decide: no range is missed, and some range is open or the target mode
+/// is seen on some seeds without being the most frequent (a mode near an even share is a
+/// count of a few seeds: more of them decide it as they narrow an interval).
 fn undecided(runs: &[RunSummary], targets: &Targets) -> bool {
     let v = verdicts(runs, targets);
-    v.iter().all(|x| x.1 != Verdict::Missed) && v.iter().any(|x| x.1 == Verdict::Open)
+    let modes: Vec<FailureMode> = runs
+        .iter()
+        .filter(|r| r.error.is_none())
+        .map(|r| r.failure_mode)
+        .collect();
+    let mode_open = targets.failure_mode.is_some_and(|m| {
+        modes.contains(&m) && FailureMode::most_frequent(modes.iter().copied()) != Some(m)
+    });
+    v.iter().all(|x| x.1 != Verdict::Missed)
+        && (mode_open || v.iter().any(|x| x.1 == Verdict::Open))
 }
 
 /// Shared state of a calibration: the ledger and the evaluation history.
@@ -183,7 +195,8 @@ pub struct Objective {
     pub weights: Weights,
     /// Seeds every candidate runs on.
     pub seeds: Vec<u64>,
-    /// Seeds added in turn to a candidate whose verdict is open (`max_seeds` in all).
+    /// Seeds added in turn to a candidate whose verdict is open, a range or the mode
+    /// (`max_seeds` in all).
     pub more_seeds: Vec<u64>,
     /// The simulator.
     pub simulator: Simulator,
@@ -339,7 +352,7 @@ impl Objective {
         }
         let mut runs = self.runs(&config, &self.seeds)?;
         let (mut cost, noise, _) = score(&runs, &self.targets, &self.weights);
-        // Seeds where they decide: doubled while the verdict is open, up to `max_seeds`.
+        // Seeds where they decide: doubled while undecided, up to `max_seeds`.
         let mut more = self.more_seeds.as_slice();
         while !more.is_empty() && undecided(&runs, &self.targets) {
             let (now, rest) = more.split_at(runs.len().min(more.len()));
