@@ -538,11 +538,40 @@ fn noisy(spread: f64) -> Simulator {
     })
 }
 
+/// The objective of `campaign` on `ds` from `template`, with no budget and a fresh book.
+fn objective(
+    template: &Config,
+    campaign: &Campaign,
+    ds: &Dataset,
+    sim: Simulator,
+) -> bpmcal::calibration::objective::Objective {
+    use bpmcal::calibration::objective::{Book, Objective};
+    Objective {
+        template: template.clone(),
+        free: campaign.free.clone(),
+        targets: ds.targets.clone(),
+        weights: campaign.weights.clone(),
+        seeds: campaign.seeds.clone(),
+        more_seeds: campaign.more_seeds(),
+        simulator: sim,
+        book: Arc::new(std::sync::Mutex::new(Book {
+            ledger: Ledger::memory(),
+            history: Vec::new(),
+            used: Default::default(),
+            fresh: 0,
+            budget: None,
+            reserve: 0,
+            screened: Vec::new(),
+        })),
+        on_eval: Arc::new(|_| {}),
+        held_out: false,
+        tie: None,
+    }
+}
+
 #[test]
 fn seeds_are_added_where_the_verdict_is_open_and_nowhere_else() {
     use bpmcal::calibration::met::{self, Verdict};
-    use bpmcal::calibration::objective::{Book, Objective};
-    use std::sync::Mutex;
     let sim = noisy(0.05);
     let mut truth = template();
     truth.bond.pbn_s = 30.0;
@@ -571,27 +600,7 @@ fn seeds_are_added_where_the_verdict_is_open_and_nowhere_else() {
         max: 80.0,
         scale: Scale::Log,
     };
-    let obj = Objective {
-        template: truth.clone(),
-        free: campaign.free.clone(),
-        targets: ds.targets.clone(),
-        weights: campaign.weights.clone(),
-        seeds: campaign.seeds.clone(),
-        more_seeds: campaign.more_seeds(),
-        simulator: sim.clone(),
-        book: Arc::new(Mutex::new(Book {
-            ledger: Ledger::memory(),
-            history: Vec::new(),
-            used: Default::default(),
-            fresh: 0,
-            budget: None,
-            reserve: 0,
-            screened: Vec::new(),
-        })),
-        on_eval: Arc::new(|_| {}),
-        held_out: false,
-        tie: None,
-    };
+    let obj = objective(&truth, &campaign, &ds, sim.clone());
     assert_eq!(campaign.more_seeds(), vec![4, 5, 6, 7, 8]);
     let u = campaign.free[0].coord(30.0);
     let e = obj.evaluate(&[u]).unwrap();
@@ -780,8 +789,7 @@ fn the_warm_start_moves_the_platen_coupling_to_carry_the_displacement() {
 
 #[test]
 fn a_target_mode_on_a_minority_of_the_first_seeds_gets_more_seeds_to_decide_it() {
-    use bpmcal::calibration::objective::{Book, Objective};
-    use std::sync::Mutex;
+    use bpmcal::calibration::objective::Objective;
     // Central-multiple on seeds 3, 4, 5, 7 and 8: 1 of the first 3, 3 of 6 (a tie, which
     // `most_frequent` gives to `central`), 5 of 8.
     let inner = standin(Arc::new(AtomicUsize::new(0)));
@@ -809,27 +817,7 @@ fn a_target_mode_on_a_minority_of_the_first_seeds_gets_more_seeds_to_decide_it()
     );
     let mut campaign = two_free();
     campaign.free.truncate(1);
-    let obj = Objective {
-        template: truth.clone(),
-        free: campaign.free.clone(),
-        targets: ds.targets.clone(),
-        weights: campaign.weights.clone(),
-        seeds: campaign.seeds.clone(),
-        more_seeds: campaign.more_seeds(),
-        simulator: sim.clone(),
-        book: Arc::new(Mutex::new(Book {
-            ledger: Ledger::memory(),
-            history: Vec::new(),
-            used: Default::default(),
-            fresh: 0,
-            budget: None,
-            reserve: 0,
-            screened: Vec::new(),
-        })),
-        on_eval: Arc::new(|_| {}),
-        held_out: false,
-        tie: None,
-    };
+    let obj = objective(&truth, &campaign, &ds, sim.clone());
     let e = obj
         .evaluate(&[campaign.free[0].coord(truth.bond.pbn)])
         .unwrap();
