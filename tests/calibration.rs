@@ -569,27 +569,40 @@ fn objective(
     }
 }
 
+/// The strengths `sim` gives `truth` on `seeds`.
+fn strengths(sim: &Simulator, truth: &Config, seeds: &[u64]) -> Vec<f64> {
+    seeds
+        .iter()
+        .map(|&s| {
+            let mut c = truth.clone();
+            c.seed = s;
+            sim(&c, &[Test::Brazil]).strength()
+        })
+        .collect()
+}
+
+/// A strength band about the 90 % interval of `values`' mean, from the mean less `below` to
+/// the mean plus `above` interval half-widths, and a wide displacement band.
+fn straddled(values: &[f64], below: f64, above: f64, name: &str) -> Dataset {
+    let (a, b) = bpmcal::calibration::met::interval(values);
+    let (m, w) = (0.5 * (a + b), 0.5 * (b - a));
+    dataset(
+        &scratch(name),
+        [m - below * w, m + above * w],
+        [0.01, 100.0],
+    )
+}
+
 #[test]
 fn seeds_are_added_where_the_verdict_is_open_and_nowhere_else() {
     use bpmcal::calibration::met::{self, Verdict};
     let sim = noisy(0.05);
     let mut truth = template();
     truth.bond.pbn_s = 30.0;
-    let strength = |seed: u64| {
-        let mut c = truth.clone();
-        c.seed = seed;
-        sim(&c, &[Test::Brazil]).strength()
-    };
     // A band whose edge the three-seed interval straddles: its low edge at the 3-seed mean
     // less 0.6 of the interval's half-width, its high edge far off.
-    let three: Vec<f64> = (1..=3).map(strength).collect();
-    let (a, b) = met::interval(&three);
-    let (m, w) = (0.5 * (a + b), 0.5 * (b - a));
-    let ds = dataset(
-        &scratch("adaptive"),
-        [m - 0.6 * w, m + 3.0 * w],
-        [0.01, 100.0],
-    );
+    let three = strengths(&sim, &truth, &[1, 2, 3]);
+    let ds = straddled(&three, 0.6, 3.0, "adaptive");
     let t = ds.targets.get(Measure::TensileStrength).unwrap();
     assert_eq!(met::verdict(t, &three), Verdict::Open);
     let mut campaign = two_free();
@@ -840,4 +853,50 @@ fn a_target_mode_on_a_minority_of_the_first_seeds_gets_more_seeds_to_decide_it()
         .unwrap();
     assert_eq!(e.runs.len(), 3);
     assert!(!e.meets);
+}
+
+#[test]
+fn the_held_out_validation_adds_seeds_no_candidate_runs_on() {
+    let mut c = Campaign::default_for(PathBuf::from("calibration/trials/trial3.toml"));
+    assert_eq!(c.more_seeds(), (4..=8).collect::<Vec<u64>>());
+    assert!(
+        c.more_validation_seeds().is_empty(),
+        "8 held out, at most 8"
+    );
+    c.max_seeds = 16;
+    assert_eq!(c.more_seeds(), (4..=16).collect::<Vec<u64>>());
+    assert_eq!(c.more_validation_seeds(), (109..=116).collect::<Vec<u64>>());
+    // Seeds 1-2 searched, 3-4 held out, 6 at most: the candidates take 5-8, the held-out 9-12.
+    c.seeds = vec![1, 2];
+    c.validation_seeds = vec![3, 4];
+    c.max_seeds = 6;
+    assert_eq!(c.more_seeds(), vec![5, 6, 7, 8]);
+    assert_eq!(c.more_validation_seeds(), vec![9, 10, 11, 12]);
+}
+
+#[test]
+fn a_held_out_interval_that_straddles_an_edge_gets_the_next_held_out_seeds() {
+    use bpmcal::calibration::met::{self, Verdict};
+    let sim = noisy(0.05);
+    let truth = template();
+    let mut campaign = Campaign::default_for(PathBuf::from("calibration/trials/trial3.toml"));
+    campaign.max_seeds = 16;
+    let held = strengths(&sim, &truth, &campaign.validation_seeds);
+    // The low edge at the 8-seed mean less 0.8 of the interval's half-width: open on 8.
+    let mut ds = straddled(&held, 0.8, 5.0, "held-more");
+    ds.targets.failure_mode = None;
+    let t = ds.targets.get(Measure::TensileStrength).unwrap();
+    assert_eq!(met::verdict(t, &held), Verdict::Open);
+    let obj = objective(&truth, &campaign, &ds, sim);
+    let v = calibration::validate(
+        &obj,
+        &truth,
+        &campaign.validation_seeds,
+        &campaign.more_validation_seeds(),
+    )
+    .unwrap();
+    assert_eq!(v.seeds.len(), 16, "{:?}", v.seeds);
+    assert_eq!(&v.seeds[8..], &campaign.more_validation_seeds()[..]);
+    let all: Vec<f64> = v.runs.iter().map(|r| r.strength()).collect();
+    assert_eq!(v.meets_targets, met::verdict(t, &all) == Verdict::Met);
 }

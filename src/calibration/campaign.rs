@@ -304,9 +304,10 @@ pub struct Campaign {
     /// Seeds every candidate runs on (default: [1, 2, 3]).
     #[serde(default = "d_seeds")]
     pub seeds: Vec<u64>,
-    /// Most seeds a candidate runs on: one whose verdict is open (a range or the mode) gets the next seeds after
-    /// the largest of `seeds` (the held-out ones skipped), doubling its count up to this
-    /// (default: 8).
+    /// Most seeds a candidate runs on, on the search seeds and again on the held-out ones: one
+    /// whose verdict is open (a range or the mode) gets the next seeds after the largest of
+    /// `seeds` (or of `validation_seeds`), the others skipped, doubling its count up to this
+    /// (default: 8, so the 8 held-out seeds get none).
     #[serde(default = "d_max_seeds")]
     pub max_seeds: usize,
     /// Held-out seeds for validating the best set (default: [101, ..., 108]).
@@ -409,6 +410,17 @@ impl Campaign {
         (last + 1..)
             .filter(|s| !self.validation_seeds.contains(s))
             .take(self.max_seeds.saturating_sub(self.seeds.len()))
+            .collect()
+    }
+
+    /// The seeds added in turn to a held-out validation whose verdict is open: those after the
+    /// largest held-out seed that no candidate runs on, up to `max_seeds` in all.
+    pub fn more_validation_seeds(&self) -> Vec<u64> {
+        let last = self.validation_seeds.iter().copied().max().unwrap_or(0);
+        let searched = self.more_seeds();
+        (last + 1..)
+            .filter(|s| !self.seeds.contains(s) && !searched.contains(s))
+            .take(self.max_seeds.saturating_sub(self.validation_seeds.len()))
             .collect()
     }
 

@@ -156,10 +156,16 @@ pub fn calibrate(
         c.seed = campaign.seeds[0];
         c
     };
+    let held_more = campaign.more_validation_seeds();
     // Held-out runs of candidates met on their seeds, by candidate index.
     let validations: Mutex<Vec<(usize, Validation)>> = Mutex::new(Vec::new());
     let accept = |e: &Evaluation| -> Result<bool> {
-        let v = validate(&checker, &config_of(&e.params), &campaign.validation_seeds)?;
+        let v = validate(
+            &checker,
+            &config_of(&e.params),
+            &campaign.validation_seeds,
+            &held_more,
+        )?;
         let ok = v.meets_targets;
         validations.lock().expect("validations").push((e.index, v));
         Ok(ok)
@@ -182,7 +188,12 @@ pub fn calibrate(
     let (validation, compression) = rayon::join(
         || match done {
             Some(v) => Ok(v),
-            None => validate(&checker, &best_config, &campaign.validation_seeds),
+            None => validate(
+                &checker,
+                &best_config,
+                &campaign.validation_seeds,
+                &held_more,
+            ),
         },
         || compress.then(|| simulator(&best_config, &[Test::Ucs])),
     );

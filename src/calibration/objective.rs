@@ -164,6 +164,29 @@ fn undecided(runs: &[RunSummary], targets: &Targets) -> bool {
         && (mode_open || v.iter().any(|x| x.1 == Verdict::Open))
 }
 
+/// Seeds where they decide: `runs` extended by `run` on the next of `more`, their count
+/// doubled each time, while the verdict on `targets` is [`undecided`]; with the seeds added.
+/// A budget spent ends the extension, and the verdict is taken on the runs so far.
+pub fn decide(
+    mut runs: Vec<RunSummary>,
+    mut more: &[u64],
+    targets: &Targets,
+    run: impl Fn(&[u64]) -> Result<Vec<RunSummary>>,
+) -> Result<(Vec<RunSummary>, Vec<u64>)> {
+    let mut added = Vec::new();
+    while !more.is_empty() && undecided(&runs, targets) {
+        let (now, rest) = more.split_at(runs.len().min(more.len()));
+        match run(now) {
+            Ok(r) => runs.extend(r),
+            Err(Error::BudgetSpent) => break,
+            Err(e) => return Err(e),
+        }
+        added.extend_from_slice(now);
+        more = rest;
+    }
+    Ok((runs, added))
+}
+
 /// Shared state of a calibration: the ledger and the evaluation history.
 pub struct Book {
     /// Finished simulations.
@@ -297,6 +320,16 @@ impl Objective {
             .collect()
     }
 
+    /// Seeds where they decide ([`decide`]) for `config`: the seeds it added.
+    pub fn decide(
+        &self,
+        config: &Config,
+        runs: Vec<RunSummary>,
+        more: &[u64],
+    ) -> Result<(Vec<RunSummary>, Vec<u64>)> {
+        decide(runs, more, &self.targets, |seeds| self.runs(config, seeds))
+    }
+
     /// Screens the normalised `points` on the first seed alone, in one parallel batch: their
     /// evaluations, kept in `Book::screened`, not in the history.
     pub fn screen(&self, points: &[Vec<f64>]) -> Result<Vec<Evaluation>> {
@@ -350,15 +383,9 @@ impl Objective {
         {
             return Ok(e.clone());
         }
-        let mut runs = self.runs(&config, &self.seeds)?;
+        let runs = self.runs(&config, &self.seeds)?;
         let (mut cost, noise, _) = score(&runs, &self.targets, &self.weights);
-        // Seeds where they decide: doubled while undecided, up to `max_seeds`.
-        let mut more = self.more_seeds.as_slice();
-        while !more.is_empty() && undecided(&runs, &self.targets) {
-            let (now, rest) = more.split_at(runs.len().min(more.len()));
-            runs.extend(self.runs(&config, now)?);
-            more = rest;
-        }
+        let (runs, _) = self.decide(&config, runs, &self.more_seeds)?;
         let (_, _, meets) = score(&runs, &self.targets, &self.weights);
         let outside: f64 = u.iter().map(|x| (x - x.clamp(0.0, 1.0)).powi(2)).sum();
         cost += 10.0 * outside;

@@ -9,7 +9,7 @@
 
 use super::campaign::Campaign;
 use super::ledger::Ledger;
-use super::objective::score;
+use super::objective::{decide, score};
 use super::search::latin_hypercube;
 use super::{calibrate, report, Outcome, RunSummary, Simulator, Weights};
 use crate::error::{Error, Result};
@@ -85,14 +85,19 @@ fn brazil_runs(config: &Config, seeds: &[u64], simulator: &Simulator) -> Vec<Run
         .collect()
 }
 
-/// Whether `config` meets `targets` on `seeds` by the candidates' met rule ([`score`]).
-fn meets_on(config: &Config, targets: &Targets, seeds: &[u64], simulator: &Simulator) -> bool {
-    score(
-        &brazil_runs(config, seeds, simulator),
-        targets,
-        &Weights::default(),
-    )
-    .2
+/// Whether `config` meets `targets` on the held-out seeds of `campaign` by the met rule of
+/// its best set ([`score`], with more held-out seeds while undecided).
+fn meets_on(
+    config: &Config,
+    targets: &Targets,
+    campaign: &Campaign,
+    simulator: &Simulator,
+) -> Result<bool> {
+    let runs = brazil_runs(config, &campaign.validation_seeds, simulator);
+    let (runs, _) = decide(runs, &campaign.more_validation_seeds(), targets, |s| {
+        Ok(brazil_runs(config, s, simulator))
+    })?;
+    Ok(score(&runs, targets, &Weights::default()).2)
 }
 
 /// Makes `rocks` rocks over `campaign`'s bounds (design seed `seed`) with the bands of
@@ -118,7 +123,7 @@ pub fn run(
             f.key.set(&mut truth, f.value(x));
         }
         let targets = targets_of(&truth, &reference.targets, &simulator)?;
-        let truth_meets = meets_on(&truth, &targets, &campaign.validation_seeds, &simulator);
+        let truth_meets = meets_on(&truth, &targets, campaign, &simulator)?;
         let dataset = Dataset {
             name: format!("rock_{}", k + 1),
             dir: out.join(format!("rock_{}", k + 1)),

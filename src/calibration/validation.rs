@@ -31,12 +31,19 @@ impl Validation {
     }
 }
 
-/// Reruns `config` on the held-out seeds.
-pub fn validate(obj: &Objective, config: &Config, seeds: &[u64]) -> Result<Validation> {
+/// Reruns `config` on the held-out `seeds`, and on the next of `more` while the verdict is
+/// open (as for a candidate, [`Objective::decide`]).
+pub fn validate(
+    obj: &Objective,
+    config: &Config,
+    seeds: &[u64],
+    more: &[u64],
+) -> Result<Validation> {
     let runs = obj.runs(config, seeds)?;
+    let (runs, added) = obj.decide(config, runs, more)?;
     let (_, _, meets) = score(&runs, &obj.targets, &obj.weights);
     Ok(Validation {
-        seeds: seeds.to_vec(),
+        seeds: [seeds, &added].concat(),
         stats: stats(&runs),
         runs,
         meets_targets: meets,
