@@ -3,7 +3,7 @@
 //! measurement noise: the diagnosis must name the effect, and `none` on clean data.
 
 use bpmcal::calibration::{self, ledger::Ledger, Campaign};
-use bpmcal::diagnose::{self, synthetic, Diagnosis, Options, Status};
+use bpmcal::diagnose::{self, synthetic, Cause, Diagnosis, Options, Status};
 use bpmcal::rng::Rng;
 use std::path::{Path, PathBuf};
 use std::sync::Arc;
@@ -38,7 +38,8 @@ fn on(
     seed: u64,
 ) -> Diagnosis {
     let (campaign, template) = Campaign::load(Path::new(campaign)).unwrap();
-    let effect = synthetic::Effect::at(cause, u, peak.0, peak.1).unwrap();
+    let hidden = synthetic::parse_hidden(cause).expect("a cause or none");
+    let effect = synthetic::Effect::at(hidden, u, peak.0, peak.1);
     let dir = scratch(&format!("{cause}-{seed}-{specimens}"));
     let plan = synthetic::Plan {
         base: template.clone(),
@@ -67,7 +68,7 @@ fn summary(d: &Diagnosis) -> String {
         .map(|c| {
             format!(
                 "{} {:?} {:?} [{}]",
-                c.name,
+                c.cause.name(),
                 c.status,
                 c.score.map(|s| (s * 10.0).round() / 10.0),
                 c.note
@@ -92,7 +93,7 @@ macro_rules! named {
         fn $test() {
             let u = magnitude($seed);
             let d = case($cause, u, $seed);
-            assert_eq!(d.cause, $cause, "magnitude {u:.2}: {}", summary(&d));
+            assert_eq!(d.cause_name(), $cause, "magnitude {u:.2}: {}", summary(&d));
             let j = diagnose::report::json(&d);
             assert_eq!(j["cause"], $cause);
             let tested = j["causes_tested"].as_array().expect("causes_tested");
@@ -132,7 +133,12 @@ fn a_hidden_series_spring_on_the_tiny_disc_is_named_compliance() {
         u,
         3,
     );
-    assert_eq!(d.cause, "compliance", "magnitude {u:.2}: {}", summary(&d));
+    assert_eq!(
+        d.cause,
+        Some(Cause::Compliance),
+        "magnitude {u:.2}: {}",
+        summary(&d)
+    );
     let g = d.gain.as_ref().expect("a named cause has a measured gain");
     assert!(g.error_after < g.error_before, "gain {g:?}");
 }
@@ -147,7 +153,7 @@ fn a_hidden_series_spring_on_the_tiny_disc_is_named_compliance() {
 )]
 fn a_stiffer_lab_coupling_is_named_coupling_with_its_sfp() {
     let u = magnitude(8);
-    let synthetic::Effect::Coupling(k) = synthetic::Effect::at("coupling", u, 3.3, 0.9).unwrap()
+    let synthetic::Effect::Coupling(k) = synthetic::Effect::at(Some(Cause::Coupling), u, 3.3, 0.9)
     else {
         unreachable!()
     };
@@ -159,7 +165,12 @@ fn a_stiffer_lab_coupling_is_named_coupling_with_its_sfp() {
         u,
         8,
     );
-    assert_eq!(d.cause, "coupling", "SFP x {k:.2}: {}", summary(&d));
+    assert_eq!(
+        d.cause,
+        Some(Cause::Coupling),
+        "SFP x {k:.2}: {}",
+        summary(&d)
+    );
     let sfp = d.extension_params[0].1;
     assert!(
         (sfp / k - 1.0).abs() <= 0.2,
@@ -198,23 +209,25 @@ fn study() {
         .and_then(|s| s.parse().ok())
         .unwrap_or(100);
     let mut rows = Vec::new();
-    for (ci, cause) in synthetic::CAUSES.iter().enumerate() {
+    let names: Vec<&str> = synthetic::hidden()
+        .map(|c| c.map_or("none", Cause::name))
+        .collect();
+    for (ci, cause) in names.iter().enumerate() {
         for k in 0..STUDY {
             let u = (k as f64 + 0.5) / STUDY as f64;
             let seed = base + (ci * STUDY + k) as u64;
             let d = case(cause, u, seed);
             eprintln!(
                 "{cause} u {u:.2} seed {seed}: named {} ({})",
-                d.cause,
+                d.cause_name(),
                 summary(&d)
             );
-            rows.push((cause.to_string(), d.cause.clone()));
+            rows.push((cause.to_string(), d.cause_name().to_string()));
         }
     }
-    let names = synthetic::CAUSES;
     println!("| hidden \\ named | {} |", names.join(" | "));
     println!("|---|{}", "---|".repeat(names.len()));
-    for h in names {
+    for &h in &names {
         let counts: Vec<String> = names
             .iter()
             .map(|n| {

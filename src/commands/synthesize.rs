@@ -53,24 +53,24 @@ fn synthesize(
             format!("must be in [0, 1], got {magnitude}"),
         ));
     }
+    let hidden = synthetic::parse_hidden(cause).ok_or_else(|| {
+        let names: Vec<&str> = synthetic::hidden()
+            .map(|c| c.map_or("none", bpmcal::diagnose::Cause::name))
+            .collect();
+        bpmcal::Error::invalid(
+            "cause",
+            format!("must be one of {}, got {cause:?}", names.join(", ")),
+        )
+    })?;
     let (base, m) = load(config, None)?;
     // The effect's scale: the true model's own peak on its first specimen seed.
     let (r, _) = brazil::run(&m, |_| {})?;
     let effect = Effect::at(
-        cause,
+        hidden,
         magnitude,
         r.peak_force_kn(),
         r.peak_displacement_mm(),
-    )
-    .ok_or_else(|| {
-        bpmcal::Error::invalid(
-            "cause",
-            format!(
-                "must be one of {}, got {cause:?}",
-                synthetic::CAUSES.join(", ")
-            ),
-        )
-    })?;
+    );
     let ds = synthetic::write(
         &Plan {
             base,

@@ -19,9 +19,9 @@ pub fn json(d: &Diagnosis) -> serde_json::Value {
         .collect();
     json!({
         "dataset": d.dataset,
-        "cause": d.cause,
+        "cause": d.cause_name(),
         "causes_tested": d.causes.iter().map(|c| json!({
-            "name": c.name,
+            "name": c.cause.name(),
             "score": c.score,
             "status": c.status,
             "params": c.fit.as_ref().map(|f| &f.params),
@@ -60,7 +60,7 @@ pub fn summary_md(d: &Diagnosis) -> String {
     let _ = writeln!(
         s,
         "**Cause: {}.** {}\n",
-        d.cause,
+        d.cause_name(),
         match &d.gain {
             Some(g) => format!(
                 "Its extension takes the error from {:.4} to {:.4} ({}, {}); ΔAIC {:.1}.",
@@ -130,7 +130,7 @@ pub fn summary_md(d: &Diagnosis) -> String {
     let _ = write!(
         s,
         "\n## Causes tested (supported when ΔAIC < {})\n\n| cause | status | ΔAIC | fitted | what the data showed |\n|---|---|---|---|---|\n",
-        super::causes::SUPPORT
+        super::fit::SUPPORT
     );
     for c in &d.causes {
         let fitted = c.fit.as_ref().map_or("–".into(), |f| {
@@ -143,7 +143,7 @@ pub fn summary_md(d: &Diagnosis) -> String {
         let _ = writeln!(
             s,
             "| {} | {} | {} | {} | {} |",
-            c.name,
+            c.cause.name(),
             match c.status {
                 Status::Supported => "supported",
                 Status::Rejected => "rejected",
@@ -178,7 +178,7 @@ pub fn write(dir: &Path, d: &Diagnosis) -> Result<()> {
         format!(
             "# bpmcal diagnose {}: base calibration with the {} extension\n{}",
             d.dataset,
-            d.cause,
+            d.cause_name(),
             d.config.to_toml()
         )
         .as_bytes(),
@@ -212,10 +212,10 @@ pub fn write(dir: &Path, d: &Diagnosis) -> Result<()> {
     // Three specimens stay readable; the lab curves up to their peak, like the model's.
     for r in d.rows.iter().filter(|r| r.lab_curve.is_some()).take(3) {
         if let Some(c) = &r.lab_curve {
-            curves.push((format!("{} lab", r.id), super::rising(c).to_vec()));
+            curves.push((format!("{} lab", r.id), super::evidence::rising(c).to_vec()));
             curves.push((format!("{} base", r.id), r.model_curve.clone()));
             if let Some(e) = &r.extended_curve {
-                curves.push((format!("{} {}", r.id, d.cause), e.clone()));
+                curves.push((format!("{} {}", r.id, d.cause_name()), e.clone()));
             }
         }
     }

@@ -8,6 +8,7 @@
 //! ν and UCS of the base config's compression test (the UCS scaled by the `ucs_bts_ratio`
 //! effect).
 
+use super::Cause;
 use crate::error::{Error, Result};
 use crate::io::config::Config;
 use crate::io::lab::Dataset;
@@ -42,51 +43,49 @@ pub enum Effect {
 }
 
 impl Effect {
-    /// The cause `diagnose` should name.
-    pub fn cause(self) -> &'static str {
+    /// The cause `diagnose` should name (`None` for none).
+    pub fn cause(self) -> Option<Cause> {
         match self {
-            Effect::None => "none",
-            Effect::Seating(..) => "seating",
-            Effect::Compliance(_) => "compliance",
-            Effect::Coupling(_) => "coupling",
-            Effect::Heterogeneity(_) => "heterogeneity",
-            Effect::Size(_) => "size",
-            Effect::Rate(_) => "rate",
-            Effect::UcsBts(_) => "ucs_bts_ratio",
+            Effect::None => None,
+            Effect::Seating(..) => Some(Cause::Seating),
+            Effect::Compliance(_) => Some(Cause::Compliance),
+            Effect::Coupling(_) => Some(Cause::Coupling),
+            Effect::Heterogeneity(_) => Some(Cause::Heterogeneity),
+            Effect::Size(_) => Some(Cause::Size),
+            Effect::Rate(_) => Some(Cause::Rate),
+            Effect::UcsBts(_) => Some(Cause::UcsBtsRatio),
         }
     }
 
-    /// The effect of cause `name` at strength `u` in [0, 1], for discs of about `peak_kn` peak
-    /// force and `peak_mm` displacement at peak. The ranges start near the detection limit of
-    /// 6 specimens of the test disc (about 3 noise standard errors: seed sd 0.03 mm of a
-    /// curve's intercept, 0.015 mm/kN of its slope, 7 % of the strength) and end well above.
-    pub fn at(name: &str, u: f64, peak_kn: f64, peak_mm: f64) -> Option<Effect> {
+    /// The effect of `cause` (`None`: nothing hidden) at strength `u` in [0, 1], for discs of
+    /// about `peak_kn` peak force and `peak_mm` displacement at peak. The ranges start near the
+    /// detection limit of 6 specimens of the test disc (about 3 noise standard errors: seed sd
+    /// 0.03 mm of a curve's intercept, 0.015 mm/kN of its slope, 7 % of the strength) and end
+    /// well above.
+    pub fn at(cause: Option<Cause>, u: f64, peak_kn: f64, peak_mm: f64) -> Effect {
         let lerp = |a: f64, b: f64| a + u * (b - a);
-        Some(match name {
-            "none" => Effect::None,
-            "seating" => Effect::Seating(lerp(0.1, 0.4) * peak_mm, 0.15 * peak_kn),
-            "compliance" => Effect::Compliance(lerp(0.15, 0.6) * peak_mm / peak_kn),
-            "coupling" => Effect::Coupling(lerp(2.0, 5.0)),
-            "heterogeneity" => Effect::Heterogeneity(lerp(0.18, 0.4)),
-            "size" => Effect::Size(lerp(0.8, 1.6)),
-            "rate" => Effect::Rate(lerp(0.06, 0.15)),
-            "ucs_bts_ratio" => Effect::UcsBts(lerp(1.4, 2.5)),
-            _ => return None,
-        })
+        match cause {
+            None => Effect::None,
+            Some(Cause::Seating) => Effect::Seating(lerp(0.1, 0.4) * peak_mm, 0.15 * peak_kn),
+            Some(Cause::Compliance) => Effect::Compliance(lerp(0.15, 0.6) * peak_mm / peak_kn),
+            Some(Cause::Coupling) => Effect::Coupling(lerp(2.0, 5.0)),
+            Some(Cause::Heterogeneity) => Effect::Heterogeneity(lerp(0.18, 0.4)),
+            Some(Cause::Size) => Effect::Size(lerp(0.8, 1.6)),
+            Some(Cause::Rate) => Effect::Rate(lerp(0.06, 0.15)),
+            Some(Cause::UcsBtsRatio) => Effect::UcsBts(lerp(1.4, 2.5)),
+        }
     }
 }
 
-/// Every cause `diagnose` tests, and `none`.
-pub const CAUSES: [&str; 8] = [
-    "none",
-    "seating",
-    "compliance",
-    "coupling",
-    "heterogeneity",
-    "size",
-    "rate",
-    "ucs_bts_ratio",
-];
+/// What a synthetic dataset can hide: `none`, then every cause `diagnose` tests.
+pub fn hidden() -> impl Iterator<Item = Option<Cause>> {
+    std::iter::once(None).chain(Cause::ALL.map(Some))
+}
+
+/// Parses what to hide: `none` or a cause's name.
+pub fn parse_hidden(name: &str) -> Option<Option<Cause>> {
+    hidden().find(|c| c.map_or("none", Cause::name) == name)
+}
 
 /// How to build a dataset.
 #[derive(Clone, Debug)]
@@ -196,7 +195,7 @@ pub fn write(plan: &Plan, dir: &Path) -> Result<Dataset> {
         n,
         plan.effect,
         plan.seed,
-        plan.effect.cause(),
+        plan.effect.cause().map_or("none", Cause::name),
         u.youngs_modulus_tangent / GPA,
         u.poisson_ratio,
         u.ucs / MPA * ucs_factor

@@ -1,5 +1,6 @@
-//! The named causes of a model-lab mismatch, each a compact extension fitted to the residuals
-//! and scored by Akaike's criterion against the model alone (reference notes ../shared/reference/calibration.md §3).
+//! The fits of the causes' compact extensions to the residuals, each scored by Akaike's
+//! criterion against the model alone (reference notes ../shared/reference/calibration.md §3).
+//! The cause that calls a fit names its parameters.
 //!
 //! Every residual carries its noise: the model's own seed variance (of one specimen around
 //! the seed mean, plus the mean's own variance) and a measurement floor. With that noise
@@ -70,12 +71,12 @@ pub fn level(d: &[Residual], key: &str, k: usize) -> Fit {
 }
 
 /// Displacement residual proportional to force: r = c F, c ≥ 0 (a series spring; 1 param).
-pub fn compliance(d: &[Residual]) -> Fit {
+pub fn compliance(d: &[Residual], key: &str) -> Fit {
     let num: f64 = d.iter().map(|p| p.r * p.x / p.var).sum();
     let den: f64 = d.iter().map(|p| p.x * p.x / p.var).sum();
     let c = if den > 0.0 { (num / den).max(0.0) } else { 0.0 };
     Fit {
-        params: vec![("test_system.compliance_mm_per_kn".into(), c)],
+        params: vec![(key.into(), c)],
         delta_aic: chi2(d, |x| c * x) - chi2(d, |_| 0.0) + 2.0,
         rms_before: rms(d.iter().map(|p| p.r)),
         rms_after: rms(d.iter().map(|p| p.r - c * p.x)),
@@ -99,7 +100,7 @@ pub fn signed_level(d: &[Residual], per_force: bool) -> f64 {
 /// takes up. Its compliance `c_p` [mm/kN] scales as 1 / SFP, so SFP' = SFP c_p / (c_p + a), at
 /// most 10 SFP (1 param). `per_force`: the residuals are peak displacements, r = a F. A level
 /// ≥ 0 is no evidence for it (that is a lab-side compliance).
-pub fn coupling(d: &[Residual], c_p: f64, sfp: f64, per_force: bool) -> Fit {
+pub fn coupling(d: &[Residual], c_p: f64, sfp: f64, per_force: bool, key: &str) -> Fit {
     let g = |x: f64| if per_force { x } else { 1.0 };
     let a = signed_level(d, per_force).min(0.0);
     let left = c_p + a;
@@ -111,7 +112,7 @@ pub fn coupling(d: &[Residual], c_p: f64, sfp: f64, per_force: bool) -> Fit {
         10.0 * sfp
     };
     Fit {
-        params: vec![("platen.sfp".into(), sfp_new)],
+        params: vec![(key.into(), sfp_new)],
         delta_aic: chi2(d, |x| a * g(x)) - chi2(d, |_| 0.0) + 2.0,
         rms_before: rms(d.iter().map(|p| p.r)),
         rms_after: rms(d.iter().map(|p| p.r - a * g(p.x))),
@@ -119,8 +120,9 @@ pub fn coupling(d: &[Residual], c_p: f64, sfp: f64, per_force: bool) -> Fit {
 }
 
 /// Displacement residual that closes with force: r = u_c (1 − e^(−F/F_c)), u_c ≥ 0 (seating;
-/// 2 params). F_c is searched on a log grid from 1 % to 100 % of the largest force.
-pub fn seating(d: &[Residual]) -> Fit {
+/// 2 params, named `keys`). F_c is searched on a log grid from 1 % to 100 % of the largest
+/// force.
+pub fn seating(d: &[Residual], keys: [&str; 2]) -> Fit {
     let f_max = d.iter().map(|p| p.x).fold(0.0, f64::max).max(1e-12);
     let mut best = (f64::INFINITY, 0.0, f_max);
     for k in 0..=40 {
@@ -137,10 +139,7 @@ pub fn seating(d: &[Residual]) -> Fit {
     let (c, uc, fc) = best;
     let model = |x: f64| uc * (1.0 - (-x / fc).exp());
     Fit {
-        params: vec![
-            ("test_system.closure_mm".into(), uc),
-            ("test_system.closure_kn".into(), fc),
-        ],
+        params: vec![(keys[0].into(), uc), (keys[1].into(), fc)],
         delta_aic: c - chi2(d, |_| 0.0) + 2.0 * 2.0,
         rms_before: rms(d.iter().map(|p| p.r)),
         rms_after: rms(d.iter().map(|p| p.r - model(p.x))),
@@ -166,8 +165,9 @@ pub fn trend(d: &[Residual], key: &str) -> Fit {
 }
 
 /// Strength log-residuals scattered beyond their noise: r ~ N(a, var + τ²) against
-/// N(a, var) (1 param, τ). τ is searched on a grid up to 5 times the largest noise sd.
-pub fn scatter(d: &[Residual]) -> Fit {
+/// N(a, var) (1 param, τ, named `key`). τ is searched on a grid up to 5 times the largest
+/// noise sd.
+pub fn scatter(d: &[Residual], key: &str) -> Fit {
     let m2l = |tau2: f64| -> f64 {
         let w: f64 = d.iter().map(|p| 1.0 / (p.var + tau2)).sum();
         let a = d.iter().map(|p| p.r / (p.var + tau2)).sum::<f64>() / w;
@@ -191,7 +191,7 @@ pub fn scatter(d: &[Residual]) -> Fit {
     }
     let noise = rms(d.iter().map(|p| p.var.sqrt()));
     Fit {
-        params: vec![("specimen_scatter".into(), best.1)],
+        params: vec![(key.into(), best.1)],
         delta_aic: best.0 - m2l(0.0) + 2.0,
         // Spread in units of the model's own noise, before and after adding τ.
         rms_before: spread / noise.max(1e-12),
@@ -200,12 +200,12 @@ pub fn scatter(d: &[Residual]) -> Fit {
 }
 
 /// [`scatter`] from a summary: n lab values of sample variance `s2` against noise `var`.
-pub fn scatter_summary(n: usize, s2: f64, var: f64) -> Fit {
+pub fn scatter_summary(n: usize, s2: f64, var: f64, key: &str) -> Fit {
     let nf = n as f64;
     let m2l = |v: f64| nf * v.ln() + (nf - 1.0) * s2 / v;
     let fitted = ((nf - 1.0) * s2 / nf).max(var);
     Fit {
-        params: vec![("specimen_scatter".into(), (fitted - var).sqrt())],
+        params: vec![(key.into(), (fitted - var).sqrt())],
         delta_aic: m2l(fitted) - m2l(var) + 2.0,
         rms_before: (s2 / var).sqrt(),
         rms_after: (s2 / fitted).sqrt(),
@@ -213,10 +213,10 @@ pub fn scatter_summary(n: usize, s2: f64, var: f64) -> Fit {
 }
 
 /// One residual, r = ln(lab / model), explained by a free factor (1 param): the UCS/BTS
-/// ratio the model misses.
-pub fn ratio(d: Residual) -> Fit {
+/// ratio the model misses (named `key`).
+pub fn ratio(d: Residual, key: &str) -> Fit {
     Fit {
-        params: vec![("ucs_bts_ratio_factor".into(), d.r.exp())],
+        params: vec![(key.into(), d.r.exp())],
         delta_aic: -d.r * d.r / d.var + 2.0,
         rms_before: d.r.abs(),
         rms_after: 0.0,
@@ -244,26 +244,26 @@ mod tests {
             var: 1e-4,
         };
         // The lab's slope is 0.05 mm/kN below the model's, whose coupling gives 0.1 of it.
-        let f = coupling(&[at(-0.05), at(-0.048), at(-0.052)], 0.1, 1.0, false);
+        let f = coupling(&[at(-0.05), at(-0.048), at(-0.052)], 0.1, 1.0, false, "sfp");
         assert!(f.delta_aic < SUPPORT, "{f:?}");
         assert!((f.params[0].1 - 2.0).abs() < 1e-9, "{f:?}");
         // A lab softer than the model is a compliance, not the coupling: no change, no support.
-        let g = coupling(&[at(0.05), at(0.048), at(0.052)], 0.1, 1.0, false);
+        let g = coupling(&[at(0.05), at(0.048), at(0.052)], 0.1, 1.0, false, "sfp");
         assert_eq!(g.params[0].1, 1.0);
         assert!((g.delta_aic - 2.0).abs() < 1e-9, "{g:?}");
         // More than the coupling holds: SFP stops at ten times.
-        let h = coupling(&[at(-0.2)], 0.1, 1.5, false);
+        let h = coupling(&[at(-0.2)], 0.1, 1.5, false, "sfp");
         assert_eq!(h.params[0].1, 15.0);
     }
 
     #[test]
     fn a_series_spring_is_found_and_charged_one_parameter() {
         let d = data(|x| 0.02 * x, 1e-4);
-        let fit = compliance(&d);
+        let fit = compliance(&d, "c");
         assert!((fit.params[0].1 - 0.02).abs() < 1e-12);
         // χ² falls from Σ (0.02 k)² / 1e-4 = 4 Σ k² = 1540 to 0.
         assert!((fit.delta_aic - (-1540.0 + 2.0)).abs() < 1e-6, "{fit:?}");
-        let none = compliance(&data(|_| 0.0, 1e-4));
+        let none = compliance(&data(|_| 0.0, 1e-4), "c");
         assert_eq!(
             none.delta_aic, 2.0,
             "nothing to explain costs its parameter"
@@ -273,19 +273,19 @@ mod tests {
     #[test]
     fn seating_closes_at_its_force() {
         let d = data(|x| 0.1 * (1.0 - (-x / 2.0).exp()), 1e-6);
-        let fit = seating(&d);
+        let fit = seating(&d, ["u", "f"]);
         assert!((fit.params[0].1 - 0.1).abs() < 0.01, "{fit:?}");
         assert!((fit.params[1].1 / 2.0 - 1.0).abs() < 0.15, "{fit:?}");
         assert!(fit.delta_aic < -100.0 && fit.rms_after < 0.1 * fit.rms_before);
         // A pure spring is better told by compliance than by a closure.
         let spring = data(|x| 0.01 * x, 1e-6);
-        assert!(compliance(&spring).delta_aic < seating(&spring).delta_aic);
+        assert!(compliance(&spring, "c").delta_aic < seating(&spring, ["u", "f"]).delta_aic);
     }
 
     #[test]
     fn a_trend_is_told_from_scatter() {
         let trendy = data(|x| 0.05 * x, 1e-4);
-        assert!(trend(&trendy, "b").delta_aic < scatter(&trendy).delta_aic);
+        assert!(trend(&trendy, "b").delta_aic < scatter(&trendy, "tau").delta_aic);
         // Scatter without trend: alternating ±0.1, noise sd 0.01.
         let noisy: Vec<Residual> = (1..=10)
             .map(|k| Residual {
@@ -294,7 +294,7 @@ mod tests {
                 var: 1e-4,
             })
             .collect();
-        let s = scatter(&noisy);
+        let s = scatter(&noisy, "tau");
         assert!(s.delta_aic < SUPPORT, "{s:?}");
         assert!((s.params[0].1 - 0.1).abs() < 0.01, "τ {:?}", s.params);
         // The alternation leans a little with x (it starts low and ends high), so a trend
@@ -313,26 +313,34 @@ mod tests {
                 var: 1e-4,
             })
             .collect();
-        assert!(scatter(&clean).delta_aic > SUPPORT && trend(&clean, "b").delta_aic > SUPPORT);
+        assert!(
+            scatter(&clean, "tau").delta_aic > SUPPORT && trend(&clean, "b").delta_aic > SUPPORT
+        );
     }
 
     #[test]
     fn a_ratio_beyond_its_noise_is_supported() {
         assert!(
-            ratio(Residual {
-                x: 0.0,
-                r: 0.5,
-                var: 0.01
-            })
+            ratio(
+                Residual {
+                    x: 0.0,
+                    r: 0.5,
+                    var: 0.01
+                },
+                "k"
+            )
             .delta_aic
                 < SUPPORT
         );
         assert!(
-            ratio(Residual {
-                x: 0.0,
-                r: 0.05,
-                var: 0.01
-            })
+            ratio(
+                Residual {
+                    x: 0.0,
+                    r: 0.05,
+                    var: 0.01
+                },
+                "k"
+            )
             .delta_aic
                 > SUPPORT
         );

@@ -1,0 +1,411 @@
+//! What the causes are tested on: every specimen's disc simulated on the noise seeds beside
+//! its lab values, and the residuals read from them (curve lines, toes, peaks, strengths),
+//! each with its noise.
+
+use super::fit::Residual;
+use super::{Compression, Modulus};
+use crate::error::{Error, Result};
+use crate::io::config::Config;
+use crate::io::lab::{Dataset, Specimen};
+use crate::math::{mean_sd, MM};
+use crate::model::Model;
+use crate::protocols::{brazil, ucs};
+use std::f64::consts::PI;
+
+/// Relative measurement noise floor of a lab strength (load cell).
+pub(crate) const STRENGTH_FLOOR: f64 = 0.01;
+/// Measurement noise floor of a lab displacement [mm] (LVDT).
+pub(crate) const DISPLACEMENT_FLOOR_MM: f64 = 0.002;
+/// Force levels, as fractions of the smaller peak, of the line fitted to each rising curve:
+/// above the toe, below the damage that precedes the peak.
+pub(crate) const LINE: [f64; 5] = [0.2, 0.3, 0.4, 0.5, 0.6];
+/// Force levels of the toe's closure fit.
+pub(crate) const TOE: [f64; 9] = [0.03, 0.06, 0.1, 0.15, 0.2, 0.3, 0.4, 0.5, 0.6];
+
+/// What one specimen's seeds gave.
+pub(crate) struct Sims {
+    /// Strengths [MPa].
+    pub strength: Vec<f64>,
+    /// Displacements at peak [mm].
+    pub displacement: Vec<f64>,
+    /// Of them, the platen contacts' indentation [mm].
+    pub indentation: Vec<f64>,
+    /// Rising curves (displacement mm, force kN) up to the peak.
+    pub curves: Vec<Vec<(f64, f64)>>,
+}
+
+impl Sims {
+    /// The same runs read through test system `ts`: it changes what is read, not the
+    /// dynamics, so these are the runs a rerun with it would give.
+    pub fn read_through(&self, ts: &crate::model::TestSystem) -> Sims {
+        let read = |u: f64, f: f64| ts.reading(u * MM, f * 1e3) / MM;
+        Sims {
+            strength: self.strength.clone(),
+            displacement: self
+                .curves
+                .iter()
+                .zip(&self.displacement)
+                .map(|(c, &u)| read(u, c.last().map_or(0.0, |p| p.1)))
+                .collect(),
+            indentation: self.indentation.clone(),
+            curves: self
+                .curves
+                .iter()
+                .map(|c| c.iter().map(|&(u, f)| (read(u, f), f)).collect())
+                .collect(),
+        }
+    }
+}
+
+/// The disc a specimen is: its geometry and rate, its lab values.
+pub(crate) struct Disc<'a> {
+    /// Specimen id.
+    pub id: String,
+    /// Diameter [mm].
+    pub d: f64,
+    /// Thickness [mm].
+    pub t: f64,
+    /// Loading rate [kN/s].
+    pub rate: Option<f64>,
+    /// Its lab values.
+    pub lab: Option<&'a Specimen>,
+}
+
+/// The discs of `ds`: its specimens, or its mean disc.
+pub(crate) fn discs<'a>(ds: &'a Dataset, template: &Config) -> Vec<Disc<'a>> {
+    if !ds.specimens.is_empty() {
+        return ds
+            .specimens
+            .iter()
+            .map(|s| Disc {
+                id: s.id.clone(),
+                d: s.diameter_mm,
+                t: s.thickness_mm,
+                rate: s.loading_rate_kn_s,
+                lab: Some(s),
+            })
+            .collect();
+    }
+    let tests = ds.tests.clone().unwrap_or_default();
+    let mid = |r: Option<[f64; 2]>, d: f64| r.map_or(d, |[a, b]| 0.5 * (a + b));
+    vec![Disc {
+        id: "mean disc".into(),
+        d: mid(tests.diameter_mm, template.specimen.diameter_mm),
+        t: mid(tests.thickness_mm, template.specimen.thickness_mm),
+        rate: tests.loading_rate_kn_s,
+        lab: None,
+    }]
+}
+
+fn with_disc(c: &Config, disc: &Disc, seed: u64) -> Config {
+    let mut c = c.clone();
+    c.specimen.diameter_mm = disc.d;
+    c.specimen.thickness_mm = disc.t;
+    c.loading.lab_rate_kn_s = disc.rate.or(c.loading.lab_rate_kn_s);
+    c.seed = seed;
+    c
+}
+
+/// Runs every disc on every seed, in parallel.
+pub(crate) fn simulate(c: &Config, discs: &[Disc], seeds: &[u64]) -> Result<Vec<Sims>> {
+    let configs: Vec<Config> = discs
+        .iter()
+        .flat_map(|d| seeds.iter().map(move |&s| with_disc(c, d, s)))
+        .collect();
+    let refs: Vec<&Config> = configs.iter().collect();
+    let runs = brazil::run_configs(&refs, &|| {});
+    let mut out = Vec::new();
+    let mut it = runs.into_iter();
+    for disc in discs {
+        let mut s = Sims {
+            strength: vec![],
+            displacement: vec![],
+            indentation: vec![],
+            curves: vec![],
+        };
+        for r in it.by_ref().take(seeds.len()) {
+            let m = r.map_err(|e| {
+                Error::invalid(format!("diagnose: disc {}", disc.id), e.to_string())
+            })?;
+            s.strength.push(m.tensile_strength_mpa());
+            s.displacement.push(m.peak_displacement_mm());
+            s.indentation.push(m.platen_indentation_at_peak / MM);
+            s.curves.push(
+                m.curve[..=m.peak_index.min(m.curve.len().saturating_sub(1))]
+                    .iter()
+                    .map(|p| (p.displacement / MM, p.force() / 1e3))
+                    .collect(),
+            );
+        }
+        out.push(s);
+    }
+    Ok(out)
+}
+
+/// Compression tests of `c` on `seeds`: (E gauge, E platen, ν, UCS) per seed, SI.
+pub(crate) fn compress(c: &Config, seeds: &[u64]) -> Result<Vec<ucs::Compression>> {
+    use rayon::prelude::*;
+    seeds
+        .par_iter()
+        .map(|&s| {
+            let mut c = c.clone();
+            c.seed = s;
+            ucs::run(&Model::from_config(&c)?, |_| {}).map(|r| r.0)
+        })
+        .collect()
+}
+
+/// The displacement where a rising curve first reaches force `f` [kN], interpolated.
+pub fn displacement_at(curve: &[(f64, f64)], f: f64) -> Option<f64> {
+    curve.windows(2).find_map(|w| {
+        let ((u0, f0), (u1, f1)) = (w[0], w[1]);
+        (f0 < f && f1 >= f).then(|| u0 + (f - f0) / (f1 - f0) * (u1 - u0))
+    })
+}
+
+/// The largest force of a curve [kN].
+pub(crate) fn peak_force(curve: &[(f64, f64)]) -> f64 {
+    curve.iter().map(|p| p.1).fold(0.0, f64::max)
+}
+
+/// What the curves show against the model: per specimen, the intercept [mm] and slope
+/// [mm/kN] of the line through `LINE` (each with the seed variance pooled over the
+/// specimens), and the displacement residuals at the `TOE` levels.
+pub(crate) struct CurveFeatures {
+    /// Lab minus model intercept of the line [mm], x the reference force [kN].
+    pub intercepts: Vec<Residual>,
+    /// Lab minus model slope [mm/kN].
+    pub slopes: Vec<Residual>,
+    /// Lab minus model displacement at the toe levels [mm], x the force [kN].
+    pub toe: Vec<Residual>,
+}
+
+/// Least-squares intercept and slope of u(F) through the `LINE` levels of `f_ref`.
+fn line(curve: &[(f64, f64)], f_ref: f64) -> Option<(f64, f64)> {
+    let pts: Vec<(f64, f64)> = LINE
+        .iter()
+        .map(|l| Some((l * f_ref, displacement_at(curve, l * f_ref)?)))
+        .collect::<Option<_>>()?;
+    let n = pts.len() as f64;
+    let (fm, um) = (
+        pts.iter().map(|p| p.0).sum::<f64>() / n,
+        pts.iter().map(|p| p.1).sum::<f64>() / n,
+    );
+    let sff: f64 = pts.iter().map(|p| (p.0 - fm).powi(2)).sum();
+    let b = pts.iter().map(|p| (p.0 - fm) * (p.1 - um)).sum::<f64>() / sff;
+    Some((um - b * fm, b))
+}
+
+/// The rising part of a lab curve, up to its largest force.
+pub(crate) fn rising(curve: &[(f64, f64)]) -> &[(f64, f64)] {
+    let k = curve
+        .iter()
+        .enumerate()
+        .max_by(|a, b| a.1 .1.total_cmp(&b.1 .1))
+        .map_or(0, |(k, _)| k);
+    &curve[..=k]
+}
+
+pub(crate) fn curve_features(discs: &[Disc], sims: &[Sims]) -> CurveFeatures {
+    // (Δ intercept, var, Δ slope, var, f_ref) per specimen, and the toe residuals.
+    let mut rows = Vec::new();
+    let mut toe: Vec<(f64, f64, Vec<f64>)> = Vec::new();
+    for (disc, s) in discs.iter().zip(sims) {
+        let Some(lab) = disc.lab.and_then(|l| l.curve.as_ref()) else {
+            continue;
+        };
+        let lab = rising(lab);
+        let f_ref = s
+            .curves
+            .iter()
+            .map(|c| peak_force(c))
+            .fold(peak_force(lab), f64::min);
+        let seeds: Option<Vec<(f64, f64)>> = s.curves.iter().map(|c| line(c, f_ref)).collect();
+        let (Some(l), Some(seeds)) = (line(lab, f_ref), seeds) else {
+            continue;
+        };
+        let (a, sa) = mean_sd(&seeds.iter().map(|p| p.0).collect::<Vec<_>>());
+        let (b, sb) = mean_sd(&seeds.iter().map(|p| p.1).collect::<Vec<_>>());
+        rows.push((l.0 - a, sa * sa, l.1 - b, sb * sb, f_ref));
+        for level in TOE {
+            let f = level * f_ref;
+            let sim: Option<Vec<f64>> = s.curves.iter().map(|c| displacement_at(c, f)).collect();
+            if let (Some(u), Some(sim)) = (displacement_at(lab, f), sim) {
+                toe.push((f, u, sim));
+            }
+        }
+    }
+    let k = sims.first().map_or(1, |s| s.curves.len()) as f64;
+    let pool = |v: &mut dyn Iterator<Item = f64>| {
+        let (s, n) = v.fold((0.0, 0usize), |(s, n), x| (s + x, n + 1));
+        s / n.max(1) as f64 * (1.0 + 1.0 / k)
+    };
+    let var_a = pool(&mut rows.iter().map(|r| r.1)) + DISPLACEMENT_FLOOR_MM.powi(2);
+    let var_b = pool(&mut rows.iter().map(|r| r.3));
+    let toe_var =
+        pool(&mut toe.iter().map(|t| mean_sd(&t.2).1.powi(2))) + DISPLACEMENT_FLOOR_MM.powi(2);
+    CurveFeatures {
+        intercepts: rows
+            .iter()
+            .map(|r| Residual {
+                x: r.4,
+                r: r.0,
+                var: var_a,
+            })
+            .collect(),
+        slopes: rows
+            .iter()
+            .map(|r| Residual {
+                x: r.4,
+                r: r.2,
+                // The LVDT floor on a slope read over 0.4 of the peak force.
+                var: var_b + (DISPLACEMENT_FLOOR_MM / (0.4 * r.4)).powi(2),
+            })
+            .collect(),
+        toe: toe
+            .iter()
+            .map(|t| Residual {
+                x: t.0,
+                r: t.1 - mean_sd(&t.2).0,
+                var: toe_var,
+            })
+            .collect(),
+    }
+}
+
+/// Seed variance of a measure at each disc: c / (D² t), inverse to its particle count at
+/// fixed radii, with c pooled over the discs. A disc's own two or three seeds give too rough
+/// a variance to weigh its residual by, and one pooled value across diameters misjudges the
+/// small discs, whose seed scatter is about twice that of discs 1.4 times larger.
+fn seed_variances(discs: &[Disc], sims: &[Sims], values: impl Fn(&Sims) -> Vec<f64>) -> Vec<f64> {
+    let size = |d: &Disc| d.d * d.d * d.t;
+    let c = discs
+        .iter()
+        .zip(sims)
+        .map(|(d, s)| mean_sd(&values(s)).1.powi(2) * size(d))
+        .sum::<f64>()
+        / discs.len().max(1) as f64;
+    discs.iter().map(|d| c / size(d)).collect()
+}
+
+/// Displacement residuals at the peaks (x = lab peak force [kN], r [mm]).
+pub(crate) fn peak_residuals(discs: &[Disc], sims: &[Sims]) -> Vec<Residual> {
+    let vars = seed_variances(discs, sims, |s| s.displacement.clone());
+    discs
+        .iter()
+        .zip(sims)
+        .zip(vars)
+        .filter_map(|((disc, s), var)| {
+            let lab = disc.lab?;
+            let (u, st) = (lab.peak_displacement_mm?, lab.tensile_strength_mpa?);
+            let k = s.displacement.len() as f64;
+            Some(Residual {
+                x: st * PI * disc.d * disc.t / 2.0 / 1e3,
+                r: u - mean_sd(&s.displacement).0,
+                var: var * (1.0 + 1.0 / k) + DISPLACEMENT_FLOOR_MM.powi(2),
+            })
+        })
+        .collect()
+}
+
+/// Strength log-residuals ln(lab / model) with a covariate, and the seed variance by size.
+pub(crate) fn strength_residuals(
+    discs: &[Disc],
+    sims: &[Sims],
+    covariate: impl Fn(&Disc) -> Option<f64>,
+) -> Vec<Residual> {
+    let logs = |s: &Sims| s.strength.iter().map(|y| y.ln()).collect::<Vec<_>>();
+    let vars = seed_variances(discs, sims, logs);
+    discs
+        .iter()
+        .zip(sims)
+        .zip(vars)
+        .filter_map(|((disc, s), var)| {
+            let x = disc.lab?.tensile_strength_mpa?;
+            let k = s.strength.len() as f64;
+            Some(Residual {
+                x: covariate(disc)?,
+                r: x.ln() - mean_sd(&logs(s)).0,
+                var: var * (1.0 + 1.0 / k) + STRENGTH_FLOOR.powi(2),
+            })
+        })
+        .collect()
+}
+
+/// Geometric mean of positive values.
+fn geomean(v: impl Iterator<Item = f64>) -> f64 {
+    let (s, n) = v.fold((0.0, 0usize), |(s, n), x| (s + x.ln(), n + 1));
+    (s / n.max(1) as f64).exp()
+}
+
+/// At least 3 values, the largest `ratio` times the smallest or more.
+pub(crate) fn distinct(v: &[f64], ratio: f64) -> bool {
+    let (lo, hi) = v
+        .iter()
+        .fold((f64::INFINITY, 0.0f64), |(a, b), &x| (a.min(x), b.max(x)));
+    v.len() >= 3 && hi >= ratio * lo
+}
+
+/// References of the size and rate covariates: geometric means over the specimens.
+pub(crate) struct Covariates {
+    /// Reference diameter [mm].
+    pub d_ref: f64,
+    /// Reference loading rate [kN/s].
+    pub rate_ref: Option<f64>,
+}
+
+impl Covariates {
+    /// The references of `discs`.
+    pub fn of(discs: &[Disc]) -> Covariates {
+        let rates: Vec<f64> = discs.iter().filter_map(|d| d.rate).collect();
+        Covariates {
+            d_ref: geomean(discs.iter().map(|d| d.d)),
+            rate_ref: (!rates.is_empty()).then(|| geomean(rates.iter().copied())),
+        }
+    }
+}
+
+/// What every cause is read from: the dataset, its discs and the model's runs of them.
+#[derive(Clone, Copy)]
+pub(crate) struct Context<'a> {
+    /// The dataset.
+    pub ds: &'a Dataset,
+    /// Its discs.
+    pub discs: &'a [Disc<'a>],
+    /// Step 1, when the dataset gives E.
+    pub modulus: Option<&'a Modulus>,
+    /// The compression test of the calibrated set.
+    pub compression: Option<&'a Compression>,
+    /// Variance of ln UCS over the compression seeds (with that of their mean).
+    pub ucs_spread: f64,
+}
+
+/// The residuals of one set of runs, `sims`, of the model at platen coupling `sfp`.
+pub(crate) struct Evidence<'a> {
+    /// The dataset and its discs.
+    pub ctx: Context<'a>,
+    /// The runs, disc by disc.
+    pub sims: &'a [Sims],
+    /// The model's SFP.
+    pub sfp: f64,
+    /// The curves' residuals.
+    pub curves: CurveFeatures,
+    /// Displacement residuals at the peaks.
+    pub peaks: Vec<Residual>,
+    /// Size and rate references.
+    pub cov: Covariates,
+}
+
+impl<'a> Evidence<'a> {
+    /// The residuals of `sims` in `ctx`.
+    pub fn new(ctx: Context<'a>, sims: &'a [Sims], sfp: f64) -> Evidence<'a> {
+        Evidence {
+            curves: curve_features(ctx.discs, sims),
+            peaks: peak_residuals(ctx.discs, sims),
+            cov: Covariates::of(ctx.discs),
+            ctx,
+            sims,
+            sfp,
+        }
+    }
+}
