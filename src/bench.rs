@@ -178,7 +178,7 @@ pub fn scaling_svg(path: &std::path::Path, runs: &[BenchRun]) -> Result<()> {
             (format!("{t} thread{}", if t == 1 { "" } else { "s" }), pts)
         })
         .collect();
-    crate::io::output::xy_svg(
+    crate::io::files::xy_svg(
         path,
         "bpmcal: cost per particle-step against disc size",
         ("particles", "wall time per particle-step (ns)"),

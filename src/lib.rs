@@ -8,7 +8,8 @@
 //! time stepping: `world` with `laws`, `contacts`, `platens`, `integrate`, `stability`) →
 //! `protocols` (lab tests on the engine through one `loading` driver: `brazil` with its
 //! `failure` mode and elastic `field`, and `ucs`; `measure` names what they measure)
-//! → `io::output` (files, plots); `paper` runs the study's trials and ranks the open
+//! → `results` (what a run writes: summaries, curves, crack pictures, VTK; `io::files` holds
+//! the atomic writes and line plots every layer uses); `paper` runs the study's trials and ranks the open
 //! readings of its fields; `checks` and `bench` judge the numerics and time them.
 //!
 //! Calibration: `io::lab` (dataset, named targets) + `calibration::campaign` (free
@@ -17,8 +18,8 @@
 //! `calibration::ledger`) → `calibration::report` (best config, history, summary, plots,
 //! `io::keyword` cards); `calibration::job` is one dataset end to end, `calibration::batch`
 //! many in shards with a merge and a baseline → `diagnose` (the base model's
-//! residuals beside its seed noise, six named causes scored by AIC, the winner's extension
-//! rerun; `diagnose::synthetic` builds datasets with a hidden effect to test it).
+//! residuals beside its seed noise, seven named causes (`diagnose::cause`) scored by AIC,
+//! the winner's extension rerun; `diagnose::synthetic` builds datasets with a hidden effect to test it).
 #![warn(missing_docs)]
 #![forbid(unsafe_code)]
 
@@ -34,6 +35,7 @@ pub mod model;
 pub mod paper;
 pub mod protocols;
 pub mod readings;
+pub mod results;
 pub mod rng;
 
 pub use error::{Error, Result};

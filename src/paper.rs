@@ -130,7 +130,7 @@ impl Outcome {
                 .collect(),
             curve: ok
                 .first()
-                .map_or(Vec::new(), |m| crate::io::output::curve_points(m)),
+                .map_or(Vec::new(), |m| crate::results::brazil::curve_points(m)),
         }
     }
 
@@ -487,7 +487,7 @@ pub fn trials_svg(path: &Path, outcomes: &[Outcome]) -> Result<()> {
         .iter()
         .map(|o| (format!("{} (seed 1)", o.name), o.curve.clone()))
         .collect();
-    crate::io::output::curves_svg(
+    crate::io::files::curves_svg(
         path,
         "The study's four trials in bpmcal (seed 1)",
         &curves,
@@ -515,7 +515,7 @@ pub fn readings_svg(path: &Path, ranked: &[Ranked]) -> Result<()> {
             points(&|o| o.displacement_mm.0 / o.study.1),
         ));
     }
-    crate::io::output::xy_svg(
+    crate::io::files::xy_svg(
         path,
         "Readings ranked on trials 2 and 3 (1 = Table 3)",
         ("rank", "bpmcal / study"),

@@ -11,7 +11,7 @@ use super::job::{self, Hooks};
 use super::ledger::fnv1a;
 use super::Outcome;
 use crate::error::{Error, Result};
-use crate::io::output::write_atomic;
+use crate::io::files::write_atomic;
 use serde::{Deserialize, Serialize};
 use std::collections::BTreeMap;
 use std::fmt::Write as _;

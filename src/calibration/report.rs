@@ -5,8 +5,8 @@ use crate::calibration::met::{self, Verdict};
 use crate::calibration::objective::{seed_values, verdicts};
 use crate::calibration::{Key, Outcome};
 use crate::error::Result;
+use crate::io::files::{self, write_atomic};
 use crate::io::lab::Source;
-use crate::io::output::{self, write_atomic};
 use crate::protocols::brazil::Measurements;
 use crate::protocols::failure::FailureMode;
 use crate::protocols::measure::Measure;
@@ -459,7 +459,7 @@ pub fn write(dir: &Path, o: &Outcome, best_run: Option<&Measurements>) -> Result
         .iter()
         .map(|e| (e.index as f64, e.cost.max(1e-4).log10()))
         .collect();
-    output::xy_svg(
+    files::xy_svg(
         &dir.join("convergence.svg"),
         "Calibration convergence",
         ("candidate", "log10 cost"),
@@ -471,10 +471,13 @@ pub fn write(dir: &Path, o: &Outcome, best_run: Option<&Measurements>) -> Result
             .targets
             .range(Measure::TensileStrength)
             .zip(o.targets.range(Measure::PeakDisplacement));
-        output::curves_svg(
+        files::curves_svg(
             &dir.join("best_curve.svg"),
             &format!("{}: best set against the lab ranges", o.dataset),
-            &[("best set, seed 1".into(), output::curve_points(m))],
+            &[(
+                "best set, seed 1".into(),
+                crate::results::brazil::curve_points(m),
+            )],
             band,
         )?;
     }

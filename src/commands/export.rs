@@ -29,7 +29,7 @@ fn export(path: &Path, seed: Option<u64>, out: Option<&Path>, lsdyna: Option<&Pa
     let (c, m) = load(path, seed)?;
     if let Some(out) = out {
         let (w, _) = brazil::specimen(&m)?;
-        output::write_specimen_text(out, &w)?;
+        results::write_specimen_text(out, &w)?;
         println!(
             "{} particles, {} bonds, dt {:.4e} s: {}/packing.txt, bonds.txt",
             w.particles.len(),

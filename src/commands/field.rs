@@ -36,15 +36,15 @@ fn field(path: &Path, seeds: u64, out: Option<PathBuf>, json: bool) -> Result<()
     let elastic = field::rows(&measured, |s| &s.elastic);
     let peak = field::rows(&measured, |s| &s.peak);
     let n = measured.len();
-    output::field_svg(
+    results::field_svg(
         &dir.join("elastic.svg"),
         "Before the first bond break",
         &elastic,
     )?;
-    output::field_svg(&dir.join("peak.svg"), "At the peak", &peak)?;
+    results::field_svg(&dir.join("peak.svg"), "At the peak", &peak)?;
     let value = serde_json::json!({ "seeds": measured, "elastic": elastic, "peak": peak });
     let text = serde_json::to_string_pretty(&value).expect("json");
-    bpmcal::io::output::write_atomic(&dir.join("field.json"), text.as_bytes())?;
+    bpmcal::io::files::write_atomic(&dir.join("field.json"), text.as_bytes())?;
     if json {
         println!("{value}");
     } else {

@@ -14,9 +14,10 @@ pub mod recover;
 pub mod simulate;
 pub mod synthesize;
 
-pub(crate) use bpmcal::io::output;
+pub(crate) use bpmcal::io::files as output;
 pub(crate) use bpmcal::protocols::brazil::{self, Measurements};
 pub(crate) use bpmcal::protocols::ucs;
+pub(crate) use bpmcal::results;
 pub(crate) use bpmcal::{Config, Model, Result};
 pub(crate) use progress::{bar, candidate_line, run_all, with_bar};
 pub(crate) use std::path::{Path, PathBuf};

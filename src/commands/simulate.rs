@@ -45,14 +45,14 @@ fn simulate(path: &Path, seed: Option<u64>, out: Option<PathBuf>, json: bool) ->
     let stem = stem(path);
     let dir = out.unwrap_or_else(|| PathBuf::from("out").join(&stem));
     let (r, w) = with_bar(&m, &stem, |m, p| brazil::run(m, p)).map_err(|e| e.in_file(path))?;
-    output::write_run(&dir, &w, &r, &format!("{stem} (seed {})", c.seed))?;
+    results::brazil::write_run(&dir, &w, &r, &format!("{stem} (seed {})", c.seed))?;
     output::write_atomic(&dir.join("config.toml"), c.to_toml().as_bytes())?;
     if json {
-        println!("{}", output::summary_json(&r));
+        println!("{}", results::brazil::summary_json(&r));
     } else {
         println!(
             "{}",
-            output::summary_md(&r, &format!("{stem}, seed {}", c.seed))
+            results::brazil::summary_md(&r, &format!("{stem}, seed {}", c.seed))
         );
         println!("outputs in {}", dir.display());
     }
@@ -64,12 +64,12 @@ fn simulate_ucs(path: &Path, seed: Option<u64>, out: Option<PathBuf>, json: bool
     let dir = out.unwrap_or_else(|| PathBuf::from("out").join(&stem));
     let (r, w) = with_bar(&m, &stem, |m, p| ucs::run(m, p)).map_err(|e| e.in_file(path))?;
     let title = format!("{stem} (seed {})", c.seed);
-    output::write_ucs_run(&dir, &w, &r, &title)?;
+    results::ucs::write_run(&dir, &w, &r, &title)?;
     output::write_atomic(&dir.join("config.toml"), c.to_toml().as_bytes())?;
     if json {
-        println!("{}", output::ucs_summary_json(&r));
+        println!("{}", results::ucs::summary_json(&r));
     } else {
-        println!("{}", output::ucs_summary_md(&r, &title));
+        println!("{}", results::ucs::summary_md(&r, &title));
         println!("outputs in {}", dir.display());
     }
     Ok(())

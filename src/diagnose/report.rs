@@ -5,7 +5,7 @@
 
 use super::{Diagnosis, Status};
 use crate::error::Result;
-use crate::io::output::{write_atomic, xy_svg};
+use crate::io::files::{write_atomic, xy_svg};
 use serde_json::json;
 use std::fmt::Write as _;
 use std::path::Path;

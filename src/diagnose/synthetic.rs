@@ -11,8 +11,8 @@
 use super::Cause;
 use crate::error::{Error, Result};
 use crate::io::config::Config;
+use crate::io::files::write_atomic;
 use crate::io::lab::Dataset;
-use crate::io::output::write_atomic;
 use crate::math::{GPA, MM, MPA};
 use crate::model::Model;
 use crate::protocols::{brazil, ucs};
