@@ -1020,7 +1020,7 @@ fn a_curve_may_spring_back_after_its_peak_but_not_before() {
         "displacement_mm,force_kn\n0,0\n0.5,10\n1.0,20\n0.95,8\n",
     )
     .unwrap();
-    assert_eq!(bpmcal::io::lab::read_curve(&p).unwrap().len(), 4);
+    assert_eq!(bpmcal::io::curve::read_curve(&p).unwrap().len(), 4);
     // Before the peak it may fall back by up to 10 % of the displacement at the peak (a load
     // drop seen through a compliant machine), not more.
     std::fs::write(
@@ -1028,13 +1028,13 @@ fn a_curve_may_spring_back_after_its_peak_but_not_before() {
         "displacement_mm,force_kn\n0,0\n0.5,10\n0.45,9\n1.0,20\n",
     )
     .unwrap();
-    assert_eq!(bpmcal::io::lab::read_curve(&p).unwrap().len(), 4);
+    assert_eq!(bpmcal::io::curve::read_curve(&p).unwrap().len(), 4);
     std::fs::write(
         &p,
         "displacement_mm,force_kn\n0,0\n0.5,10\n0.35,9\n1.0,20\n",
     )
     .unwrap();
-    let e = bpmcal::io::lab::read_curve(&p).unwrap_err().to_string();
+    let e = bpmcal::io::curve::read_curve(&p).unwrap_err().to_string();
     assert!(
         e.contains("c.csv:4") && e.contains("before the peak"),
         "{e}"

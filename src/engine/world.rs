@@ -342,6 +342,14 @@ impl World {
         }
     }
 
+    /// The loading platens, (bottom, top); `None` for a free specimen.
+    pub fn platen_pair(&self) -> Option<(&Platen, &Platen)> {
+        match &self.platens[..] {
+            [bottom, top] => Some((bottom, top)),
+            _ => None,
+        }
+    }
+
     /// y midway between the platens [m]: the disc centre, wherever the platens move.
     pub fn mid_plane(&self) -> Real {
         0.5 * self.platens.iter().map(|pl| pl.y).sum::<Real>()

@@ -13,7 +13,7 @@
 
 use crate::engine::packing::{self, PackingStats};
 use crate::engine::world::World;
-use crate::error::Result;
+use crate::error::{Error, Result};
 use crate::io::config::Config;
 use crate::io::keyword;
 use crate::math::{Real, KN, MM, MPA};
@@ -129,7 +129,10 @@ pub fn deck(c: &Config) -> Result<String> {
             inertia: 1.0 / p.inv_inertia[i] / (MM * MM),
         })
         .collect();
-    let faces = (w.platens[0].y / MM, w.platens[1].y / MM);
+    let (bottom, top) = w
+        .platen_pair()
+        .ok_or_else(|| Error::invalid("specimen", "a Brazilian disc between two platens"))?;
+    let faces = (bottom.y / MM, top.y / MM);
     Ok(keyword::deck(c, &keyword::Specimen { spheres, faces }))
 }
 

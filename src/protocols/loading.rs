@@ -192,6 +192,12 @@ pub fn drive<T: Protocol>(
             ),
         ));
     }
+    if w.platen_pair().is_none() {
+        return Err(Error::invalid(
+            "specimen",
+            "a loading test needs the specimen between two platens",
+        ));
+    }
     let dt = w.dt;
     let per_sample = |v: Real| ((l.sample / (v * dt)).round() as u64).max(1);
     let fast = l.elastic_velocity > l.velocity;
@@ -229,7 +235,8 @@ pub fn drive<T: Protocol>(
         };
         w.close_platens(v, l.moving);
         w.step(model)?;
-        window.add(w.platens[1].force, w.platens[0].force);
+        let (bottom, top) = w.platen_pair().expect("checked before the loop");
+        window.add(top.force, bottom.force);
         if fast
             && slowed.is_none()
             && (!w.cracks.is_empty()
@@ -265,11 +272,8 @@ pub fn drive<T: Protocol>(
                 } else {
                     0.0
                 },
-                platen_contacts: [w.platens[1].touching, w.platens[0].touching],
-                contact_width: [
-                    w.platens[1].span.1 - w.platens[1].span.0,
-                    w.platens[0].span.1 - w.platens[0].span.0,
-                ],
+                platen_contacts: [top.touching, bottom.touching],
+                contact_width: [top.span.1 - top.span.0, bottom.span.1 - bottom.span.0],
                 indentation: w
                     .platens
                     .iter()
