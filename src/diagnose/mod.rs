@@ -7,7 +7,8 @@
 //! 2. The base model is calibrated to the dataset (`calibration::calibrate`).
 //! 3. Every specimen (or, without specimens, the dataset's mean disc) is simulated at its
 //!    own diameter, thickness and loading rate on the noise seeds: the model's seed scatter is
-//!    the noise floor beside every residual.
+//!    the noise floor beside every residual. A common strength offset of the specimens beyond
+//!    twice the seed noise of its mean scales the free bond strengths, and they are rerun.
 //! 4. Each cause in `causes` is fitted to the residuals its signature lives in, or reported
 //!    `untestable` when the data cannot show it.
 //! 5. The winning cause's extension is written into the config, the specimens rerun with it,
@@ -140,12 +141,17 @@ pub struct Diagnosis {
     pub base_meets: bool,
     /// Simulations of the base calibration.
     pub base_simulations: usize,
+    /// The factor on PBN_S and PBS_S that set the base model's strength scale on the
+    /// specimens, when their common offset exceeded twice the seed noise of its mean.
+    pub strength_scale: Option<f64>,
     /// Compression test of the calibrated set (when the dataset gives E or UCS).
     pub compression: Option<Compression>,
     /// Specimens.
     pub rows: Vec<Row>,
     /// Every cause, tested.
     pub causes: Vec<Finding>,
+    /// Every cause tested again on the extended model's runs (empty without a rerun).
+    pub causes_after: Vec<Finding>,
     /// The winning cause (`None`: no cause beats the noise).
     pub cause: Option<Cause>,
     /// Its extension's parameters (they are in `config`).
@@ -227,10 +233,32 @@ pub fn diagnose(
         .retain(|t| t.measure.test() == Test::Brazil);
     let outcome =
         calibration::calibrate(&brazilian, &campaign, &template, simulator, ledger, on_eval)?;
-    let base = outcome.best_config.clone();
+    let mut base = outcome.best_config.clone();
     // 3. Every disc on the noise seeds.
     let discs = discs(ds, &base);
-    let sims = simulate(&base, &discs, &opts.noise_seeds)?;
+    let mut sims = simulate(&base, &discs, &opts.noise_seeds)?;
+    // The strength scale on the specimens themselves. The base calibration ran the template's
+    // disc on its own few seeds; a common log offset of the specimens' strengths beyond twice
+    // what the model's seed noise gives their mean is that calibration's error, not a cause,
+    // and in a model whose strength is not quite proportional to the bond strengths it leaves
+    // trends of its own (a size trend of +0.37 from a scale 15 % off on clean data). The free
+    // strengths are scaled by it and the specimens rerun.
+    let strengths_free = campaign
+        .free
+        .iter()
+        .any(|f| matches!(f.key, Key::Strengths | Key::PbnS | Key::PbsS));
+    let offset = evidence::strength_residuals(&discs, &sims, |_| Some(0.0));
+    let mut strength_scale = None;
+    if strengths_free && offset.len() >= 2 {
+        let m = mean_sd(&offset.iter().map(|p| p.r).collect::<Vec<_>>()).0;
+        let se = (offset.iter().map(|p| p.var).sum::<f64>()).sqrt() / offset.len() as f64;
+        if m.abs() > 2.0 * se {
+            base.bond.pbn_s *= m.exp();
+            base.bond.pbs_s *= m.exp();
+            sims = simulate(&base, &discs, &opts.noise_seeds)?;
+            strength_scale = Some(m.exp());
+        }
+    }
     let bts = mean_sd(
         &sims
             .iter()
@@ -286,6 +314,7 @@ pub fn diagnose(
     let (mut extension_params, mut gain) = (Vec::new(), None);
     let mut extended: Option<Vec<Sims>> = None;
     let mut unexplained = Vec::new();
+    let mut causes_after: Vec<Finding> = Vec::new();
     if let Some(w) = winner {
         let law = w.cause.law();
         let fit = w.fit.clone().expect("a supported cause was fitted");
@@ -321,11 +350,15 @@ pub fn diagnose(
             Some(a) => {
                 // The rerun's residuals against the model alone, as before: what is left.
                 let again = Evidence::new(ctx, a, config.platen.sfp);
-                let refit = w.cause.test(&again);
+                causes_after = Cause::ALL.iter().map(|c| c.test(&again)).collect();
+                let refit = causes_after
+                    .iter()
+                    .find(|c| c.cause == w.cause)
+                    .expect("every cause is tested");
                 if let Some(d) = refit.score.filter(|&d| d < SUPPORT) {
                     unexplained.push(format!("{}: still supported after the rerun (ΔAIC {d:.1}); the extension explains part of it", w.cause.name()));
                 }
-                (refit.fit.map(|r| r.rms_before), law.units(&again))
+                (refit.fit.as_ref().map(|r| r.rms_before), law.units(&again))
             }
         };
         gain = error_after.map(|error_after| Gain {
@@ -337,13 +370,37 @@ pub fn diagnose(
         });
         extended = after;
     }
-    for c in causes.iter().filter(|c| c.status == Status::Supported) {
-        if winner.is_some_and(|w| w.cause != c.cause) {
-            unexplained.push(format!(
+    // The other causes, before the extension and on the extended model's runs: one the
+    // extension explains, one that stays (a second cause), and one the base model hid (a soft
+    // coupling's toe can hide a lab's seating).
+    for (c, a) in causes
+        .iter()
+        .zip(causes_after.iter().map(Some).chain(std::iter::repeat(None)))
+    {
+        let Some(w) = winner.filter(|w| w.cause != c.cause) else {
+            continue;
+        };
+        let score = |f: &Finding| f.score.unwrap_or(0.0);
+        let after = a.filter(|a| a.status != Status::Untestable);
+        match (c.status == Status::Supported, after) {
+            (true, Some(a)) if a.status == Status::Supported => unexplained.push(format!(
+                "{} is supported too (ΔAIC {:.1}) and still on the runs with the {} extension (ΔAIC {:.1}): a second cause, not fitted",
+                c.cause.name(), score(c), w.cause.name(), score(a)
+            )),
+            (true, Some(a)) => unexplained.push(format!(
+                "{} was supported too (ΔAIC {:.1}); the {} extension explains it (ΔAIC {:.1} on its runs)",
+                c.cause.name(), score(c), w.cause.name(), score(a)
+            )),
+            (true, None) => unexplained.push(format!(
                 "{} is supported too (ΔAIC {:.1}), not fitted",
                 c.cause.name(),
-                c.score.unwrap_or(0.0)
-            ));
+                score(c)
+            )),
+            (false, Some(a)) if a.status == Status::Supported => unexplained.push(format!(
+                "{} is supported on the runs with the {} extension (ΔAIC {:.1}; {:.1} before): the base model hid it, not fitted",
+                c.cause.name(), w.cause.name(), score(a), score(c)
+            )),
+            _ => {}
         }
     }
     for c in causes.iter().filter(|c| c.status == Status::Untestable) {
@@ -360,6 +417,7 @@ pub fn diagnose(
             .collect(),
         base_meets: outcome.best.meets,
         base_simulations: outcome.simulations,
+        strength_scale,
         compression,
         rows: discs
             .iter()
@@ -384,6 +442,7 @@ pub fn diagnose(
             .collect(),
         cause: winner.map(|w| w.cause),
         causes,
+        causes_after,
         extension_params,
         gain,
         unexplained,

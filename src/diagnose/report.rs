@@ -10,6 +10,21 @@ use serde_json::json;
 use std::fmt::Write as _;
 use std::path::Path;
 
+/// Each finding as `name, score, status, params, note`.
+fn findings(f: &[super::Finding]) -> Vec<serde_json::Value> {
+    f.iter()
+        .map(|c| {
+            json!({
+                "name": c.cause.name(),
+                "score": c.score,
+                "status": c.status,
+                "params": c.fit.as_ref().map(|f| &f.params),
+                "note": c.note,
+            })
+        })
+        .collect()
+}
+
 /// The public JSON of a diagnosis (`diagnose --json`).
 pub fn json(d: &Diagnosis) -> serde_json::Value {
     let params: serde_json::Map<String, serde_json::Value> = d
@@ -20,13 +35,8 @@ pub fn json(d: &Diagnosis) -> serde_json::Value {
     json!({
         "dataset": d.dataset,
         "cause": d.cause_name(),
-        "causes_tested": d.causes.iter().map(|c| json!({
-            "name": c.cause.name(),
-            "score": c.score,
-            "status": c.status,
-            "params": c.fit.as_ref().map(|f| &f.params),
-            "note": c.note,
-        })).collect::<Vec<_>>(),
+        "causes_tested": findings(&d.causes),
+        "causes_after_extension": findings(&d.causes_after),
         "extension_params": params,
         "gain": d.gain.as_ref().map(|g| json!({
             "error_before": g.error_before,
@@ -40,6 +50,7 @@ pub fn json(d: &Diagnosis) -> serde_json::Value {
         "base_params": d.base_params,
         "base_meets_targets": d.base_meets,
         "base_simulations": d.base_simulations,
+        "strength_scale": d.strength_scale,
         "specimens": d.rows,
         "unexplained": d.unexplained,
         "wall_s": d.wall_s,
@@ -82,9 +93,16 @@ pub fn summary_md(d: &Diagnosis) -> String {
     }
     let _ = writeln!(
         s,
-        "- targets met beyond noise: {}; {} simulations\n",
+        "- targets met beyond noise: {}; {} simulations",
         d.base_meets, d.base_simulations
     );
+    if let Some(k) = d.strength_scale {
+        let _ = writeln!(
+            s,
+            "- then PBN_S and PBS_S × {k:.4}: the specimens' common strength offset, beyond twice the seed noise of its mean"
+        );
+    }
+    s.push('\n');
     if let Some(m) = &d.modulus {
         let _ = writeln!(
             s,
