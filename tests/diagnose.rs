@@ -3,6 +3,7 @@
 //! measurement noise: the diagnosis must name the effect, and `none` on clean data.
 
 use bpmcal::calibration::{self, ledger::Ledger, Campaign};
+use bpmcal::diagnose::synthetic::Machine;
 use bpmcal::diagnose::{self, synthetic, Cause, Diagnosis, Options, Status};
 use bpmcal::rng::Rng;
 use std::path::{Path, PathBuf};
@@ -24,6 +25,7 @@ pub fn case(cause: &str, u: f64, seed: u64) -> Diagnosis {
         cause,
         u,
         seed,
+        Machine::CLEAN,
     )
 }
 
@@ -36,6 +38,7 @@ fn on(
     cause: &str,
     u: f64,
     seed: u64,
+    machine: Machine,
 ) -> Diagnosis {
     let (campaign, template) = Campaign::load(Path::new(campaign)).unwrap();
     let hidden = synthetic::parse_hidden(cause).expect("a cause or none");
@@ -46,6 +49,7 @@ fn on(
         effect,
         specimens,
         seed,
+        machine,
     };
     let ds = synthetic::write(&plan, &dir).unwrap();
     let d = diagnose::diagnose(
@@ -132,6 +136,7 @@ fn a_hidden_series_spring_on_the_tiny_disc_is_named_compliance() {
         "compliance",
         u,
         3,
+        Machine::CLEAN,
     );
     assert_eq!(
         d.cause,
@@ -141,6 +146,47 @@ fn a_hidden_series_spring_on_the_tiny_disc_is_named_compliance() {
     );
     let g = d.gain.as_ref().expect("a named cause has a measured gain");
     assert!(g.error_after < g.error_before, "gain {g:?}");
+}
+
+/// Real-like records on the tiny disc (a pre-load of 15 % of the peak, 30-130 points at
+/// irregular displacements, force noise of 0.5 % of the peak): clean data stays `none`.
+#[test]
+fn real_like_clean_records_on_the_tiny_disc_come_back_none() {
+    let d = on(
+        "tests/data/diagnose_tiny_campaign.toml",
+        (3.3, 0.9),
+        4,
+        "none",
+        0.0,
+        11,
+        Machine::REAL_LIKE,
+    );
+    assert!(
+        d.causes.iter().all(|c| c.status != Status::Supported),
+        "{}",
+        summary(&d)
+    );
+}
+
+/// The same records with a series spring hidden at a drawn magnitude: named compliance.
+#[test]
+fn a_series_spring_in_real_like_records_on_the_tiny_disc_is_named_compliance() {
+    let u = magnitude(12);
+    let d = on(
+        "tests/data/diagnose_tiny_campaign.toml",
+        (3.3, 0.9),
+        4,
+        "compliance",
+        u,
+        12,
+        Machine::REAL_LIKE,
+    );
+    assert_eq!(
+        d.cause,
+        Some(Cause::Compliance),
+        "magnitude {u:.2}: {}",
+        summary(&d)
+    );
 }
 
 /// A lab whose platen coupling is stiffer than the model's (the dataset made at a higher SFP
@@ -164,6 +210,7 @@ fn a_stiffer_lab_coupling_is_named_coupling_with_its_sfp() {
         "coupling",
         u,
         8,
+        Machine::CLEAN,
     );
     assert_eq!(
         d.cause,

@@ -23,6 +23,10 @@ pub struct Args {
     /// Output dataset folder.
     #[arg(long)]
     pub out: PathBuf,
+    /// Curves as a load-stroke machine records them: a pre-load of 15 % of the peak, 30-130
+    /// points at irregular displacements, force noise of 0.5 % of the peak.
+    #[arg(long)]
+    pub real_like: bool,
 }
 
 /// Runs `synthesize` with its arguments.
@@ -34,6 +38,7 @@ pub fn run(a: Args) -> Result<ExitCode> {
         a.specimens,
         a.seed,
         &a.out,
+        a.real_like,
     )?;
     Ok(ExitCode::SUCCESS)
 }
@@ -45,8 +50,9 @@ fn synthesize(
     specimens: usize,
     seed: u64,
     out: &Path,
+    real_like: bool,
 ) -> Result<()> {
-    use bpmcal::diagnose::synthetic::{self, Effect, Plan};
+    use bpmcal::diagnose::synthetic::{self, Effect, Machine, Plan};
     if !(0.0..=1.0).contains(&magnitude) {
         return Err(bpmcal::Error::invalid(
             "--magnitude",
@@ -77,6 +83,11 @@ fn synthesize(
             effect,
             specimens,
             seed,
+            machine: if real_like {
+                Machine::REAL_LIKE
+            } else {
+                Machine::CLEAN
+            },
         },
         out,
     )?;

@@ -87,6 +87,36 @@ pub fn parse_hidden(name: &str) -> Option<Option<Cause>> {
     hidden().find(|c| c.map_or("none", Cause::name) == name)
 }
 
+/// How the lab's machine records a curve.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Machine {
+    /// The record starts at this fraction of the peak force (a pre-load), its displacement
+    /// zeroed there; 0: from the first contact.
+    pub preload: f64,
+    /// Points per curve, drawn uniformly in this range and placed at random samples of the
+    /// run (the peak kept); `None`: every sample, thinned to about 60.
+    pub points: Option<(usize, usize)>,
+    /// Force noise sd as a fraction of the peak force, beside the 0.5 % of each reading.
+    pub noise: f64,
+}
+
+impl Machine {
+    /// A clean record: from first contact, evenly sampled, 0.5 % force noise.
+    pub const CLEAN: Machine = Machine {
+        preload: 0.0,
+        points: None,
+        noise: 0.0,
+    };
+    /// A record like a load-stroke machine's: a pre-load of 15 % of the peak, 30-130 points
+    /// at irregular displacements, and force noise of 0.5 % of the peak (±0.2 kN at two sd on
+    /// a 20 kN peak).
+    pub const REAL_LIKE: Machine = Machine {
+        preload: 0.15,
+        points: Some((30, 130)),
+        noise: 0.005,
+    };
+}
+
 /// How to build a dataset.
 #[derive(Clone, Debug)]
 pub struct Plan {
@@ -98,6 +128,8 @@ pub struct Plan {
     pub specimens: usize,
     /// Seed of the packings and the noise.
     pub seed: u64,
+    /// How the curves are recorded.
+    pub machine: Machine,
 }
 
 const RATES: [f64; 3] = [0.002, 0.02, 0.2];
@@ -164,15 +196,42 @@ pub fn write(plan: &Plan, dir: &Path) -> Result<Dataset> {
     for (i, (c, r)) in configs.iter().zip(runs).enumerate() {
         let m = r?;
         let stop = (m.peak_index + m.peak_index / 10 + 1).min(m.curve.len());
-        let step = (stop / 60).max(1);
+        let mc = plan.machine;
+        let peak_kn = m.curve[m.peak_index].force() / 1e3;
+        // The record starts at the pre-load: its first sample at or above it, zeroed there.
+        let first = m.curve[..=m.peak_index]
+            .iter()
+            .position(|s| s.force() / 1e3 >= mc.preload * peak_kn)
+            .unwrap_or(0);
+        let zero = if mc.preload > 0.0 {
+            m.curve[first].displacement / MM
+        } else {
+            0.0
+        };
+        let samples: Vec<usize> = match mc.points {
+            None => (first..stop)
+                .step_by(((stop - first) / 60).max(1))
+                .collect(),
+            Some((lo, hi)) => {
+                let k = (lo + (rng.next_u64() % (hi - lo + 1) as u64) as usize).min(stop - first);
+                let mut at: Vec<usize> = (0..k)
+                    .map(|_| first + (rng.next_u64() % (stop - first) as u64) as usize)
+                    .chain([first, m.peak_index])
+                    .collect();
+                at.sort_unstable();
+                at.dedup();
+                at
+            }
+        };
         let mut curve = String::from("displacement_mm,force_kn\n");
-        for s in m.curve[..stop].iter().step_by(step) {
-            let _ = writeln!(
-                curve,
-                "{:.6},{:.6}",
-                s.displacement / MM + 0.002 * rng.normal(),
-                s.force() / 1e3 * (1.0 + 0.005 * rng.normal())
-            );
+        for s in samples.iter().map(|&k| &m.curve[k]) {
+            let u = s.displacement / MM - zero + 0.002 * rng.normal();
+            let mut f = s.force() / 1e3 * (1.0 + 0.005 * rng.normal());
+            // Drawn only when asked for, so a clean record keeps its noise stream.
+            if mc.noise > 0.0 {
+                f += mc.noise * peak_kn * rng.normal();
+            }
+            let _ = writeln!(curve, "{u:.6},{f:.6}");
         }
         let name = format!("curves/s{}.csv", i + 1);
         write_atomic(&dir.join(&name), curve.as_bytes())?;
@@ -185,7 +244,7 @@ pub fn write(plan: &Plan, dir: &Path) -> Result<Dataset> {
             name,
             c.loading.lab_rate_kn_s.unwrap_or(RATES[1]),
             m.tensile_strength_mpa() * (1.0 + 0.01 * rng.normal()),
-            m.peak_displacement_mm() + 0.002 * rng.normal(),
+            m.peak_displacement_mm() - zero + 0.002 * rng.normal(),
             m.failure.mode.label()
         );
     }
