@@ -292,6 +292,9 @@ impl Default for Weights {
     }
 }
 
+/// The keys that carry the bond strengths.
+pub const STRENGTHS: &[Key] = &[Key::PbnS, Key::PbsS, Key::Strengths];
+
 /// A calibration campaign: model template, free parameters, seeds, budget, weights.
 #[derive(Clone, Debug, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]

@@ -7,7 +7,7 @@
 //! beyond the cost's seed noise, or at the simulation budget. A candidate met on its seeds but not on the held-out ones ranks
 //! with the others by its cost.
 
-use super::campaign::{Campaign, Key};
+use super::campaign::{Campaign, Key, STRENGTHS};
 use super::objective::{score, Book, Evaluation, Objective};
 use crate::error::{Error, Result};
 use crate::io::config::Config;
@@ -230,9 +230,6 @@ pub fn search(
     let best = best_of(&book, &rejected.borrow());
     Ok(Search { best, stop })
 }
-
-/// The keys that carry the bond strengths.
-const STRENGTHS: &[Key] = &[Key::PbnS, Key::PbsS, Key::Strengths];
 
 /// Design points screened again with their strengths scaled to the target.
 pub const RESCREENED: usize = 4;

@@ -246,7 +246,7 @@ pub fn diagnose(
     let strengths_free = campaign
         .free
         .iter()
-        .any(|f| matches!(f.key, Key::Strengths | Key::PbnS | Key::PbsS));
+        .any(|f| calibration::campaign::STRENGTHS.contains(&f.key));
     let offset = evidence::strength_residuals(&discs, &sims, |_| Some(0.0));
     let mut strength_scale = None;
     if strengths_free && offset.len() >= 2 {
