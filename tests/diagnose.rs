@@ -18,52 +18,74 @@ fn scratch(name: &str) -> PathBuf {
 /// Builds the dataset of `cause` at strength `u` on the 30 mm disc and diagnoses it.
 pub fn case(cause: &str, u: f64, seed: u64) -> Diagnosis {
     // The small disc peaks near 7 kN at about 1 mm.
-    on(
-        "tests/data/diagnose_campaign.toml",
-        (7.0, 1.0),
-        6,
-        cause,
-        u,
-        seed,
-        Machine::CLEAN,
-    )
+    Case {
+        campaign: "tests/data/diagnose_campaign.toml",
+        peak: (7.0, 1.0),
+        specimens: 6,
+        ..Case::tiny(cause, u, seed)
+    }
+    .diagnose()
 }
 
-/// Builds the dataset of `cause` at strength `u` (scaled to a peak of `peak` kN, mm) with
-/// `specimens` specimens of the campaign's template and diagnoses it.
-fn on(
-    campaign: &str,
+/// A synthetic dataset and its diagnosis.
+struct Case<'a> {
+    /// The base calibration's campaign; its template is the true model.
+    campaign: &'a str,
+    /// The true model's peak (kN, mm), which scales the effect.
     peak: (f64, f64),
     specimens: usize,
-    cause: &str,
+    cause: &'a str,
+    /// The effect's magnitude in [0, 1].
     u: f64,
     seed: u64,
     machine: Machine,
-) -> Diagnosis {
-    let (campaign, template) = Campaign::load(Path::new(campaign)).unwrap();
-    let hidden = synthetic::parse_hidden(cause).expect("a cause or none");
-    let effect = synthetic::Effect::at(hidden, u, peak.0, peak.1);
-    let dir = scratch(&format!("{cause}-{seed}-{specimens}"));
-    let plan = synthetic::Plan {
-        base: template.clone(),
-        effect,
-        specimens,
-        seed,
-        machine,
-    };
-    let ds = synthetic::write(&plan, &dir).unwrap();
-    let d = diagnose::diagnose(
-        &ds,
-        &campaign,
-        &template,
-        calibration::simulator(),
-        Ledger::memory(),
-        &Options::default(),
-        Arc::new(|_| {}),
-    )
-    .unwrap();
-    let _ = std::fs::remove_dir_all(&dir);
-    d
+    /// The specimens the effect is hidden in (`None`: all).
+    carriers: Option<Vec<usize>>,
+}
+
+impl<'a> Case<'a> {
+    /// 4 specimens of the 21 mm tiny disc (peak about 3.3 kN at 0.9 mm), clean records.
+    fn tiny(cause: &'a str, u: f64, seed: u64) -> Case<'a> {
+        Case {
+            campaign: "tests/data/diagnose_tiny_campaign.toml",
+            peak: (3.3, 0.9),
+            specimens: 4,
+            cause,
+            u,
+            seed,
+            machine: Machine::CLEAN,
+            carriers: None,
+        }
+    }
+
+    /// Builds the dataset and diagnoses it.
+    fn diagnose(self) -> Diagnosis {
+        let (campaign, template) = Campaign::load(Path::new(self.campaign)).unwrap();
+        let hidden = synthetic::parse_hidden(self.cause).expect("a cause or none");
+        let effect = synthetic::Effect::at(hidden, self.u, self.peak.0, self.peak.1);
+        let dir = scratch(&format!("{}-{}-{}", self.cause, self.seed, self.specimens));
+        let plan = synthetic::Plan {
+            base: template.clone(),
+            effect,
+            specimens: self.specimens,
+            seed: self.seed,
+            machine: self.machine,
+            carriers: self.carriers,
+        };
+        let ds = synthetic::write(&plan, &dir).unwrap();
+        let d = diagnose::diagnose(
+            &ds,
+            &campaign,
+            &template,
+            calibration::simulator(),
+            Ledger::memory(),
+            &Options::default(),
+            Arc::new(|_| {}),
+        )
+        .unwrap();
+        let _ = std::fs::remove_dir_all(&dir);
+        d
+    }
 }
 
 fn summary(d: &Diagnosis) -> String {
@@ -124,20 +146,11 @@ macro_rules! named {
     };
 }
 
-/// The fast tier's one real-physics diagnosis: a series spring hidden in 4 specimens of the
-/// 21 mm tiny disc (peak about 3.3 kN at 0.9 mm), at a drawn magnitude.
+/// The fast tier's real-physics diagnoses run on the 21 mm tiny disc, at drawn magnitudes.
 #[test]
 fn a_hidden_series_spring_on_the_tiny_disc_is_named_compliance() {
     let u = magnitude(3);
-    let d = on(
-        "tests/data/diagnose_tiny_campaign.toml",
-        (3.3, 0.9),
-        4,
-        "compliance",
-        u,
-        3,
-        Machine::CLEAN,
-    );
+    let d = Case::tiny("compliance", u, 3).diagnose();
     assert_eq!(
         d.cause,
         Some(Cause::Compliance),
@@ -152,15 +165,11 @@ fn a_hidden_series_spring_on_the_tiny_disc_is_named_compliance() {
 /// irregular displacements, force noise of 0.5 % of the peak): clean data stays `none`.
 #[test]
 fn real_like_clean_records_on_the_tiny_disc_come_back_none() {
-    let d = on(
-        "tests/data/diagnose_tiny_campaign.toml",
-        (3.3, 0.9),
-        4,
-        "none",
-        0.0,
-        11,
-        Machine::REAL_LIKE,
-    );
+    let d = Case {
+        machine: Machine::REAL_LIKE,
+        ..Case::tiny("none", 0.0, 11)
+    }
+    .diagnose();
     assert!(
         d.causes.iter().all(|c| c.status != Status::Supported),
         "{}",
@@ -172,15 +181,11 @@ fn real_like_clean_records_on_the_tiny_disc_come_back_none() {
 #[test]
 fn a_series_spring_in_real_like_records_on_the_tiny_disc_is_named_compliance() {
     let u = magnitude(12);
-    let d = on(
-        "tests/data/diagnose_tiny_campaign.toml",
-        (3.3, 0.9),
-        4,
-        "compliance",
-        u,
-        12,
-        Machine::REAL_LIKE,
-    );
+    let d = Case {
+        machine: Machine::REAL_LIKE,
+        ..Case::tiny("compliance", u, 12)
+    }
+    .diagnose();
     assert_eq!(
         d.cause,
         Some(Cause::Compliance),
@@ -189,29 +194,49 @@ fn a_series_spring_in_real_like_records_on_the_tiny_disc_is_named_compliance() {
     );
 }
 
-/// A lab whose platen coupling is stiffer than the model's (the dataset made at a higher SFP
-/// than the template's 1): the model is the softer one, and the cause names its coupling,
-/// with the SFP fitted within 20 % of the hidden one.
+/// Real-like records in which 3 of 6 specimens seat and the rest do not: named seating, as a
+/// mixture that names the three. The records start at a seating load of 2 % of the peak: a
+/// toe that closes below the pre-load is gone from the record, for any reader.
 #[test]
-#[cfg_attr(
-    not(feature = "physics"),
-    ignore = "physics tier: cargo test --release --features physics"
-)]
+fn seating_on_some_real_like_records_is_named_with_the_specimens_that_carry_it() {
+    let u = magnitude(13);
+    let d = Case {
+        specimens: 6,
+        machine: Machine {
+            preload: 0.02,
+            ..Machine::REAL_LIKE
+        },
+        carriers: Some(vec![0, 2, 3]),
+        ..Case::tiny("seating", u, 13)
+    }
+    .diagnose();
+    assert_eq!(
+        d.cause,
+        Some(Cause::Seating),
+        "magnitude {u:.2}: {}",
+        summary(&d)
+    );
+    assert_eq!(d.carriers, ["s1", "s3", "s4"], "{}", summary(&d));
+    let g = d.gain.as_ref().expect("a named cause has a measured gain");
+    assert!(g.error_after < g.error_before, "gain {g:?}");
+}
+
+/// A lab whose platen coupling is stiffer than the model's (real-like records made at a higher
+/// SFP than the template's 1): the model is the softer one, and the cause names its coupling,
+/// with the SFP fitted within 20 % of the hidden one and the gain measured on the rerun.
+#[test]
 fn a_stiffer_lab_coupling_is_named_coupling_with_its_sfp() {
     let u = magnitude(8);
     let synthetic::Effect::Coupling(k) = synthetic::Effect::at(Some(Cause::Coupling), u, 3.3, 0.9)
     else {
         unreachable!()
     };
-    let d = on(
-        "tests/data/diagnose_tiny_campaign.toml",
-        (3.3, 0.9),
-        6,
-        "coupling",
-        u,
-        8,
-        Machine::CLEAN,
-    );
+    let d = Case {
+        specimens: 6,
+        machine: Machine::REAL_LIKE,
+        ..Case::tiny("coupling", u, 8)
+    }
+    .diagnose();
     assert_eq!(
         d.cause,
         Some(Cause::Coupling),
@@ -225,6 +250,7 @@ fn a_stiffer_lab_coupling_is_named_coupling_with_its_sfp() {
         summary(&d)
     );
     let g = d.gain.as_ref().expect("a named cause has a measured gain");
+    assert_eq!(g.measured_by, "rerun");
     assert!(g.error_after < g.error_before, "gain {g:?}");
 }
 

@@ -27,32 +27,20 @@ pub struct Args {
     /// points at irregular displacements, force noise of 0.5 % of the peak.
     #[arg(long)]
     pub real_like: bool,
+    /// Hide the effect in these specimens only, by number (1 is s1), e.g. `--only 2,5`.
+    #[arg(long, value_delimiter = ',')]
+    pub only: Option<Vec<usize>>,
 }
 
 /// Runs `synthesize` with its arguments.
 pub fn run(a: Args) -> Result<ExitCode> {
-    synthesize(
-        &a.cause,
-        &a.config,
-        a.magnitude,
-        a.specimens,
-        a.seed,
-        &a.out,
-        a.real_like,
-    )?;
+    synthesize(&a)?;
     Ok(ExitCode::SUCCESS)
 }
 
-fn synthesize(
-    cause: &str,
-    config: &Path,
-    magnitude: f64,
-    specimens: usize,
-    seed: u64,
-    out: &Path,
-    real_like: bool,
-) -> Result<()> {
+fn synthesize(a: &Args) -> Result<()> {
     use bpmcal::diagnose::synthetic::{self, Effect, Machine, Plan};
+    let (cause, magnitude, out) = (a.cause.as_str(), a.magnitude, a.out.as_path());
     if !(0.0..=1.0).contains(&magnitude) {
         return Err(bpmcal::Error::invalid(
             "--magnitude",
@@ -68,7 +56,22 @@ fn synthesize(
             format!("must be one of {}, got {cause:?}", names.join(", ")),
         )
     })?;
-    let (base, m) = load(config, None)?;
+    let carriers = a
+        .only
+        .as_ref()
+        .map(|k| {
+            k.iter()
+                .map(|&n| match n {
+                    1.. if n <= a.specimens => Ok(n - 1),
+                    _ => Err(bpmcal::Error::invalid(
+                        "--only",
+                        format!("specimens are numbered 1 to {}, got {n}", a.specimens),
+                    )),
+                })
+                .collect::<Result<Vec<usize>>>()
+        })
+        .transpose()?;
+    let (base, m) = load(&a.config, None)?;
     // The effect's scale: the true model's own peak on its first specimen seed.
     let (r, _) = brazil::run(&m, |_| {})?;
     let effect = Effect::at(
@@ -81,13 +84,14 @@ fn synthesize(
         &Plan {
             base,
             effect,
-            specimens,
-            seed,
-            machine: if real_like {
+            specimens: a.specimens,
+            seed: a.seed,
+            machine: if a.real_like {
                 Machine::REAL_LIKE
             } else {
                 Machine::CLEAN
             },
+            carriers,
         },
         out,
     )?;

@@ -19,10 +19,9 @@ pub(crate) const DISPLACEMENT_FLOOR_MM: f64 = 0.002;
 /// Force levels, as fractions of the smaller peak, of the line fitted to each rising curve:
 /// above the toe, below the damage that precedes the peak.
 pub(crate) const LINE: [f64; 5] = [0.2, 0.3, 0.4, 0.5, 0.6];
-/// Force levels of the toe's closure fit.
-pub(crate) const TOE: [f64; 9] = [0.03, 0.06, 0.1, 0.15, 0.2, 0.3, 0.4, 0.5, 0.6];
 
 /// What one specimen's seeds gave.
+#[derive(Clone)]
 pub(crate) struct Sims {
     /// Strengths [MPa].
     pub strength: Vec<f64>,
@@ -170,14 +169,14 @@ pub(crate) fn peak_force(curve: &[(f64, f64)]) -> f64 {
 
 /// What the curves show against the model: per specimen, the intercept [mm] and slope
 /// [mm/kN] of the line through `LINE` (each with the seed variance pooled over the
-/// specimens), and the displacement residuals at the `TOE` levels.
+/// specimens), both read from the lab record's zero.
 pub(crate) struct CurveFeatures {
     /// Lab minus model intercept of the line [mm], x the reference force [kN].
     pub intercepts: Vec<Residual>,
-    /// Lab minus model slope [mm/kN].
+    /// Lab minus model slope [mm/kN], x the reference force [kN].
     pub slopes: Vec<Residual>,
-    /// Lab minus model displacement at the toe levels [mm], x the force [kN].
-    pub toe: Vec<Residual>,
+    /// The disc of each intercept and slope.
+    pub discs: Vec<usize>,
 }
 
 /// Least-squares intercept and slope of u(F) through the `LINE` levels of `f_ref`.
@@ -186,6 +185,17 @@ fn line(curve: &[(f64, f64)], f_ref: f64) -> Option<(f64, f64)> {
         .iter()
         .map(|l| Some((l * f_ref, displacement_at(curve, l * f_ref)?)))
         .collect::<Option<_>>()?;
+    Some(fit_line(&pts))
+}
+
+/// The line [`line`] reads off a displacement `g(F)` added to a curve (the reading is linear
+/// in the curve's displacements): a test-system term's share of the intercept and the slope.
+pub(crate) fn line_of(g: impl Fn(f64) -> f64, f_ref: f64) -> (f64, f64) {
+    fit_line(&LINE.map(|l| (l * f_ref, g(l * f_ref))))
+}
+
+/// Least-squares intercept and slope of points (F, u).
+fn fit_line(pts: &[(f64, f64)]) -> (f64, f64) {
     let n = pts.len() as f64;
     let (fm, um) = (
         pts.iter().map(|p| p.0).sum::<f64>() / n,
@@ -193,7 +203,21 @@ fn line(curve: &[(f64, f64)], f_ref: f64) -> Option<(f64, f64)> {
     );
     let sff: f64 = pts.iter().map(|p| (p.0 - fm).powi(2)).sum();
     let b = pts.iter().map(|p| (p.0 - fm) * (p.1 - um)).sum::<f64>() / sff;
-    Some((um - b * fm, b))
+    (um - b * fm, b)
+}
+
+/// The force at which a lab record starts [kN]: its pre-load, where its displacement was
+/// zeroed (0 for a record from first contact).
+fn preload(disc: &Disc) -> f64 {
+    disc.lab
+        .and_then(|l| l.curve.as_ref()?.first())
+        .map_or(0.0, |p| p.1.max(0.0))
+}
+
+/// A model curve read as the lab recorded: its displacement zeroed at the lab's pre-load `f0`.
+fn zeroed(curve: &[(f64, f64)], f0: f64) -> Vec<(f64, f64)> {
+    let u0 = displacement_at(curve, f0).unwrap_or(0.0);
+    curve.iter().map(|&(u, f)| (u - u0, f)).collect()
 }
 
 /// The rising part of a lab curve, up to its largest force.
@@ -206,51 +230,51 @@ pub(crate) fn rising(curve: &[(f64, f64)]) -> &[(f64, f64)] {
     &curve[..=k]
 }
 
+/// One specimen's line against the model's: (Δ intercept, its seed variance, Δ slope, its
+/// seed variance, reference force, D² t).
+type Row = (f64, f64, f64, f64, f64, f64);
+
+/// A disc's size measure D² t [mm³], to which its particle count is proportional.
+fn size(d: &Disc) -> f64 {
+    d.d * d.d * d.t
+}
+
 pub(crate) fn curve_features(discs: &[Disc], sims: &[Sims]) -> CurveFeatures {
-    // (Δ intercept, var, Δ slope, var, f_ref) per specimen, and the toe residuals.
-    let mut rows = Vec::new();
-    let mut toe: Vec<(f64, f64, Vec<f64>)> = Vec::new();
-    for (disc, s) in discs.iter().zip(sims) {
+    let (mut rows, mut of_row): (Vec<Row>, _) = (Vec::new(), Vec::new());
+    for (i, (disc, s)) in discs.iter().zip(sims).enumerate() {
         let Some(lab) = disc.lab.and_then(|l| l.curve.as_ref()) else {
             continue;
         };
         let lab = rising(lab);
-        let f_ref = s
-            .curves
+        let f0 = preload(disc);
+        let curves: Vec<Vec<(f64, f64)>> = s.curves.iter().map(|c| zeroed(c, f0)).collect();
+        let f_ref = curves
             .iter()
             .map(|c| peak_force(c))
             .fold(peak_force(lab), f64::min);
-        let seeds: Option<Vec<(f64, f64)>> = s.curves.iter().map(|c| line(c, f_ref)).collect();
+        let seeds: Option<Vec<(f64, f64)>> = curves.iter().map(|c| line(c, f_ref)).collect();
         let (Some(l), Some(seeds)) = (line(lab, f_ref), seeds) else {
             continue;
         };
         let (a, sa) = mean_sd(&seeds.iter().map(|p| p.0).collect::<Vec<_>>());
         let (b, sb) = mean_sd(&seeds.iter().map(|p| p.1).collect::<Vec<_>>());
-        rows.push((l.0 - a, sa * sa, l.1 - b, sb * sb, f_ref));
-        for level in TOE {
-            let f = level * f_ref;
-            let sim: Option<Vec<f64>> = s.curves.iter().map(|c| displacement_at(c, f)).collect();
-            if let (Some(u), Some(sim)) = (displacement_at(lab, f), sim) {
-                toe.push((f, u, sim));
-            }
-        }
+        rows.push((l.0 - a, sa * sa, l.1 - b, sb * sb, f_ref, size(disc)));
+        of_row.push(i);
     }
+    // The seed variances pooled over the specimens as c / (D² t), as `seed_variances` does,
+    // with the mean's own.
     let k = sims.first().map_or(1, |s| s.curves.len()) as f64;
-    let pool = |v: &mut dyn Iterator<Item = f64>| {
-        let (s, n) = v.fold((0.0, 0usize), |(s, n), x| (s + x, n + 1));
-        s / n.max(1) as f64 * (1.0 + 1.0 / k)
+    let pool = |v: &dyn Fn(&Row) -> f64| {
+        rows.iter().map(|r| v(r) * r.5).sum::<f64>() / rows.len().max(1) as f64 * (1.0 + 1.0 / k)
     };
-    let var_a = pool(&mut rows.iter().map(|r| r.1)) + DISPLACEMENT_FLOOR_MM.powi(2);
-    let var_b = pool(&mut rows.iter().map(|r| r.3));
-    let toe_var =
-        pool(&mut toe.iter().map(|t| mean_sd(&t.2).1.powi(2))) + DISPLACEMENT_FLOOR_MM.powi(2);
+    let (c_a, c_b) = (pool(&|r| r.1), pool(&|r| r.3));
     CurveFeatures {
         intercepts: rows
             .iter()
             .map(|r| Residual {
                 x: r.4,
                 r: r.0,
-                var: var_a,
+                var: c_a / r.5 + DISPLACEMENT_FLOOR_MM.powi(2),
             })
             .collect(),
         slopes: rows
@@ -259,17 +283,10 @@ pub(crate) fn curve_features(discs: &[Disc], sims: &[Sims]) -> CurveFeatures {
                 x: r.4,
                 r: r.2,
                 // The LVDT floor on a slope read over 0.4 of the peak force.
-                var: var_b + (DISPLACEMENT_FLOOR_MM / (0.4 * r.4)).powi(2),
+                var: c_b / r.5 + (DISPLACEMENT_FLOOR_MM / (0.4 * r.4)).powi(2),
             })
             .collect(),
-        toe: toe
-            .iter()
-            .map(|t| Residual {
-                x: t.0,
-                r: t.1 - mean_sd(&t.2).0,
-                var: toe_var,
-            })
-            .collect(),
+        discs: of_row,
     }
 }
 
@@ -278,7 +295,6 @@ pub(crate) fn curve_features(discs: &[Disc], sims: &[Sims]) -> CurveFeatures {
 /// a variance to weigh its residual by, and one pooled value across diameters misjudges the
 /// small discs, whose seed scatter is about twice that of discs 1.4 times larger.
 fn seed_variances(discs: &[Disc], sims: &[Sims], values: impl Fn(&Sims) -> Vec<f64>) -> Vec<f64> {
-    let size = |d: &Disc| d.d * d.d * d.t;
     let c = discs
         .iter()
         .zip(sims)
@@ -299,9 +315,17 @@ pub(crate) fn peak_residuals(discs: &[Disc], sims: &[Sims]) -> Vec<Residual> {
             let lab = disc.lab?;
             let (u, st) = (lab.peak_displacement_mm?, lab.tensile_strength_mpa?);
             let k = s.displacement.len() as f64;
+            // Read from the lab record's zero, at its pre-load.
+            let f0 = preload(disc);
+            let model: Vec<f64> = s
+                .displacement
+                .iter()
+                .zip(&s.curves)
+                .map(|(u, c)| u - displacement_at(c, f0).unwrap_or(0.0))
+                .collect();
             Some(Residual {
                 x: st * PI * disc.d * disc.t / 2.0 / 1e3,
-                r: u - mean_sd(&s.displacement).0,
+                r: u - mean_sd(&model).0,
                 var: var * (1.0 + 1.0 / k) + DISPLACEMENT_FLOOR_MM.powi(2),
             })
         })

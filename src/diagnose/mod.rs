@@ -4,15 +4,19 @@
 //! 1. If the dataset gives E, the compression test of the template sets PBN so that the
 //!    model's gauge modulus matches it (E is linear in the bond stiffness), and PBN leaves
 //!    the free parameters.
-//! 2. The base model is calibrated to the dataset (`calibration::calibrate`).
+//! 2. The base model is calibrated to the dataset (`calibration::calibrate`). Where 3 or more
+//!    curves show the test system, its parameters (SFP, a compliance) leave the free ones:
+//!    the causes measure them on the curves, and a base calibration that fitted them to the
+//!    peak displacements would hide what they measure.
 //! 3. Every specimen (or, without specimens, the dataset's mean disc) is simulated at its
 //!    own diameter, thickness and loading rate on the noise seeds: the model's seed scatter is
 //!    the noise floor beside every residual. A common strength offset of the specimens beyond
 //!    twice the seed noise of its mean scales the free bond strengths, and they are rerun.
 //! 4. Each cause in `causes` is fitted to the residuals its signature lives in, or reported
 //!    `untestable` when the data cannot show it.
-//! 5. The winning cause's extension is written into the config, the specimens rerun with it,
-//!    and the gain measured on those reruns.
+//! 5. The winning cause's extension is written into the config (for the specimens that carry
+//!    it, where only some do), the specimens rerun with it or read through it, and the gain
+//!    measured on those runs.
 
 pub mod cause;
 mod evidence;
@@ -156,6 +160,8 @@ pub struct Diagnosis {
     pub cause: Option<Cause>,
     /// Its extension's parameters (they are in `config`).
     pub extension_params: Vec<(String, f64)>,
+    /// The specimens that carry it, when only some do (empty: all).
+    pub carriers: Vec<String>,
     /// Its gain.
     pub gain: Option<Gain>,
     /// What remains unexplained.
@@ -218,10 +224,14 @@ pub fn diagnose(
         }
         None => None,
     };
+    let curves = ds.specimens.iter().filter(|s| s.curve.is_some()).count();
+    if curves >= 3 {
+        campaign.free.retain(|f| !f.key.test_system());
+    }
     if campaign.free.is_empty() {
         return Err(Error::invalid(
             "campaign.free",
-            "has no parameter left to calibrate once E sets PBN",
+            "has no parameter left to calibrate once E sets PBN and the curves the test system",
         ));
     }
     // 2. The base calibration, on the Brazilian targets: E has set PBN in step 1, and the
@@ -305,6 +315,8 @@ pub fn diagnose(
     };
     let ev = Evidence::new(ctx, &sims, base.platen.sfp);
     let causes: Vec<Finding> = Cause::ALL.iter().map(|c| c.test(&ev)).collect();
+    // A tie goes to the cause first in `Cause::ALL`: a softer lab fits a lab-side compliance
+    // and a softer model coupling alike, and is read as the lab's.
     let winner = causes
         .iter()
         .filter(|c| c.status == Status::Supported)
@@ -325,12 +337,25 @@ pub fn diagnose(
             Gauge::Fit => None,
             // The base runs already read through the base's test system: only the fitted
             // terms are added.
+            // Only the discs that carry it are read through it.
             Gauge::ReadThrough => {
                 let mut delta = base.clone();
                 delta.test_system = Default::default();
                 law.extend(&mut delta, &extension_params);
                 let ts = Model::from_config(&delta)?.test_system;
-                Some(sims.iter().map(|s| s.read_through(&ts)).collect::<Vec<_>>())
+                let carries = |i: usize| fit.carriers.as_ref().is_none_or(|k| k.contains(&i));
+                Some(
+                    sims.iter()
+                        .enumerate()
+                        .map(|(i, s)| {
+                            if carries(i) {
+                                s.read_through(&ts)
+                            } else {
+                                s.clone()
+                            }
+                        })
+                        .collect::<Vec<_>>(),
+                )
             }
             Gauge::Rerun => Some(simulate(&config, &discs, &opts.noise_seeds)?),
         };
@@ -441,6 +466,10 @@ pub fn diagnose(
             })
             .collect(),
         cause: winner.map(|w| w.cause),
+        carriers: winner
+            .and_then(|w| w.fit.as_ref()?.carriers.as_ref())
+            .map(|k| k.iter().map(|&i| discs[i].id.clone()).collect())
+            .unwrap_or_default(),
         causes,
         causes_after,
         extension_params,

@@ -38,6 +38,7 @@ pub fn json(d: &Diagnosis) -> serde_json::Value {
         "causes_tested": findings(&d.causes),
         "causes_after_extension": findings(&d.causes_after),
         "extension_params": params,
+        "carriers": d.carriers,
         "gain": d.gain.as_ref().map(|g| json!({
             "error_before": g.error_before,
             "error_after": g.error_after,
@@ -84,6 +85,13 @@ pub fn summary_md(d: &Diagnosis) -> String {
         s.push_str("Fitted extension (in `calibrated.toml`):\n\n");
         for (k, v) in &d.extension_params {
             let _ = writeln!(s, "- `{k}` = {v:.5}");
+        }
+        if !d.carriers.is_empty() {
+            let _ = writeln!(
+                s,
+                "- carried by specimens {} only (the config holds it for all: apply it to these)",
+                d.carriers.join(", ")
+            );
         }
         s.push('\n');
     }

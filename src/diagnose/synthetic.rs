@@ -130,6 +130,8 @@ pub struct Plan {
     pub seed: u64,
     /// How the curves are recorded.
     pub machine: Machine,
+    /// The specimens (0-based) the effect is hidden in; `None`: every one.
+    pub carriers: Option<Vec<usize>>,
 }
 
 const RATES: [f64; 3] = [0.002, 0.02, 0.2];
@@ -144,6 +146,21 @@ pub fn write(plan: &Plan, dir: &Path) -> Result<Dataset> {
             "a synthetic dataset needs at least 3",
         ));
     }
+    if let Some(&k) = plan
+        .carriers
+        .iter()
+        .flatten()
+        .find(|&&k| k >= plan.specimens)
+    {
+        return Err(Error::invalid(
+            "carriers",
+            format!(
+                "specimen {} is past the {} specimens",
+                k + 1,
+                plan.specimens
+            ),
+        ));
+    }
     let mut rng = Rng::new(plan.seed ^ 0x5eed_da7a);
     let n = plan.specimens;
     let d0 = plan.base.specimen.diameter_mm;
@@ -155,7 +172,11 @@ pub fn write(plan: &Plan, dir: &Path) -> Result<Dataset> {
             c.specimen.thickness_mm = 0.5 * d;
             c.loading.lab_rate_kn_s = Some(RATES[RATE_ORDER[i % 6]]);
             c.seed = 1000 + 100 * plan.seed + i as u64;
-            match plan.effect {
+            let effect = match &plan.carriers {
+                Some(k) if !k.contains(&i) => Effect::None,
+                _ => plan.effect,
+            };
+            match effect {
                 Effect::Seating(mm, kn) => {
                     c.test_system.closure_mm = mm;
                     c.test_system.closure_kn = kn;
@@ -249,8 +270,12 @@ pub fn write(plan: &Plan, dir: &Path) -> Result<Dataset> {
         );
     }
     write_atomic(&dir.join("specimens.csv"), rows.as_bytes())?;
+    let carried = plan.carriers.as_ref().map_or(String::new(), |k| {
+        let ids: Vec<String> = k.iter().map(|i| format!("s{}", i + 1)).collect();
+        format!(" in {} only", ids.join(", "))
+    });
     let toml = format!(
-        "# Synthetic: {} specimens of the simulator, hidden effect {:?} (seed {}).\nversion = 1\nname = \"synthetic-{}\"\n\n[material]\nyoungs_modulus_gpa = {:.4}\npoisson_ratio = {:.4}\nucs_mpa = {:.4}\n",
+        "# Synthetic: {} specimens of the simulator, hidden effect {:?}{carried} (seed {}).\nversion = 1\nname = \"synthetic-{}\"\n\n[material]\nyoungs_modulus_gpa = {:.4}\npoisson_ratio = {:.4}\nucs_mpa = {:.4}\n",
         n,
         plan.effect,
         plan.seed,

@@ -1,6 +1,9 @@
-//! Coupling: the model's own platen coupling softer than the lab's. Its signature is a common
-//! deficit of the lab's slopes under the model's (or of the peak displacements, in proportion
-//! to the force): a level < 0, which a stiffer SFP takes up. A level ≥ 0 is no evidence for it.
+//! Coupling: the model's own platen coupling off the lab's. Its signature is a common level of
+//! the lab's slopes against the model's (or of the peak displacements, in proportion to the
+//! force), of either sign: a lab stiffer than the model (level < 0) takes a stiffer SFP, one
+//! softer a softer SFP. A softer lab fits a lab-side compliance alike; where E is matched the
+//! tie goes to the compliance (`Cause::ALL`'s order), and the coupling's SFP is the reading
+//! beside it.
 
 use super::{param, Law};
 use crate::diagnose::evidence::{peak_force, Evidence, Sims};
@@ -50,15 +53,20 @@ impl Law for Coupling {
             _ => "E not matched or not given: a bond modulus too soft would show the same",
         };
         let f = fit::coupling(d, c_p, ev.sfp, per_force, SFP);
+        let side = if fit::signed_level(d, per_force) < 0.0 {
+            "the lab is the stiffer"
+        } else {
+            "the lab is the softer (a lab compliance fits it alike)"
+        };
         let note = if per_force {
             format!(
-                "peak displacement residual against peak force on {} specimens, coupling {:.2e} mm/kN; {e_note}",
+                "peak displacement residual against peak force on {} specimens, coupling {:.2e} mm/kN; {side}; {e_note}",
                 d.len(),
                 c_p
             )
         } else {
             format!(
-                "slope of the line on {} curves against the model's, whose coupling gives {:.2e} mm/kN of it; {e_note}",
+                "slope of the line on {} curves against the model's, whose coupling gives {:.2e} mm/kN of it; {side}; {e_note}",
                 d.len(),
                 c_p
             )
@@ -79,7 +87,7 @@ impl Law for Coupling {
 
     /// The first SFP rests on the compliance read at the peak, a secant where the slope is a
     /// tangent. One secant step in ln SFP, through the level before and after the first rerun,
-    /// to a level of zero, within 1-10 times the base's SFP.
+    /// to a level of zero, on the first step's side of the base's SFP and within 10 times it.
     fn second(
         &self,
         before: (&Config, &Evidence),
@@ -90,7 +98,12 @@ impl Law for Coupling {
         let (a0, a1) = (level(before.1), level(after.1));
         (s1 != s0 && a1 != a0).then(|| {
             let t = a0 / (a0 - a1);
-            let s2 = (s0.ln() + t * (s1 / s0).ln()).exp().clamp(s0, 10.0 * s0);
+            let (lo, hi) = if s1 > s0 {
+                (s0, 10.0 * s0)
+            } else {
+                (0.1 * s0, s0)
+            };
+            let s2 = (s0.ln() + t * (s1 / s0).ln()).exp().clamp(lo, hi);
             vec![(SFP.to_string(), s2)]
         })
     }

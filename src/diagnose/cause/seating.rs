@@ -1,9 +1,10 @@
-//! Seating: the platens close a gap before the specimen takes the load (a toe). Its signature is
-//! a common offset of the intercepts of the curves' lines, lab minus model; the closure is a
-//! lab-side term, ≥ 0, and its closing force comes from the toe.
+//! Seating: the platens close a gap before the specimen takes the load (a toe). Its signature
+//! is what a closure u_c (1 − e^(−F/F_c)) does to each curve's line, lab minus model: most of
+//! it in the intercept, the rest in the slope where F_c reaches into the line, common to the
+//! specimens or carried by some of them (a mixture). The closure is a lab-side term, ≥ 0.
 
 use super::{param, Gauge, Law};
-use crate::diagnose::evidence::{Evidence, LINE};
+use crate::diagnose::evidence::{line_of, Evidence, LINE};
 use crate::diagnose::fit::{self, Fit};
 use crate::io::config::Config;
 
@@ -14,22 +15,50 @@ pub(super) const CLOSING_FORCE: &str = "test_system.closure_kn";
 
 pub(super) struct Seating;
 
+/// The line read off 1 − e^(−F/F_c) at the levels of reference force `f_ref`.
+fn shape(fc: f64, f_ref: f64) -> (f64, f64) {
+    line_of(|f| 1.0 - (-f / fc).exp(), f_ref)
+}
+
 impl Law for Seating {
     fn test(&self, ev: &Evidence) -> Result<(Fit, String), String> {
         let c = &ev.curves;
         if c.intercepts.is_empty() {
             return Err("no measured curves: a toe lives in the start of a curve".into());
         }
-        let mut f = fit::level(&c.intercepts, CLOSURE, 2);
-        f.params = fit::seating(&c.toe, [CLOSURE, CLOSING_FORCE]).params;
-        let note = format!(
-            "intercept of the {:.0}-{:.0} % line on {} curves, RMS {:.4} mm beside a seed noise of {:.4} mm",
+        let n = c.intercepts.len();
+        let keys = [CLOSURE, CLOSING_FORCE];
+        let common = fit::seating(&c.intercepts, &c.slopes, &shape, keys, false);
+        // Some specimens seated and the rest not: the mixture, charged its share besides.
+        let mixed = (n >= 3)
+            .then(|| fit::seating(&c.intercepts, &c.slopes, &shape, keys, true))
+            .filter(|m| {
+                m.delta_aic < common.delta_aic && m.carriers.as_ref().is_some_and(|k| k.len() < n)
+            });
+        let f = match mixed {
+            Some(mut m) => {
+                m.carriers = m.carriers.map(|k| k.iter().map(|&i| c.discs[i]).collect());
+                m
+            }
+            None => common,
+        };
+        let mut note = format!(
+            "intercept and slope of the {:.0}-{:.0} % line on {n} curves, intercept RMS {:.4} mm beside a seed noise of {:.4} mm",
             100.0 * LINE[0],
             100.0 * LINE[LINE.len() - 1],
-            c.intercepts.len(),
             f.rms_before,
             c.intercepts[0].var.sqrt()
         );
+        match &f.carriers {
+            Some(k) => note += &format!("; carried by {} of the {n} curves", k.len()),
+            None => {
+                let a = fit::signed_level(&c.intercepts, false);
+                let se = c.intercepts[0].var.sqrt() / (n as f64).sqrt();
+                if a < -2.0 * se {
+                    note += &format!("; the model's own toe is the longer, by {:.4} mm on average: a closure ≥ 0 cannot take that up (see coupling), and a seating would hide behind it", -a);
+                }
+            }
+        }
         Ok((f, note))
     }
 
