@@ -60,6 +60,7 @@ fn standin(calls: Arc<AtomicUsize>) -> Simulator {
             post_peak: true,
             error: None,
             wall_s: 0.0,
+            detail: Default::default(),
         }
     })
 }
@@ -764,6 +765,7 @@ fn coupled() -> Simulator {
             post_peak: true,
             error: None,
             wall_s: 0.0,
+            detail: Default::default(),
         }
     })
 }

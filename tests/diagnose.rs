@@ -315,3 +315,165 @@ fn study() {
     let hits = rows.iter().filter(|r| r.0 == r.1).count();
     println!("named correctly: {hits} of {}", rows.len());
 }
+
+/// ±1 from a seed and a stream, deterministic.
+fn wobble(seed: u64, k: u64) -> f64 {
+    ((seed * 7919 + k * 104_729) % 13) as f64 / 6.0 - 1.0
+}
+
+/// A stand-in disc, linear to its peak: strength 0.33 PBN_S (1 ± 1 %) MPa; platen travel
+/// u = F (30 / (PBN t) + 1.2 / (SFP t)) (1 ± 1 %) ± 0.005 mm (F kN, PBN GPa, t mm: the rock and
+/// the platen contacts in series, the latter the indentation); E = 2.3 PBN, UCS 6 times the
+/// strength, ν 0.2.
+fn elastic() -> calibration::Simulator {
+    use bpmcal::calibration::{Detail, RunSummary};
+    use bpmcal::protocols::failure::FailureMode;
+    use bpmcal::protocols::measure::{Measure, Test};
+    Arc::new(|c: &bpmcal::io::config::Config, tests: &[Test]| {
+        let (b, t, d) = (&c.bond, c.specimen.thickness_mm, c.specimen.diameter_mm);
+        let s = 0.33 * b.pbn_s * (1.0 + 0.01 * wobble(c.seed, 0));
+        let p = s * std::f64::consts::PI * d * t / 2.0 / 1e3;
+        let (rock, platen) = (30.0 / (b.pbn * t), 1.2 / (c.platen.sfp * t));
+        let k = (rock + platen) * (1.0 + 0.01 * wobble(c.seed, 1));
+        let toe = 0.005 * wobble(c.seed, 2);
+        let curve: Vec<(f64, f64)> = (0..=40)
+            .map(|i| {
+                let f = p * i as f64 / 40.0;
+                (toe.max(0.0) + k * f, f)
+            })
+            .collect();
+        let mut values = std::collections::BTreeMap::from([
+            (Measure::TensileStrength, s),
+            (Measure::PeakDisplacement, curve[40].0),
+        ]);
+        if tests.contains(&Test::Ucs) {
+            values.insert(Measure::YoungsModulus, 2.3 * b.pbn);
+            values.insert(Measure::Ucs, 6.0 * s);
+            values.insert(Measure::PoissonRatio, 0.2);
+        }
+        RunSummary {
+            values,
+            failure_mode: FailureMode::CentralMultiple,
+            crushing: false,
+            post_peak: true,
+            error: None,
+            wall_s: 0.0,
+            detail: Detail {
+                curve,
+                indentation_mm: platen * p,
+                platen_modulus_gpa: Some(b.pbn),
+            },
+        }
+    })
+}
+
+/// Five lab specimens of the stand-in at the template's bonds, 17-25 mm across, made at
+/// `sfp` times the template's SFP, each read through `extra(i, F)` [mm] added to the travel.
+fn standin_dataset(
+    name: &str,
+    sfp: f64,
+    extra: impl Fn(usize, f64) -> f64,
+) -> (Diagnosis, PathBuf) {
+    use std::fmt::Write as _;
+    let (campaign, template) =
+        Campaign::load(Path::new("tests/data/diagnose_tiny_campaign.toml")).unwrap();
+    let dir = scratch(&format!("standin-{name}"));
+    std::fs::create_dir_all(dir.join("curves")).unwrap();
+    let sim = elastic();
+    let mut rows = String::from(
+        "id,diameter_mm,thickness_mm,curve,tensile_strength_mpa,peak_displacement_mm,failure_mode\n",
+    );
+    for i in 0..5 {
+        let mut c = template.clone();
+        c.specimen.diameter_mm = 17.0 + 2.0 * i as f64;
+        c.specimen.thickness_mm = c.specimen.diameter_mm / 2.0;
+        c.platen.sfp *= sfp;
+        c.seed = 100 + i as u64;
+        let r = sim(&c, &[bpmcal::protocols::measure::Test::Brazil]);
+        let mut curve = String::from("displacement_mm,force_kn\n");
+        for &(u, f) in &r.detail.curve {
+            let _ = writeln!(curve, "{:.6},{f:.6}", u + extra(i, f));
+        }
+        std::fs::write(dir.join(format!("curves/s{}.csv", i + 1)), curve).unwrap();
+        let (u, f) = *r.detail.curve.last().unwrap();
+        let _ = writeln!(
+            rows,
+            "s{},{},{},curves/s{}.csv,{:.4},{:.4},central-multiple",
+            i + 1,
+            c.specimen.diameter_mm,
+            c.specimen.thickness_mm,
+            i + 1,
+            r.strength(),
+            u + extra(i, f)
+        );
+    }
+    std::fs::write(dir.join("specimens.csv"), rows).unwrap();
+    std::fs::write(
+        dir.join("dataset.toml"),
+        format!(
+            "version = 1\nname = \"standin-{name}\"\n[material]\nyoungs_modulus_gpa = {}\n",
+            2.3 * template.bond.pbn
+        ),
+    )
+    .unwrap();
+    let ds = bpmcal::io::lab::Dataset::load(&dir).unwrap();
+    let d = diagnose::diagnose(
+        &ds,
+        &campaign,
+        &template,
+        sim,
+        Ledger::memory(),
+        &Options::default(),
+        Arc::new(|_| {}),
+    )
+    .unwrap();
+    (d, dir)
+}
+
+/// The diagnosis runs every simulation through the injected simulator: on a stand-in, clean
+/// specimens come back `none`, a series spring is named `compliance` at its value, a lab
+/// coupling twice as stiff is named `coupling` at SFP 2, and a closure on two of five
+/// specimens is named `seating` with those two.
+#[test]
+fn diagnose_on_a_stand_in_names_each_test_system_cause_and_its_size() {
+    let (clean, dir) = standin_dataset("clean", 1.0, |_, _| 0.0);
+    let _ = std::fs::remove_dir_all(dir);
+    assert_eq!(clean.cause, None, "{}", summary(&clean));
+
+    let (spring, dir) = standin_dataset("spring", 1.0, |_, f| 0.04 * f);
+    let _ = std::fs::remove_dir_all(dir);
+    assert_eq!(
+        spring.cause,
+        Some(Cause::Compliance),
+        "{}",
+        summary(&spring)
+    );
+    let c = spring.extension_params[0].1;
+    assert!(
+        (c / 0.04 - 1.0).abs() < 0.1,
+        "compliance {c}: {}",
+        summary(&spring)
+    );
+
+    let (stiff, dir) = standin_dataset("coupling", 2.0, |_, _| 0.0);
+    let _ = std::fs::remove_dir_all(dir);
+    assert_eq!(stiff.cause, Some(Cause::Coupling), "{}", summary(&stiff));
+    let sfp = stiff.extension_params[0].1;
+    assert!(
+        (sfp / 2.0 - 1.0).abs() < 0.1,
+        "SFP {sfp}: {}",
+        summary(&stiff)
+    );
+    assert_eq!(stiff.gain.as_ref().unwrap().measured_by, "rerun");
+
+    let (seated, dir) = standin_dataset("seating", 1.0, |i, f| {
+        if [1, 3].contains(&i) {
+            0.1 * (1.0 - (-f / 0.2).exp())
+        } else {
+            0.0
+        }
+    });
+    let _ = std::fs::remove_dir_all(dir);
+    assert_eq!(seated.cause, Some(Cause::Seating), "{}", summary(&seated));
+    assert_eq!(seated.carriers, ["s2", "s4"], "{}", summary(&seated));
+}

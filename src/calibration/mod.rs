@@ -28,7 +28,7 @@ pub use campaign::{default_free, Campaign, FreeParam, Key, ModulusTie, Scale, We
 use ledger::Ledger;
 pub use objective::{score, Book, Evaluation, Objective};
 pub use search::{search, StopReason};
-pub use simulator::{simulator, watched, RunSummary, Simulator, Watch};
+pub use simulator::{simulator, watched, Detail, RunSummary, Simulator, Watch};
 use std::sync::{Arc, Mutex};
 pub use validation::{sensitivities, validate, Sensitivity, Validation};
 

@@ -1,9 +1,9 @@
-//! The simulator a calibration calls: a config and the tests its targets need in, one
-//! `RunSummary` of named measures out. Tests swap in a stand-in.
+//! The simulator a calibration and a diagnosis call: a config and the tests its targets need
+//! in, one `RunSummary` of named measures out. Tests swap in a stand-in.
 
 use crate::error::Error;
 use crate::io::config::Config;
-use crate::math::MM;
+use crate::math::{GPA, MM};
 use crate::model::Model;
 use crate::protocols::failure::FailureMode;
 use crate::protocols::measure::{Measure, Test};
@@ -28,6 +28,20 @@ pub struct RunSummary {
     pub error: Option<String>,
     /// Wall time [s].
     pub wall_s: f64,
+    /// What `diagnose` reads beside the measures, not kept in the ledger.
+    #[serde(skip)]
+    pub detail: Detail,
+}
+
+/// The parts of a run that `diagnose` reads beside the measures.
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct Detail {
+    /// The Brazilian rising curve up to its peak: platen travel [mm], force [kN].
+    pub curve: Vec<(f64, f64)>,
+    /// The platen contacts' indentation at the Brazilian peak [mm].
+    pub indentation_mm: f64,
+    /// The compression test's modulus read from the platen travel [GPa].
+    pub platen_modulus_gpa: Option<f64>,
 }
 
 impl RunSummary {
@@ -40,6 +54,7 @@ impl RunSummary {
             post_peak: false,
             error: Some(reason),
             wall_s,
+            detail: Detail::default(),
         }
     }
 
@@ -85,6 +100,7 @@ pub fn watched(watch: Watch) -> Simulator {
                 post_peak: true,
                 error: None,
                 wall_s: 0.0,
+                detail: Detail::default(),
             };
             for test in tests {
                 let seen = |d: f64| watch(id, Some(d / MM));
@@ -98,6 +114,12 @@ pub fn watched(watch: Watch) -> Simulator {
                         s.failure_mode = r.failure.mode;
                         s.crushing = r.failure.crushing;
                         s.post_peak &= r.post_peak;
+                        s.detail.curve = r.curve
+                            [..=r.peak_index.min(r.curve.len().saturating_sub(1))]
+                            .iter()
+                            .map(|p| (p.displacement / MM, p.force() / 1e3))
+                            .collect();
+                        s.detail.indentation_mm = r.platen_indentation_at_peak / MM;
                     }
                     Test::Ucs => {
                         let (r, _) = ucs::run(&m, |p| seen(p.displacement))?;
@@ -106,6 +128,7 @@ pub fn watched(watch: Watch) -> Simulator {
                             .insert(Measure::YoungsModulus, r.youngs_modulus_gpa());
                         s.values.insert(Measure::PoissonRatio, r.poisson_ratio);
                         s.post_peak &= r.post_peak;
+                        s.detail.platen_modulus_gpa = Some(r.youngs_modulus_platen / GPA);
                     }
                 }
             }

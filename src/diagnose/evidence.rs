@@ -4,12 +4,13 @@
 
 use super::fit::Residual;
 use super::{Compression, Modulus};
+use crate::calibration::{RunSummary, Simulator};
 use crate::error::{Error, Result};
 use crate::io::config::Config;
 use crate::io::lab::{Dataset, Specimen};
 use crate::math::{mean_sd, MM};
-use crate::model::Model;
-use crate::protocols::{brazil, ucs};
+use crate::protocols::measure::{Measure, Test};
+use rayon::prelude::*;
 use std::f64::consts::PI;
 
 /// Relative measurement noise floor of a lab strength (load cell).
@@ -105,53 +106,85 @@ fn with_disc(c: &Config, disc: &Disc, seed: u64) -> Config {
     c
 }
 
-/// Runs every disc on every seed, in parallel.
-pub(crate) fn simulate(c: &Config, discs: &[Disc], seeds: &[u64]) -> Result<Vec<Sims>> {
+/// Runs every disc on every seed through `sim`, in parallel.
+pub(crate) fn simulate(
+    sim: &Simulator,
+    c: &Config,
+    discs: &[Disc],
+    seeds: &[u64],
+) -> Result<Vec<Sims>> {
     let configs: Vec<Config> = discs
         .iter()
         .flat_map(|d| seeds.iter().map(move |&s| with_disc(c, d, s)))
         .collect();
-    let refs: Vec<&Config> = configs.iter().collect();
-    let runs = brazil::run_configs(&refs, &|| {});
-    let mut out = Vec::new();
+    let runs: Vec<RunSummary> = configs
+        .par_iter()
+        .map(|c| sim(c, &[Test::Brazil]))
+        .collect();
     let mut it = runs.into_iter();
-    for disc in discs {
-        let mut s = Sims {
-            strength: vec![],
-            displacement: vec![],
-            indentation: vec![],
-            curves: vec![],
-        };
-        for r in it.by_ref().take(seeds.len()) {
-            let m = r.map_err(|e| {
-                Error::invalid(format!("diagnose: disc {}", disc.id), e.to_string())
-            })?;
-            s.strength.push(m.tensile_strength_mpa());
-            s.displacement.push(m.peak_displacement_mm());
-            s.indentation.push(m.platen_indentation_at_peak / MM);
-            s.curves.push(
-                m.curve[..=m.peak_index.min(m.curve.len().saturating_sub(1))]
-                    .iter()
-                    .map(|p| (p.displacement / MM, p.force() / 1e3))
-                    .collect(),
-            );
-        }
-        out.push(s);
-    }
-    Ok(out)
+    discs
+        .iter()
+        .map(|disc| {
+            let mut s = Sims {
+                strength: vec![],
+                displacement: vec![],
+                indentation: vec![],
+                curves: vec![],
+            };
+            for r in it.by_ref().take(seeds.len()) {
+                if let Some(e) = r.error {
+                    return Err(Error::invalid(format!("diagnose: disc {}", disc.id), e));
+                }
+                s.strength.push(r.strength());
+                s.displacement.push(r.displacement());
+                s.indentation.push(r.detail.indentation_mm);
+                s.curves.push(r.detail.curve);
+            }
+            Ok(s)
+        })
+        .collect()
 }
 
-/// Compression tests of `c` on `seeds`: (E gauge, E platen, ν, UCS) per seed, SI.
-pub(crate) fn compress(c: &Config, seeds: &[u64]) -> Result<Vec<ucs::Compression>> {
-    use rayon::prelude::*;
-    seeds
+/// What the compression tests of one config gave, per seed.
+pub(crate) struct Compressions {
+    /// Gauge (tangent) E [GPa].
+    pub youngs_modulus_gpa: Vec<f64>,
+    /// E read from the platen travel [GPa].
+    pub platen_modulus_gpa: Vec<f64>,
+    /// Poisson's ratio.
+    pub poisson_ratio: Vec<f64>,
+    /// UCS [MPa].
+    pub ucs_mpa: Vec<f64>,
+}
+
+/// Compression tests of `c` on `seeds` through `sim`, in parallel.
+pub(crate) fn compress(sim: &Simulator, c: &Config, seeds: &[u64]) -> Result<Compressions> {
+    let runs: Vec<RunSummary> = seeds
         .par_iter()
         .map(|&s| {
             let mut c = c.clone();
             c.seed = s;
-            ucs::run(&Model::from_config(&c)?, |_| {}).map(|r| r.0)
+            sim(&c, &[Test::Ucs])
         })
-        .collect()
+        .collect();
+    let mut out = Compressions {
+        youngs_modulus_gpa: vec![],
+        platen_modulus_gpa: vec![],
+        poisson_ratio: vec![],
+        ucs_mpa: vec![],
+    };
+    for r in runs {
+        if let Some(e) = r.error {
+            return Err(Error::invalid("diagnose: compression test", e));
+        }
+        let get = |m: Measure| r.get(m).unwrap_or(0.0);
+        out.youngs_modulus_gpa.push(get(Measure::YoungsModulus));
+        out.poisson_ratio.push(get(Measure::PoissonRatio));
+        out.ucs_mpa.push(get(Measure::Ucs));
+        out.platen_modulus_gpa
+            .push(r.detail.platen_modulus_gpa.unwrap_or(0.0));
+    }
+    Ok(out)
 }
 
 /// The displacement where a rising curve first reaches force `f` [kN], interpolated.
@@ -304,6 +337,17 @@ fn seed_variances(discs: &[Disc], sims: &[Sims], values: impl Fn(&Sims) -> Vec<f
     discs.iter().map(|d| c / size(d)).collect()
 }
 
+/// The model's displacements at peak of `disc` read from the lab record's zero, at its
+/// pre-load [mm].
+pub(crate) fn from_zero(disc: &Disc, s: &Sims) -> Vec<f64> {
+    let f0 = preload(disc);
+    s.displacement
+        .iter()
+        .zip(&s.curves)
+        .map(|(u, c)| u - displacement_at(c, f0).unwrap_or(0.0))
+        .collect()
+}
+
 /// Displacement residuals at the peaks (x = lab peak force [kN], r [mm]).
 pub(crate) fn peak_residuals(discs: &[Disc], sims: &[Sims]) -> Vec<Residual> {
     let vars = seed_variances(discs, sims, |s| s.displacement.clone());
@@ -315,14 +359,7 @@ pub(crate) fn peak_residuals(discs: &[Disc], sims: &[Sims]) -> Vec<Residual> {
             let lab = disc.lab?;
             let (u, st) = (lab.peak_displacement_mm?, lab.tensile_strength_mpa?);
             let k = s.displacement.len() as f64;
-            // Read from the lab record's zero, at its pre-load.
-            let f0 = preload(disc);
-            let model: Vec<f64> = s
-                .displacement
-                .iter()
-                .zip(&s.curves)
-                .map(|(u, c)| u - displacement_at(c, f0).unwrap_or(0.0))
-                .collect();
+            let model = from_zero(disc, s);
             Some(Residual {
                 x: st * PI * disc.d * disc.t / 2.0 / 1e3,
                 r: u - mean_sd(&model).0,
@@ -402,6 +439,8 @@ pub(crate) struct Context<'a> {
     pub compression: Option<&'a Compression>,
     /// Variance of ln UCS over the compression seeds (with that of their mean).
     pub ucs_spread: f64,
+    /// What runs the probes of a cause's extension.
+    pub sim: &'a Simulator,
 }
 
 /// The residuals of one set of runs, `sims`, of the model at platen coupling `sfp`.

@@ -5,12 +5,14 @@
 //!    model's gauge modulus matches it (E is linear in the bond stiffness), and PBN leaves
 //!    the free parameters.
 //! 2. The base model is calibrated to the dataset (`calibration::calibrate`). Where 3 or more
-//!    curves show the test system, its parameters (SFP, a compliance) leave the free ones:
-//!    the causes measure them on the curves, and a base calibration that fitted them to the
-//!    peak displacements would hide what they measure.
+//!    curves show the test system, its parameters (SFP, a compliance) leave the free ones and
+//!    the displacement at peak leaves the targets: the causes measure the test system on the
+//!    curves, and a base calibration that fitted it, or the bonds, to the peak displacements
+//!    would hide what they measure.
 //! 3. Every specimen (or, without specimens, the dataset's mean disc) is simulated at its
-//!    own diameter, thickness and loading rate on the noise seeds: the model's seed scatter is
-//!    the noise floor beside every residual. A common strength offset of the specimens beyond
+//!    own diameter, thickness and loading rate on the noise seeds (as many as give about 20
+//!    runs in all, 2 to 3 each): the model's seed scatter, pooled over the specimens, is the
+//!    noise floor beside every residual. A common strength offset of the specimens beyond
 //!    twice the seed noise of its mean scales the free bond strengths, and they are rerun.
 //! 4. Each cause in `causes` is fitted to the residuals its signature lives in, or reported
 //!    `untestable` when the data cannot show it.
@@ -28,10 +30,9 @@ use crate::calibration::{self, ledger::Ledger, Campaign, Key, Simulator};
 use crate::error::{Error, Result};
 use crate::io::config::Config;
 use crate::io::lab::Dataset;
-use crate::math::{mean_sd, GPA, MPA};
+use crate::math::mean_sd;
 use crate::model::Model;
 use crate::protocols::measure::{Measure, Test};
-use crate::protocols::ucs;
 pub use cause::{Cause, Finding, Gauge, Status};
 pub use evidence::displacement_at;
 use evidence::{compress, discs, simulate, Context, Evidence, Sims};
@@ -42,7 +43,8 @@ use std::sync::Arc;
 /// What a diagnosis runs.
 #[derive(Clone, Debug)]
 pub struct Options {
-    /// Seeds of the noise floor and of every rerun.
+    /// Seeds of the noise floor and of every rerun: the first 2 or more of them, by the
+    /// number of discs.
     pub noise_seeds: Vec<u64>,
     /// Seeds of the compression tests.
     pub ucs_seeds: Vec<u64>,
@@ -102,7 +104,8 @@ pub struct Row {
     pub model_strength_mpa: (f64, f64),
     /// Lab displacement at peak [mm].
     pub lab_displacement_mm: Option<f64>,
-    /// Model displacement at peak, mean and sd [mm].
+    /// Model displacement at peak, read from the lab record's zero (its pre-load), mean and
+    /// sd [mm].
     pub model_displacement_mm: (f64, f64),
     /// Of the model's displacement at peak, what the platen contacts take up, mean [mm].
     pub model_indentation_mm: f64,
@@ -180,7 +183,16 @@ impl Diagnosis {
     }
 }
 
-/// Diagnoses `ds`: see the module doc. `simulator` runs the base calibration's candidates.
+/// The noise seeds each disc runs on: enough for about 20 runs over the discs, since the
+/// noise floor is pooled over them (`evidence::seed_variances`), at least 2 and at most all
+/// of `seeds`.
+fn noise_seeds(discs: usize, seeds: &[u64]) -> &[u64] {
+    let k = 20usize.div_ceil(discs.max(1)).clamp(2, seeds.len().max(2));
+    &seeds[..k.min(seeds.len())]
+}
+
+/// Diagnoses `ds`: see the module doc. `simulator` runs every simulation: the base
+/// calibration's candidates, the noise floor, the compression tests and the reruns.
 pub fn diagnose(
     ds: &Dataset,
     campaign: &Campaign,
@@ -198,27 +210,23 @@ pub fn diagnose(
     // 1. E sets PBN.
     let modulus = match ds.material.youngs_modulus_gpa {
         Some(lab) => {
-            // Mean of a measure over the compression runs.
-            let mean = |runs: &[ucs::Compression], g: &dyn Fn(&ucs::Compression) -> f64| {
-                mean_sd(&runs.iter().map(g).collect::<Vec<_>>()).0
-            };
-            let e = |r: &ucs::Compression| r.youngs_modulus_tangent / GPA;
-            let mut runs = compress(&template, &opts.ucs_seeds)?;
-            let e0 = mean(&runs, &e);
+            let mean = |v: &[f64]| mean_sd(v).0;
+            let mut runs = compress(&simulator, &template, &opts.ucs_seeds)?;
+            let e0 = mean(&runs.youngs_modulus_gpa);
             let pbn0 = template.bond.pbn;
             let mut e1 = e0;
             if e0 > 0.0 && (e0 / lab - 1.0).abs() > 0.5 * ds.material.tolerance() {
                 template.bond.pbn = pbn0 * lab / e0;
-                runs = compress(&template, &opts.ucs_seeds)?;
-                e1 = mean(&runs, &e);
+                runs = compress(&simulator, &template, &opts.ucs_seeds)?;
+                e1 = mean(&runs.youngs_modulus_gpa);
             }
             campaign.free.retain(|f| f.key != Key::Pbn);
             Some(Modulus {
                 lab_gpa: lab,
                 model_gpa: (e0, e1),
                 pbn_gpa: (pbn0, template.bond.pbn),
-                poisson: (mean(&runs, &|r| r.poisson_ratio), ds.material.poisson_ratio),
-                platen_gpa: mean(&runs, &|r| r.youngs_modulus_platen / GPA),
+                poisson: (mean(&runs.poisson_ratio), ds.material.poisson_ratio),
+                platen_gpa: mean(&runs.platen_modulus_gpa),
                 matched: (e1 / lab - 1.0).abs() <= ds.material.tolerance(),
             })
         }
@@ -236,17 +244,25 @@ pub fn diagnose(
     }
     // 2. The base calibration, on the Brazilian targets: E has set PBN in step 1, and the
     // compression values are the residuals step 4 tests, not ranges to fit away.
+    // With curves, the displacement at peak is theirs too: the test system's causes explain
+    // it, and bonds fitted to it would buy it.
     let mut brazilian = ds.clone();
-    brazilian
-        .targets
-        .ranges
-        .retain(|t| t.measure.test() == Test::Brazil);
-    let outcome =
-        calibration::calibrate(&brazilian, &campaign, &template, simulator, ledger, on_eval)?;
+    brazilian.targets.ranges.retain(|t| {
+        t.measure.test() == Test::Brazil && !(curves >= 3 && t.measure == Measure::PeakDisplacement)
+    });
+    let outcome = calibration::calibrate(
+        &brazilian,
+        &campaign,
+        &template,
+        simulator.clone(),
+        ledger,
+        on_eval,
+    )?;
     let mut base = outcome.best_config.clone();
     // 3. Every disc on the noise seeds.
     let discs = discs(ds, &base);
-    let mut sims = simulate(&base, &discs, &opts.noise_seeds)?;
+    let seeds = noise_seeds(discs.len(), &opts.noise_seeds);
+    let mut sims = simulate(&simulator, &base, &discs, seeds)?;
     // The strength scale on the specimens themselves. The base calibration ran the template's
     // disc on its own few seeds; a common log offset of the specimens' strengths beyond twice
     // what the model's seed noise gives their mean is that calibration's error, not a cause,
@@ -265,7 +281,7 @@ pub fn diagnose(
         if m.abs() > 2.0 * se {
             base.bond.pbn_s *= m.exp();
             base.bond.pbs_s *= m.exp();
-            sims = simulate(&base, &discs, &opts.noise_seeds)?;
+            sims = simulate(&simulator, &base, &discs, seeds)?;
             strength_scale = Some(m.exp());
         }
     }
@@ -277,8 +293,7 @@ pub fn diagnose(
     )
     .0;
     let (compression, ucs_spread) = if ds.material.ucs_mpa.is_some() || modulus.is_some() {
-        let runs = compress(&base, &opts.ucs_seeds)?;
-        let u: Vec<f64> = runs.iter().map(|r| r.ucs / MPA).collect();
+        let u = compress(&simulator, &base, &opts.ucs_seeds)?.ucs_mpa;
         let logs: Vec<f64> = u.iter().map(|x| x.ln()).collect();
         let lab_bts = ds.targets.range(Measure::TensileStrength).map(|[a, b]| {
             let given: Vec<f64> = ds
@@ -312,6 +327,7 @@ pub fn diagnose(
         modulus: modulus.as_ref(),
         compression: compression.as_ref(),
         ucs_spread,
+        sim: &simulator,
     };
     let ev = Evidence::new(ctx, &sims, base.platen.sfp);
     let causes: Vec<Finding> = Cause::ALL.iter().map(|c| c.test(&ev)).collect();
@@ -330,7 +346,7 @@ pub fn diagnose(
     if let Some(w) = winner {
         let law = w.cause.law();
         let fit = w.fit.clone().expect("a supported cause was fitted");
-        extension_params = law.extension(&fit, &ev, &base, &opts.noise_seeds)?;
+        extension_params = law.extension(&fit, &ev, &base, seeds)?;
         law.extend(&mut config, &extension_params);
         let gauge = law.gauge();
         let mut after = match gauge {
@@ -357,7 +373,7 @@ pub fn diagnose(
                         .collect::<Vec<_>>(),
                 )
             }
-            Gauge::Rerun => Some(simulate(&config, &discs, &opts.noise_seeds)?),
+            Gauge::Rerun => Some(simulate(&simulator, &config, &discs, seeds)?),
         };
         if let Some(first) = &after {
             let second = law.second(
@@ -367,7 +383,7 @@ pub fn diagnose(
             if let Some(p) = second {
                 extension_params = p;
                 law.extend(&mut config, &extension_params);
-                after = Some(simulate(&config, &discs, &opts.noise_seeds)?);
+                after = Some(simulate(&simulator, &config, &discs, seeds)?);
             }
         }
         let (error_after, units) = match &after {
@@ -455,7 +471,7 @@ pub fn diagnose(
                 lab_strength_mpa: d.lab.and_then(|l| l.tensile_strength_mpa),
                 model_strength_mpa: mean_sd(&s.strength),
                 lab_displacement_mm: d.lab.and_then(|l| l.peak_displacement_mm),
-                model_displacement_mm: mean_sd(&s.displacement),
+                model_displacement_mm: mean_sd(&evidence::from_zero(d, s)),
                 model_indentation_mm: mean_sd(&s.indentation).0,
                 lab_curve: d.lab.and_then(|l| l.curve.clone()),
                 model_curve: s.curves.first().cloned().unwrap_or_default(),

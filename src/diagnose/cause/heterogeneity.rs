@@ -72,7 +72,7 @@ impl Law for Heterogeneity {
         let mut probe = base.clone();
         probe.bond.idist = 1;
         probe.bond.strength_cov = PROBE;
-        let p = simulate(&probe, &ev.ctx.discs[..1], seeds)?;
+        let p = simulate(ev.ctx.sim, &probe, &ev.ctx.discs[..1], seeds)?;
         let added = (var(&p[0]) - var(&ev.sims[0])) / (PROBE * PROBE);
         let cov = if added > 0.0 {
             (tau * tau / added).sqrt().clamp(0.01, 1.0)
