@@ -2,7 +2,7 @@
 //! campaign in, the search run against the ledger in the output folder, the best set rerun
 //! for its curve, every report written.
 
-use super::campaign::{Campaign, FreeParam, Key, Scale};
+use super::campaign::Campaign;
 use super::ledger::Ledger;
 use super::objective::Evaluation;
 use super::simulator::{watched, Watch};
@@ -32,34 +32,6 @@ pub fn campaign(path: Option<&Path>) -> Result<(Campaign, Config)> {
         Some(p) => Campaign::load(p),
         None => Ok((Campaign::default_for(PathBuf::from(TRIAL3_PATH)), trial3()?)),
     }
-}
-
-/// The campaign of a diagnosis' base calibration at `path`, or the default one: trial 3 as
-/// template, free only what the targets pin (one factor on both strengths through the
-/// strength, SFP through the displacement at peak; PBN is set through E by the diagnosis,
-/// and SFP is held out again where curves show the test system), three seeds, no design, 20
-/// simulations of which 4 held out: the diagnosis sets the strength scale again on the
-/// specimens themselves, so the search need only come near. A search that freed SFA and
-/// MAXGAP too would absorb what the causes look for.
-pub fn diagnose_campaign(path: Option<&Path>) -> Result<(Campaign, Config)> {
-    if path.is_some() {
-        return campaign(path);
-    }
-    let mut c = Campaign::default_for(PathBuf::from(TRIAL3_PATH));
-    let log = |key, min, max| FreeParam {
-        key,
-        min,
-        max,
-        scale: Scale::Log,
-    };
-    c.free = vec![log(Key::Strengths, 1.0, 60.0), log(Key::Sfp, 1.0, 8.0)];
-    c.max_seeds = c.seeds.len();
-    c.validation_seeds = vec![101, 102, 103, 104];
-    c.design_points = 0;
-    c.max_simulations = 20;
-    c.stall_evaluations = 4;
-    c.check()?;
-    Ok((c, trial3()?))
 }
 
 /// The ledger of a calibration written to `out`.

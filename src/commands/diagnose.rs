@@ -9,8 +9,8 @@ use super::*;
 pub struct Args {
     /// Lab dataset folder (with dataset.toml).
     pub lab_dir: PathBuf,
-    /// Campaign config of the base calibration (default: trial 3, one factor on the strengths
-    /// and SFP free, PBN set through E).
+    /// Campaign config of the base calibration (default: as `calibrate`, or with 3 curves or
+    /// more one factor on the strengths of trial 3, PBN set from E).
     #[arg(long)]
     pub config: Option<PathBuf>,
     /// Output folder (default: out/<dataset folder>-diagnosis).
@@ -39,7 +39,10 @@ fn diagnose(
 ) -> Result<()> {
     use bpmcal::diagnose::{self, report, Options};
     let dataset = bpmcal::io::lab::Dataset::load(lab)?;
-    let (campaign, template) = bpmcal::calibration::job::diagnose_campaign(config.as_deref())?;
+    let (campaign, template) = match config.as_deref() {
+        Some(p) => bpmcal::calibration::Campaign::load(p)?,
+        None => diagnose::default_campaign(&dataset)?,
+    };
     let name = lab
         .file_name()
         .map(|s| s.to_string_lossy().into_owned())

@@ -183,6 +183,37 @@ impl Diagnosis {
     }
 }
 
+/// Whether `ds` has curves enough (3) to measure the test system on.
+fn curves_show_test_system(ds: &Dataset) -> bool {
+    ds.specimens.iter().filter(|s| s.curve.is_some()).count() >= 3
+}
+
+/// The base calibration's campaign when none is given. With curves that show the test system:
+/// trial 3 as template, free only what the targets then pin (one factor on both strengths, by
+/// the strength; PBN is set from E in step 1), three seeds, no design, 20 simulations of which
+/// 4 held out: step 3 sets the strength scale again on the specimens themselves, so the search
+/// need only come near, and a search that freed SFA and MAXGAP too would absorb what the
+/// causes look for. Without such curves nothing else measures the test system: `calibrate`'s
+/// campaign.
+pub fn default_campaign(ds: &Dataset) -> Result<(Campaign, Config)> {
+    let (mut c, template) = calibration::job::campaign(None)?;
+    if curves_show_test_system(ds) {
+        c.free = vec![calibration::FreeParam {
+            key: Key::Strengths,
+            min: 1.0,
+            max: 60.0,
+            scale: calibration::Scale::Log,
+        }];
+        c.max_seeds = c.seeds.len();
+        c.validation_seeds = vec![101, 102, 103, 104];
+        c.design_points = 0;
+        c.max_simulations = 20;
+        c.stall_evaluations = 4;
+        c.check()?;
+    }
+    Ok((c, template))
+}
+
 /// The noise seeds each disc runs on: enough for about 20 runs over the discs, since the
 /// noise floor is pooled over them (`evidence::seed_variances`), at least 2 and at most all
 /// of `seeds`.
@@ -232,8 +263,8 @@ pub fn diagnose(
         }
         None => None,
     };
-    let curves = ds.specimens.iter().filter(|s| s.curve.is_some()).count();
-    if curves >= 3 {
+    let curves = curves_show_test_system(ds);
+    if curves {
         campaign.free.retain(|f| !f.key.test_system());
     }
     if campaign.free.is_empty() {
@@ -248,7 +279,7 @@ pub fn diagnose(
     // it, and bonds fitted to it would buy it.
     let mut brazilian = ds.clone();
     brazilian.targets.ranges.retain(|t| {
-        t.measure.test() == Test::Brazil && !(curves >= 3 && t.measure == Measure::PeakDisplacement)
+        t.measure.test() == Test::Brazil && !(curves && t.measure == Measure::PeakDisplacement)
     });
     let outcome = calibration::calibrate(
         &brazilian,

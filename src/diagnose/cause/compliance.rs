@@ -27,10 +27,10 @@ impl Law for Compliance {
             Some(_) if slopes.len() >= 3 => {
                 let f = fit::level(slopes, COMPLIANCE, 1);
                 let note = format!(
-                    "slope of the line on {} curves, E matched: RMS excess {:.2e} mm/kN beside a seed noise of {:.2e}",
+                    "slope of the line on {} curves, E matched: RMS excess {:.2e} mm/kN beside an RMS seed noise of {:.2e}",
                     slopes.len(),
                     f.rms_before,
-                    slopes[0].var.sqrt()
+                    (slopes.iter().map(|p| p.var).sum::<f64>() / slopes.len() as f64).sqrt()
                 );
                 Ok((f, note))
             }

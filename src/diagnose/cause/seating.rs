@@ -27,6 +27,9 @@ impl Law for Seating {
             return Err("no measured curves: a toe lives in the start of a curve".into());
         }
         let n = c.intercepts.len();
+        // The intercepts' noise: its RMS sd, and the SE of their mean.
+        let var: f64 = c.intercepts.iter().map(|p| p.var).sum();
+        let (noise, se) = ((var / n as f64).sqrt(), var.sqrt() / n as f64);
         let keys = [CLOSURE, CLOSING_FORCE];
         let common = fit::seating(&c.intercepts, &c.slopes, &shape, keys, false);
         // Some specimens seated and the rest not: the mixture, charged its share besides.
@@ -43,17 +46,16 @@ impl Law for Seating {
             None => common,
         };
         let mut note = format!(
-            "intercept and slope of the {:.0}-{:.0} % line on {n} curves, intercept RMS {:.4} mm beside a seed noise of {:.4} mm",
+            "intercept and slope of the {:.0}-{:.0} % line on {n} curves, intercept RMS {:.4} mm beside an RMS seed noise of {:.4} mm",
             100.0 * LINE[0],
             100.0 * LINE[LINE.len() - 1],
             f.rms_before,
-            c.intercepts[0].var.sqrt()
+            noise
         );
         match &f.carriers {
             Some(k) => note += &format!("; carried by {} of the {n} curves", k.len()),
             None => {
                 let a = fit::signed_level(&c.intercepts, false);
-                let se = c.intercepts[0].var.sqrt() / (n as f64).sqrt();
                 if a < -2.0 * se {
                     note += &format!("; the model's own toe is the longer, by {:.4} mm on average: a closure ≥ 0 cannot take that up (see coupling), and a seating would hide behind it", -a);
                 }
