@@ -3,11 +3,12 @@
 //! calibration of those parameters against lab data.
 //!
 //! Data flows one way, and the folders show the layers:
-//! `readings` (the open readings of LS-DYNA's fields, the bottom layer) →
+//! `readings` (the open readings of LS-DYNA's fields) and `measure` (the names of what the
+//! tests measure, and the failure modes), the bottom layer →
 //! `io::config` (TOML) → `model` (validated, SI) → `engine` (specimen: `packing`, `bonds`;
 //! time stepping: `world` with `laws`, `contacts`, `platens`, `integrate`, `stability`) →
 //! `protocols` (lab tests on the engine through one `loading` driver: `brazil` with its
-//! `failure` mode and elastic `field`, and `ucs`; `measure` names what they measure)
+//! `failure` mode and elastic `field`, and `ucs`)
 //! → `results` (what a run writes: summaries, curves, crack pictures, VTK; `io::files` holds
 //! the atomic writes and line plots every layer uses); `paper` runs the study's trials and ranks the open
 //! readings of its fields; `checks` and `bench` judge the numerics and time them.
@@ -17,8 +18,8 @@
 //! runs the tests its targets need on seeds in parallel and keeps every run in the
 //! `calibration::ledger`) → `calibration::report` (best config, history, summary, plots,
 //! `io::keyword` cards); `calibration::job` is one dataset end to end, `calibration::batch`
-//! many in shards with a merge and a baseline → `diagnose` (the base model's
-//! residuals beside its seed noise, seven named causes (`diagnose::cause`) scored by AIC,
+//! many in shards with a merge and a baseline → `diagnose` (every run through the
+//! calibration's `Simulator`; the base model's residuals beside its seed noise, seven named causes (`diagnose::cause`) scored by AIC,
 //! the winner's extension rerun; `diagnose::synthetic` builds datasets with a hidden effect to test it).
 #![warn(missing_docs)]
 #![forbid(unsafe_code)]
@@ -31,6 +32,7 @@ pub mod engine;
 pub mod error;
 pub mod io;
 pub mod math;
+pub mod measure;
 pub mod model;
 pub mod paper;
 pub mod protocols;

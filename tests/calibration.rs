@@ -4,8 +4,8 @@
 use bpmcal::calibration::ledger::Ledger;
 use bpmcal::calibration::{self, Campaign, FreeParam, Key, RunSummary, Scale, Simulator};
 use bpmcal::io::lab::Dataset;
+use bpmcal::measure::{Measure, Test};
 use bpmcal::protocols::failure::FailureMode;
-use bpmcal::protocols::measure::{Measure, Test};
 use bpmcal::Config;
 use std::path::{Path, PathBuf};
 use std::sync::atomic::{AtomicUsize, Ordering};

@@ -327,8 +327,8 @@ fn wobble(seed: u64, k: u64) -> f64 {
 /// strength, ν 0.2.
 fn elastic() -> calibration::Simulator {
     use bpmcal::calibration::{Detail, RunSummary};
+    use bpmcal::measure::{Measure, Test};
     use bpmcal::protocols::failure::FailureMode;
-    use bpmcal::protocols::measure::{Measure, Test};
     Arc::new(|c: &bpmcal::io::config::Config, tests: &[Test]| {
         let (b, t, d) = (&c.bond, c.specimen.thickness_mm, c.specimen.diameter_mm);
         let s = 0.33 * b.pbn_s * (1.0 + 0.01 * wobble(c.seed, 0));
@@ -389,7 +389,7 @@ fn standin_dataset(
         c.specimen.thickness_mm = c.specimen.diameter_mm / 2.0;
         c.platen.sfp *= sfp;
         c.seed = 100 + i as u64;
-        let r = sim(&c, &[bpmcal::protocols::measure::Test::Brazil]);
+        let r = sim(&c, &[bpmcal::measure::Test::Brazil]);
         let mut curve = String::from("displacement_mm,force_kn\n");
         for &(u, f) in &r.detail.curve {
             let _ = writeln!(curve, "{:.6},{f:.6}", u + extra(i, f));

@@ -120,7 +120,7 @@ fn acceptance_needs_every_trial_in_its_band_a_central_mode_and_the_study_order()
 
 #[test]
 fn the_shipped_granite_dataset_holds_the_studys_lab_band() {
-    use bpmcal::protocols::measure::Measure;
+    use bpmcal::measure::Measure;
     let ds =
         bpmcal::io::lab::Dataset::load(std::path::Path::new("lab_data/gemencheh_granite")).unwrap();
     let t = &ds.targets;

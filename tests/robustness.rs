@@ -802,7 +802,7 @@ fn every_malformed_input_is_refused_with_file_key_and_accepted_range() {
 fn a_torn_last_ledger_line_is_read_up_to_that_line() {
     use bpmcal::calibration::ledger::{key, Ledger};
     use bpmcal::calibration::RunSummary;
-    use bpmcal::protocols::measure::Test;
+    use bpmcal::measure::Test;
     let dir = std::env::temp_dir().join(format!("bpmcal-torn-{}", std::process::id()));
     let _ = std::fs::remove_dir_all(&dir);
     let path: PathBuf = dir.join("ledger.jsonl");
@@ -811,7 +811,7 @@ fn a_torn_last_ledger_line_is_read_up_to_that_line() {
         let mut r = RunSummary::failed(String::new(), 1.0);
         r.error = None;
         r.values
-            .insert(bpmcal::protocols::measure::Measure::TensileStrength, s);
+            .insert(bpmcal::measure::Measure::TensileStrength, s);
         r
     };
     for k in 0..3 {

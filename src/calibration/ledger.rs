@@ -4,7 +4,7 @@
 
 use super::simulator::RunSummary;
 use crate::error::{Error, Result};
-use crate::protocols::measure::Test;
+use crate::measure::Test;
 use serde::{Deserialize, Serialize};
 use std::collections::HashMap;
 use std::io::Write;

@@ -10,7 +10,7 @@
 
 use crate::io::lab::{Dataset, Source, Target};
 use crate::math::mean_sd;
-use crate::protocols::measure::Measure;
+use crate::measure::Measure;
 
 /// What n seeds say of one range.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]

@@ -23,7 +23,7 @@ pub mod validation;
 use crate::error::{Error, Result};
 use crate::io::config::Config;
 use crate::io::lab::{Dataset, Targets};
-use crate::protocols::measure::{Measure, Test};
+use crate::measure::{Measure, Test};
 pub use campaign::{default_free, Campaign, FreeParam, Key, ModulusTie, Scale, Weights};
 use ledger::Ledger;
 pub use objective::{score, Book, Evaluation, Objective};

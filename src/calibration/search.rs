@@ -11,7 +11,7 @@ use super::campaign::{Campaign, Key, STRENGTHS};
 use super::objective::{score, Book, Evaluation, Objective};
 use crate::error::{Error, Result};
 use crate::io::config::Config;
-use crate::protocols::measure::Measure;
+use crate::measure::Measure;
 use crate::rng::Rng;
 use argmin::core::{IterState, Problem, Solver, State};
 use argmin::solver::neldermead::NelderMead;

@@ -4,9 +4,9 @@
 use crate::error::Error;
 use crate::io::config::Config;
 use crate::math::{GPA, MM};
+use crate::measure::{Measure, Test};
 use crate::model::Model;
 use crate::protocols::failure::FailureMode;
-use crate::protocols::measure::{Measure, Test};
 use crate::protocols::{brazil, ucs};
 use serde::{Deserialize, Serialize};
 use std::collections::BTreeMap;

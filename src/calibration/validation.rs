@@ -7,7 +7,7 @@ use super::simulator::RunSummary;
 use crate::error::Result;
 use crate::io::config::Config;
 use crate::io::lab::Targets;
-use crate::protocols::measure::Measure;
+use crate::measure::Measure;
 use serde::Serialize;
 use std::collections::BTreeMap;
 

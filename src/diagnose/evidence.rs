@@ -9,7 +9,7 @@ use crate::error::{Error, Result};
 use crate::io::config::Config;
 use crate::io::lab::{Dataset, Specimen};
 use crate::math::{mean_sd, MM};
-use crate::protocols::measure::{Measure, Test};
+use crate::measure::{Measure, Test};
 use rayon::prelude::*;
 use std::f64::consts::PI;
 

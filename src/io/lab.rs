@@ -15,8 +15,7 @@
 
 use super::curve::{csv_err, read_curve};
 use crate::error::{Error, Result};
-use crate::protocols::failure::FailureMode;
-use crate::protocols::measure::{Measure, Test};
+use crate::measure::{FailureMode, Measure, Test};
 use serde::{Deserialize, Serialize};
 use std::f64::consts::PI;
 use std::path::{Path, PathBuf};

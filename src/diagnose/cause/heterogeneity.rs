@@ -9,7 +9,7 @@ use crate::diagnose::fit::{self, Fit};
 use crate::error::Result;
 use crate::io::config::Config;
 use crate::math::mean_sd;
-use crate::protocols::measure::Measure;
+use crate::measure::Measure;
 
 /// The CoV of the bond strengths.
 const COV: &str = "bond.strength_cov";

@@ -39,70 +39,9 @@
 use crate::engine::bonds::Crack;
 use crate::engine::grid::Grid;
 use crate::math::{Real, Vec3};
-use serde::{Deserialize, Serialize};
+use serde::Serialize;
 
-/// The study's failure modes (Basu et al. 2013), plus `none`.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
-#[serde(rename_all = "kebab-case")]
-pub enum FailureMode {
-    /// No crack ran through the disc.
-    None,
-    /// One extensional crack along the loaded diameter.
-    Central,
-    /// The main crack is offset, curved or inclined.
-    NonCentral,
-    /// A central crack plus failure along weak layers.
-    CentralLayerActivation,
-    /// A central crack plus further cracks.
-    CentralMultiple,
-}
-
-impl FailureMode {
-    /// The kebab-case label used in files and on the command line.
-    pub fn label(self) -> &'static str {
-        match self {
-            FailureMode::None => "none",
-            FailureMode::Central => "central",
-            FailureMode::NonCentral => "non-central",
-            FailureMode::CentralLayerActivation => "central-layer-activation",
-            FailureMode::CentralMultiple => "central-multiple",
-        }
-    }
-
-    /// Parses a label.
-    pub fn parse(s: &str) -> Option<FailureMode> {
-        [
-            FailureMode::None,
-            FailureMode::Central,
-            FailureMode::NonCentral,
-            FailureMode::CentralLayerActivation,
-            FailureMode::CentralMultiple,
-        ]
-        .into_iter()
-        .find(|m| m.label() == s)
-    }
-
-    /// The most frequent of `modes` (ties go to the label first in alphabetical order).
-    pub fn most_frequent(modes: impl IntoIterator<Item = FailureMode>) -> Option<FailureMode> {
-        let modes: Vec<FailureMode> = modes.into_iter().collect();
-        let count = |m: &FailureMode| modes.iter().filter(|x| *x == m).count();
-        // `min_by` keeps the first of equals, so the larger count wins, then the earlier label.
-        modes
-            .iter()
-            .min_by(|a, b| count(b).cmp(&count(a)).then(a.label().cmp(b.label())))
-            .copied()
-    }
-
-    /// True for the modes with a central crack.
-    pub fn is_central(self) -> bool {
-        matches!(
-            self,
-            FailureMode::Central
-                | FailureMode::CentralMultiple
-                | FailureMode::CentralLayerActivation
-        )
-    }
-}
+pub use crate::measure::FailureMode;
 
 /// Fit of one crack cluster.
 #[derive(Clone, Debug, Serialize)]
