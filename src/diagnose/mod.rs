@@ -5,10 +5,9 @@
 //!    model's gauge modulus matches it (E is linear in the bond stiffness), and PBN leaves
 //!    the free parameters.
 //! 2. The base model is calibrated to the dataset (`calibration::calibrate`). Where 3 or more
-//!    curves show the test system, its parameters (SFP, a compliance) leave the free ones and
-//!    the displacement at peak leaves the targets: the causes measure the test system on the
-//!    curves, and a base calibration that fitted it, or the bonds, to the peak displacements
-//!    would hide what they measure.
+//!    curves show the test system, its parameters (SFP, a compliance) leave the free ones: the
+//!    causes measure the test system on the curves, and a base calibration that fitted it to
+//!    the peak displacements would hide what they measure.
 //! 3. Every specimen (or, without specimens, the dataset's mean disc) is simulated at its
 //!    own diameter, thickness and loading rate on the noise seeds (as many as give about 20
 //!    runs in all, 2 to 3 each): the model's seed scatter, pooled over the specimens, is the
@@ -275,12 +274,11 @@ pub fn diagnose(
     }
     // 2. The base calibration, on the Brazilian targets: E has set PBN in step 1, and the
     // compression values are the residuals step 4 tests, not ranges to fit away.
-    // With curves, the displacement at peak is theirs too: the test system's causes explain
-    // it, and bonds fitted to it would buy it.
     let mut brazilian = ds.clone();
-    brazilian.targets.ranges.retain(|t| {
-        t.measure.test() == Test::Brazil && !(curves && t.measure == Measure::PeakDisplacement)
-    });
+    brazilian
+        .targets
+        .ranges
+        .retain(|t| t.measure.test() == Test::Brazil);
     let outcome = calibration::calibrate(
         &brazilian,
         &campaign,
