@@ -188,12 +188,11 @@ fn curves_show_test_system(ds: &Dataset) -> bool {
 }
 
 /// The base calibration's campaign when none is given. With curves that show the test system:
-/// trial 3 as template, free only what the targets then pin (one factor on both strengths, by
-/// the strength; PBN is set from E in step 1), three seeds, no design, 20 simulations of which
-/// 4 held out: step 3 sets the strength scale again on the specimens themselves, so the search
-/// need only come near, and a search that freed SFA and MAXGAP too would absorb what the
-/// causes look for. Without such curves nothing else measures the test system: `calibrate`'s
-/// campaign.
+/// trial 3 as template and one factor on both strengths free (PBN is set from E in step 1; the
+/// test system is the causes'), three seeds, no design, 20 simulations of which 4 held out.
+/// Step 3 sets the strength scale again on the specimens themselves, so the search need only
+/// come near, and a search that freed SFA and MAXGAP too would absorb what the causes look for.
+/// Without such curves nothing else measures the test system: `calibrate`'s campaign.
 pub fn default_campaign(ds: &Dataset) -> Result<(Campaign, Config)> {
     let (mut c, template) = calibration::job::campaign(None)?;
     if curves_show_test_system(ds) {
