@@ -294,12 +294,10 @@ pub(crate) fn curve_features(discs: &[Disc], sims: &[Sims]) -> CurveFeatures {
         rows.push((l.0 - a, sa * sa, l.1 - b, sb * sb, f_ref, size(disc)));
         of_row.push(i);
     }
-    // The seed variances pooled over the specimens as c / (D² t), as `seed_variances` does,
+    // The seed variances pooled over the specimens as c / (D² t), as in `seed_variances`,
     // with the mean's own.
     let k = sims.first().map_or(1, |s| s.curves.len()) as f64;
-    let pool = |v: &dyn Fn(&Row) -> f64| {
-        rows.iter().map(|r| v(r) * r.5).sum::<f64>() / rows.len().max(1) as f64 * (1.0 + 1.0 / k)
-    };
+    let pool = |v: &dyn Fn(&Row) -> f64| pooled(rows.iter().map(|r| (v(r), r.5))) * (1.0 + 1.0 / k);
     let (c_a, c_b) = (pool(&|r| r.1), pool(&|r| r.3));
     CurveFeatures {
         intercepts: rows
@@ -328,13 +326,20 @@ pub(crate) fn curve_features(discs: &[Disc], sims: &[Sims]) -> CurveFeatures {
 /// a variance to weigh its residual by, and one pooled value across diameters misjudges the
 /// small discs, whose seed scatter is about twice that of discs 1.4 times larger.
 fn seed_variances(discs: &[Disc], sims: &[Sims], values: impl Fn(&Sims) -> Vec<f64>) -> Vec<f64> {
-    let c = discs
-        .iter()
-        .zip(sims)
-        .map(|(d, s)| mean_sd(&values(s)).1.powi(2) * size(d))
-        .sum::<f64>()
-        / discs.len().max(1) as f64;
+    let c = pooled(
+        discs
+            .iter()
+            .zip(sims)
+            .map(|(d, s)| (mean_sd(&values(s)).1.powi(2), size(d))),
+    );
     discs.iter().map(|d| c / size(d)).collect()
+}
+
+/// The c of a variance c / (D² t) pooled over (variance, D² t) pairs: the mean of their
+/// products.
+fn pooled(pairs: impl ExactSizeIterator<Item = (f64, f64)>) -> f64 {
+    let n = pairs.len().max(1) as f64;
+    pairs.map(|(v, size)| v * size).sum::<f64>() / n
 }
 
 /// The model's displacements at peak of `disc` read from the lab record's zero, at its
