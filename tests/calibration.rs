@@ -685,39 +685,114 @@ fn the_design_finds_targets_far_from_the_start() {
 
 #[test]
 fn the_recovery_study_meets_rocks_made_over_the_default_bounds_on_a_standin() {
-    // The study's pipeline on the stand-in: five rocks drawn over the default campaign's six
+    // The study's pipeline on the stand-in: rocks drawn over the default campaign's six
     // bounds, the granite's relative band widths and its mode target, 150 simulations each.
     let reference = Dataset::load(Path::new("lab_data/gemencheh_granite")).unwrap();
     let campaign = Campaign::default_for(PathBuf::from("calibration/trials/trial3.toml"));
     let out = scratch("recovery");
-    let rocks = calibration::recovery::run(
+    let plan = calibration::recovery::Plan {
+        rocks: 5,
+        draws: 8,
+        seed: 1,
+    };
+    let study = calibration::recovery::run(
         &reference,
         &campaign,
         &template(),
-        5,
-        1,
+        plan,
         noisy(0.01),
         &out,
         false,
-        &|_, _| {},
+        &|_, _, _| {},
     )
     .unwrap();
-    assert_eq!(rocks.len(), 5);
-    for r in &rocks {
+    let table = std::fs::read_to_string(out.join("recovery.md")).unwrap();
+    // At 1 % seed noise every draw the stand-in splits is a rock of the study.
+    assert_eq!(study.rocks.len(), 5, "{table}");
+    for r in &study.rocks {
         // Bands as narrow as the granite's: ±8.9 % and ±10.8 % about the rock's own means.
         let s = r.targets.get(Measure::TensileStrength).unwrap();
         assert!((s.half() / s.centre() - 0.855 / 9.565).abs() < 1e-9);
         assert!(r.outcome.simulations <= 150, "{}", r.outcome.simulations);
     }
-    let met = rocks.iter().filter(|r| r.outcome.meets()).count();
-    let table = std::fs::read_to_string(out.join("recovery.md")).unwrap();
+    let met = study.rocks.iter().filter(|r| r.outcome.meets()).count();
     assert!(met >= 4, "{met} of 5 met\n{table}");
-    // At 1 % seed noise every hidden set meets its own bands on the held-out seeds.
-    assert!(rocks.iter().all(|r| r.truth_meets), "{table}");
     // Each rock keeps its hidden set beside its calibration.
     let truth = Config::load(&out.join("rock_1/truth.toml")).unwrap();
-    assert_eq!(truth.bond.pbn, rocks[0].truth[0]);
+    assert_eq!(truth.bond.pbn, study.rocks[0].truth[0]);
     assert!(table.contains(&format!("{met} of 5 rocks met")), "{table}");
+    // A resumed study replays every run: the stand-in is never called.
+    let calls = Arc::new(AtomicUsize::new(0));
+    let counted = {
+        let calls = calls.clone();
+        let inner = noisy(0.01);
+        let sim: Simulator = Arc::new(move |c: &Config, t: &[Test]| {
+            calls.fetch_add(1, Ordering::SeqCst);
+            inner(c, t)
+        });
+        sim
+    };
+    let again = calibration::recovery::run(
+        &reference,
+        &campaign,
+        &template(),
+        plan,
+        counted,
+        &out,
+        true,
+        &|_, _, _| {},
+    )
+    .unwrap();
+    assert_eq!(calls.load(Ordering::SeqCst), 0);
+    assert_eq!(calibration::recovery::table(&campaign, &again), table);
+}
+
+#[test]
+fn a_draw_is_a_rock_of_the_study_only_when_it_splits_and_its_scatter_fits_the_band() {
+    use bpmcal::calibration::recovery::{screen, Passed};
+    use bpmcal::io::lab::{Source, Target, Targets};
+    let run = |strength: f64, mode: FailureMode| RunSummary {
+        values: [(Measure::TensileStrength, strength)].into_iter().collect(),
+        failure_mode: mode,
+        crushing: false,
+        post_peak: true,
+        error: None,
+        wall_s: 0.0,
+        detail: Default::default(),
+    };
+    let band = |lo: f64, hi: f64| Targets {
+        ranges: vec![Target {
+            measure: Measure::TensileStrength,
+            range: [lo, hi],
+            source: Source::Targets,
+        }],
+        failure_mode: None,
+    };
+    // Six seeds at 9, 10, 11 MPa twice: sd 0.894, so at 8 seeds the interval is
+    // ±1.895 x 0.894 / √8 = ±0.599 MPa, inside a band of ±0.855 and outside one of ±0.5.
+    let split: Vec<RunSummary> = [9.0, 10.0, 11.0, 9.0, 10.0, 11.0]
+        .iter()
+        .map(|&x| run(x, FailureMode::CentralMultiple))
+        .collect();
+    assert_eq!(screen(&split, &band(9.145, 10.855), 8), None);
+    match screen(&split, &band(9.5, 10.5), 8) {
+        Some(Passed::Scatters(Measure::TensileStrength, w, h)) => {
+            assert!(
+                (w - 0.599).abs() < 1e-3 && (h - 0.5).abs() < 1e-12,
+                "{w} {h}"
+            )
+        }
+        other => panic!("{other:?}"),
+    }
+    // Four of six seeds non-central: no valid Brazilian test, whatever its scatter.
+    let mut skew = split.clone();
+    for r in &mut skew[..4] {
+        r.failure_mode = FailureMode::NonCentral;
+    }
+    assert_eq!(
+        screen(&skew, &band(9.145, 10.855), 8),
+        Some(Passed::NotSplit(Some(FailureMode::NonCentral)))
+    );
 }
 
 #[test]

@@ -1,6 +1,7 @@
 //! The recovery study: rocks made by bpmcal at parameter sets drawn over the campaign's
 //! bounds, targets from their own seeds 201-206 with the reference dataset's relative band
-//! widths, each calibrated from the campaign's start; table in OUT/recovery.md.
+//! widths; the draws a calibration could meet are calibrated from the campaign's start;
+//! tables in OUT/recovery.md.
 
 use super::*;
 
@@ -16,6 +17,9 @@ pub struct Args {
     /// Number of rocks.
     #[arg(long, default_value_t = 5)]
     pub rocks: usize,
+    /// Draws of the design looked at, at most, to find the rocks.
+    #[arg(long, default_value_t = 20)]
+    pub draws: usize,
     /// Seed of the design that draws the rocks.
     #[arg(long, default_value_t = 1)]
     pub seed: u64,
@@ -29,45 +33,49 @@ pub struct Args {
 
 /// Runs `recover` with its arguments.
 pub fn run(a: Args) -> Result<ExitCode> {
-    recover(&a.reference, a.config, a.rocks, a.seed, &a.out, a.resume)?;
-    Ok(ExitCode::SUCCESS)
-}
-
-fn recover(
-    reference: &Path,
-    config: Option<PathBuf>,
-    rocks: usize,
-    seed: u64,
-    out: &Path,
-    resume: bool,
-) -> Result<()> {
     use bpmcal::calibration::{job, recovery, simulator};
-    if rocks == 0 {
-        return Err(bpmcal::Error::invalid("--rocks", "must be at least 1"));
+    if a.rocks == 0 || a.draws < a.rocks {
+        return Err(bpmcal::Error::invalid(
+            "--rocks, --draws",
+            "need 1 <= rocks <= draws",
+        ));
     }
-    let (campaign, template) = job::campaign(config.as_deref())?;
-    let reference = bpmcal::io::lab::Dataset::load(reference)?;
-    let done = recovery::run(
+    let (campaign, template) = job::campaign(a.config.as_deref())?;
+    let reference = bpmcal::io::lab::Dataset::load(&a.reference)?;
+    let plan = recovery::Plan {
+        rocks: a.rocks,
+        draws: a.draws,
+        seed: a.seed,
+    };
+    let study = recovery::run(
         &reference,
         &campaign,
         &template,
-        rocks,
-        seed,
+        plan,
         simulator(),
-        out,
-        resume,
-        &|k, r| {
-            eprintln!(
-                "rock {}: {} (its hidden set: {}) in {} simulations, {:.0} s",
+        &a.out,
+        a.resume,
+        &|k, d, rock| match (rock, &d.passed) {
+            (Some(r), _) => eprintln!(
+                "draw {}: calibrated, {} in {} simulations, {:.0} s",
                 k + 1,
                 if r.outcome.meets() { "met" } else { "not met" },
-                if r.truth_meets { "met" } else { "not met" },
                 r.outcome.simulations,
                 r.outcome.wall_s
-            )
+            ),
+            (None, Some(p)) => eprintln!("draw {}: passed over, {}", k + 1, p.show()),
+            (None, None) => {}
         },
     )?;
-    print!("{}", recovery::table(&campaign, &done));
-    println!("outputs in {}", out.display());
-    Ok(())
+    print!("{}", recovery::table(&campaign, &study));
+    if study.rocks.len() < a.rocks {
+        println!(
+            "only {} of {} rocks among {} draws",
+            study.rocks.len(),
+            a.rocks,
+            a.draws
+        );
+    }
+    println!("outputs in {}", a.out.display());
+    Ok(ExitCode::SUCCESS)
 }
