@@ -32,11 +32,14 @@ enum Command {
     Field(commands::field::Args),
 
     /// Calibrate PBN, PBN_S, PBS_S, SFA, MAXGAP against a lab dataset (Nelder-Mead, noise-aware).
+    /// Default campaign: trial 3 as template, the five and the platen coupling SFP free, PBN set
+    /// from E where the lab gives it.
     Calibrate(commands::calibrate::Args),
 
     /// The recovery study: rocks made by bpmcal at parameter sets drawn over the campaign's
     /// bounds, targets from their own seeds 201-206 with the reference dataset's relative band
-    /// widths, each calibrated from the campaign's start; table in OUT/recovery.md.
+    /// widths; the draws a calibration could meet are calibrated from the campaign's start;
+    /// tables in OUT/recovery.md.
     Recover(commands::recover::Args),
 
     /// Calibrate every dataset folder under LAB_ROOT (each with its campaign
@@ -46,7 +49,8 @@ enum Command {
 
     /// Diagnose a dataset: calibrate the base model, show what it gets wrong beside its seed
     /// noise, test the named causes (seating, compliance, coupling, heterogeneity, size, rate,
-    /// ucs_bts_ratio), fit the winner's extension and measure its gain.
+    /// ucs_bts_ratio), fit the winner's extension and measure its gain. Default campaign:
+    /// calibrate's, or with 3 curves or more one factor on trial 3's strengths, PBN from E.
     Diagnose(commands::diagnose::Args),
 
     /// Write a synthetic lab dataset built by the simulator, with one hidden effect

@@ -2,7 +2,7 @@
 //! produced), the ledger's resume, and clear errors for bad lab data and campaigns.
 
 use bpmcal::calibration::ledger::Ledger;
-use bpmcal::calibration::{self, Campaign, FreeParam, Key, RunSummary, Scale, Simulator};
+use bpmcal::calibration::{self, Campaign, FreeParam, Key, RunSummary, Simulator};
 use bpmcal::io::lab::Dataset;
 use bpmcal::measure::{Measure, Test};
 use bpmcal::protocols::failure::FailureMode;
@@ -84,18 +84,8 @@ fn scratch(name: &str) -> PathBuf {
 fn two_free() -> Campaign {
     let mut c = Campaign::default_for(PathBuf::from("calibration/trials/trial3.toml"));
     c.free = vec![
-        FreeParam {
-            key: Key::Pbn,
-            min: 5.0,
-            max: 60.0,
-            scale: Scale::Log,
-        },
-        FreeParam {
-            key: Key::PbnS,
-            min: 5.0,
-            max: 80.0,
-            scale: Scale::Log,
-        },
+        FreeParam::log(Key::Pbn, 5.0, 60.0),
+        FreeParam::log(Key::PbnS, 5.0, 80.0),
     ];
     c.max_simulations = 300;
     c.stall_evaluations = 40;
@@ -375,12 +365,7 @@ fn recovers_the_bond_strength_of_a_small_real_disc_from_its_own_results() {
     campaign.validation_seeds = vec![11, 12, 13, 14];
     campaign.max_simulations = 40;
     campaign.design_points = 0;
-    campaign.free = vec![FreeParam {
-        key: Key::PbnS,
-        min: 3.0,
-        max: 40.0,
-        scale: Scale::Log,
-    }];
+    campaign.free = vec![FreeParam::log(Key::PbnS, 3.0, 40.0)];
     let o = calibration::calibrate(
         &ds,
         &campaign,
@@ -608,12 +593,7 @@ fn seeds_are_added_where_the_verdict_is_open_and_nowhere_else() {
     assert_eq!(met::verdict(t, &three), Verdict::Open);
     let mut campaign = two_free();
     campaign.free.truncate(1);
-    campaign.free[0] = FreeParam {
-        key: Key::PbnS,
-        min: 5.0,
-        max: 80.0,
-        scale: Scale::Log,
-    };
+    campaign.free[0] = FreeParam::log(Key::PbnS, 5.0, 80.0);
     let obj = objective(&truth, &campaign, &ds, sim.clone());
     assert_eq!(campaign.more_seeds(), vec![4, 5, 6, 7, 8]);
     let u = campaign.free[0].coord(30.0);

@@ -439,16 +439,7 @@ fn a_platen_presses_a_sphere_with_the_steel_rock_spring_and_holds_it_by_friction
         c.contact.sheark = 0.4;
         c.contact.fric = 0.5;
     }));
-    let p = Particles::new(vec![Vec3::zeros()], vec![R], m.density);
-    let mut w = World::free(&m, p);
-    w.platens = vec![bpmcal::engine::platens::Platen::new(
-        &m,
-        &w.particles,
-        -R,
-        1.0,
-        w.dt,
-    )];
-    pin(&mut w, 0);
+    let mut w = sphere_on_a_platen(&m);
     // K_rock = 20.76 / 1.5 = 13.84 GPa, K_steel = 200 / 1.2 = 166.7 GPa; k = NORMK (K_r r series K_s r).
     let (kr, ks) = (20.76e9 / 1.5 * R, 200e9 / 1.2 * R);
     let kp = 0.1 * kr * ks / (kr + ks);
@@ -660,16 +651,7 @@ fn a_sphere_spinning_on_a_platen_leaves_the_friction_force_in_the_wall_frame() {
         c.contact.normk = 0.1;
         c.contact.fric = 0.5;
     }));
-    let p = Particles::new(vec![Vec3::zeros()], vec![R], m.density);
-    let mut w = World::free(&m, p);
-    w.platens = vec![bpmcal::engine::platens::Platen::new(
-        &m,
-        &w.particles,
-        -R,
-        1.0,
-        w.dt,
-    )];
-    pin(&mut w, 0);
+    let mut w = sphere_on_a_platen(&m);
     w.particles.vel[0] = Vec3::new(0.0, -0.01, 0.0);
     for _ in 0..200 {
         w.step(&m).unwrap();
@@ -882,4 +864,19 @@ fn bond_dashpots_on_spinning_spheres_are_stable_at_the_damping_aware_limit_and_n
         "ζ = ALPHA was enough after all: {above:?} (E0 {e0}, ζ found {})",
         limit.zeta
     );
+}
+
+/// One pinned sphere of radius R at the origin, touching a platen below it.
+fn sphere_on_a_platen(m: &bpmcal::Model) -> World {
+    let p = Particles::new(vec![Vec3::zeros()], vec![R], m.density);
+    let mut w = World::free(m, p);
+    w.platens = vec![bpmcal::engine::platens::Platen::new(
+        m,
+        &w.particles,
+        -R,
+        1.0,
+        w.dt,
+    )];
+    pin(&mut w, 0);
+    w
 }

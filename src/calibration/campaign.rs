@@ -210,6 +210,26 @@ fn linear() -> Scale {
 }
 
 impl FreeParam {
+    /// `key` free from `min` to `max`, searched on a log scale.
+    pub fn log(key: Key, min: f64, max: f64) -> FreeParam {
+        FreeParam {
+            key,
+            min,
+            max,
+            scale: Scale::Log,
+        }
+    }
+
+    /// `key` free from `min` to `max`, searched on a linear scale.
+    pub fn linear(key: Key, min: f64, max: f64) -> FreeParam {
+        FreeParam {
+            key,
+            min,
+            max,
+            scale: Scale::Linear,
+        }
+    }
+
     /// Physical value of normalised coordinate `u` (clamped to [0, 1]).
     pub fn value(&self, u: f64) -> f64 {
         let u = u.clamp(0.0, 1.0);
@@ -533,41 +553,11 @@ impl Campaign {
 /// SFP as the test system's freedom (README documents them).
 pub fn default_free() -> Vec<FreeParam> {
     vec![
-        FreeParam {
-            key: Key::Pbn,
-            min: 5.0,
-            max: 60.0,
-            scale: Scale::Log,
-        },
-        FreeParam {
-            key: Key::PbnS,
-            min: 1.0,
-            max: 60.0,
-            scale: Scale::Log,
-        },
-        FreeParam {
-            key: Key::PbsS,
-            min: 1.0,
-            max: 60.0,
-            scale: Scale::Log,
-        },
-        FreeParam {
-            key: Key::Sfa,
-            min: 0.8,
-            max: 1.6,
-            scale: Scale::Linear,
-        },
-        FreeParam {
-            key: Key::Maxgap,
-            min: -1.6,
-            max: -0.05,
-            scale: Scale::Linear,
-        },
-        FreeParam {
-            key: Key::Sfp,
-            min: 1.0,
-            max: 8.0,
-            scale: Scale::Log,
-        },
+        FreeParam::log(Key::Pbn, 5.0, 60.0),
+        FreeParam::log(Key::PbnS, 1.0, 60.0),
+        FreeParam::log(Key::PbsS, 1.0, 60.0),
+        FreeParam::linear(Key::Sfa, 0.8, 1.6),
+        FreeParam::linear(Key::Maxgap, -1.6, -0.05),
+        FreeParam::log(Key::Sfp, 1.0, 8.0),
     ]
 }

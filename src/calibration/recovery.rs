@@ -1,5 +1,5 @@
 //! The recovery study: rocks made by bpmcal itself, at parameter sets drawn over a campaign's
-//! bounds (a Latin hypercube), with targets from their own seeds and bands as narrow,
+//! bounds (uniformly, in the normalised coordinates of each bound), with targets from their own seeds and bands as narrow,
 //! relative to their centres, as a reference dataset's; each is then calibrated from the
 //! campaign's start, as a user's rock would be.
 //!
@@ -18,7 +18,6 @@ use super::campaign::Campaign;
 use super::ledger::{self, Ledger};
 use super::met::t95;
 use super::objective::{decide, score};
-use super::search::latin_hypercube;
 use super::{calibrate, report, Outcome, RunSummary, Simulator, Weights};
 use crate::error::{Error, Result};
 use crate::io::config::Config;
@@ -27,6 +26,7 @@ use crate::io::lab::{Dataset, Source, Target, Targets};
 use crate::math::mean_sd;
 use crate::measure::{Measure, Test};
 use crate::protocols::failure::FailureMode;
+use crate::rng::Rng;
 use rayon::prelude::*;
 use std::fmt::Write as _;
 use std::path::Path;
@@ -35,14 +35,14 @@ use std::sync::{Arc, Mutex};
 /// The seeds a rock's targets are made on: apart from the search's and the held-out ones.
 pub const TRUTH_SEEDS: [u64; 6] = [201, 202, 203, 204, 205, 206];
 
-/// How many rocks, from how many draws at most, on which design seed.
+/// How many rocks, from how many draws at most, on which seed.
 #[derive(Clone, Copy, Debug)]
 pub struct Plan {
     /// Rocks to calibrate.
     pub rocks: usize,
-    /// Draws of the design at most, taken in order until `rocks` are rocks of the study.
+    /// Draws at most, taken in order until `rocks` are rocks of the study.
     pub draws: usize,
-    /// Seed of the design.
+    /// Seed of the draws.
     pub seed: u64,
 }
 
@@ -80,7 +80,7 @@ impl Passed {
     }
 }
 
-/// One draw of the design: its hidden set, its targets where they were made, and why it was
+/// One draw: its hidden set, its targets where they were made, and why it was
 /// passed over, if it was.
 pub struct Draw {
     /// The hidden parameter set, in campaign order.
@@ -103,7 +103,7 @@ pub struct Rock {
 
 /// What the study did: every draw looked at, and the rocks calibrated.
 pub struct Study {
-    /// The draws in design order, up to the last one needed.
+    /// The draws in order, up to the last one needed.
     pub draws: Vec<Draw>,
     /// The rocks (the draws passed over by nothing), calibrated.
     pub rocks: Vec<Rock>,
@@ -194,7 +194,8 @@ fn meets_on(
     Ok(score(&runs, targets, &Weights::default()).2)
 }
 
-/// Looks at the draws of `plan` over `campaign`'s bounds in design order, with the bands of
+/// Looks at the draws of `plan` over `campaign`'s bounds in order (a stream: more draws keep
+/// the first ones), with the bands of
 /// `reference`, until `plan.rocks` are rocks of the study, and calibrates each from
 /// `template` with `campaign`: its hidden set (`truth.toml`), outputs and ledger in
 /// `out/rock_<k>`, the screening runs in `out/screen.jsonl` (`resume` replays the ledgers).
@@ -211,7 +212,10 @@ pub fn run(
 ) -> Result<Study> {
     std::fs::create_dir_all(out).map_err(|e| Error::io(out, e))?;
     let screening = Mutex::new(Ledger::open(&out.join("screen.jsonl"), resume)?);
-    let design = latin_hypercube(plan.draws, campaign.free.len(), plan.seed);
+    let mut rng = Rng::new(plan.seed);
+    let design: Vec<Vec<f64>> = (0..plan.draws)
+        .map(|_| campaign.free.iter().map(|_| rng.uniform()).collect())
+        .collect();
     let mut study = Study {
         draws: Vec::new(),
         rocks: Vec::new(),

@@ -3,48 +3,17 @@
 use super::*;
 
 /// Arguments of `calibrate`.
-#[derive(clap::Args)]
-pub struct Args {
-    /// Lab dataset folder (with dataset.toml).
-    pub lab_dir: PathBuf,
-    /// Campaign config (default: trial 3 as template, the five study parameters free).
-    #[arg(long)]
-    pub config: Option<PathBuf>,
-    /// Output folder (default: out/<dataset folder>).
-    #[arg(long)]
-    pub out: Option<PathBuf>,
-    /// Print one JSON object on stdout.
-    #[arg(long)]
-    pub json: bool,
-    /// Continue an interrupted calibration from its ledger; finished runs are not redone.
-    #[arg(long)]
-    pub resume: bool,
-}
+pub type Args = DatasetArgs;
 
 /// Runs `calibrate` with its arguments.
 pub fn run(a: Args) -> Result<ExitCode> {
-    calibrate(&a.lab_dir, a.config, a.out, a.json, a.resume)?;
-    Ok(ExitCode::SUCCESS)
-}
-
-fn calibrate(
-    lab: &Path,
-    config: Option<PathBuf>,
-    out: Option<PathBuf>,
-    json: bool,
-    resume: bool,
-) -> Result<()> {
     use bpmcal::calibration::{job, report};
-    let (campaign, template) = job::campaign(config.as_deref())?;
-    let name = lab
-        .file_name()
-        .map(|s| s.to_string_lossy().into_owned())
-        .unwrap_or_else(|| "calibration".into());
-    let dir = out.unwrap_or_else(|| PathBuf::from("out").join(name));
+    let (campaign, template) = job::campaign(a.config.as_deref())?;
+    let dir = a.out_dir("");
     let (pb, hooks) = progress::calibration(campaign.max_simulations as u64);
-    let outcome = job::run(lab, &campaign, &template, &dir, resume, &hooks)?;
+    let outcome = job::run(&a.lab_dir, &campaign, &template, &dir, a.resume, &hooks)?;
     pb.finish_and_clear();
-    if resume {
+    if a.resume {
         eprintln!(
             "resumed: {} of {} simulations replayed from {}",
             outcome.replayed,
@@ -52,11 +21,10 @@ fn calibrate(
             job::ledger_path(&dir).display()
         );
     }
-    if json {
-        println!("{}", report::outcome_json(&outcome));
-    } else {
-        println!("{}", report::summary_md(&outcome));
-        println!("outputs in {}", dir.display());
-    }
-    Ok(())
+    a.print(
+        || report::outcome_json(&outcome).to_string(),
+        || report::summary_md(&outcome),
+        &dir,
+    );
+    Ok(ExitCode::SUCCESS)
 }

@@ -17,10 +17,11 @@ pub struct Args {
     /// Number of rocks.
     #[arg(long, default_value_t = 5)]
     pub rocks: usize,
-    /// Draws of the design looked at, at most, to find the rocks.
-    #[arg(long, default_value_t = 20)]
+    /// Draws looked at, at most, to find the rocks (more keep the first ones, so a study can
+    /// go on with --resume).
+    #[arg(long, default_value_t = 100)]
     pub draws: usize,
-    /// Seed of the design that draws the rocks.
+    /// Seed of the draws.
     #[arg(long, default_value_t = 1)]
     pub seed: u64,
     /// Output folder.

@@ -196,12 +196,7 @@ fn curves_show_test_system(ds: &Dataset) -> bool {
 pub fn default_campaign(ds: &Dataset) -> Result<(Campaign, Config)> {
     let (mut c, template) = calibration::job::campaign(None)?;
     if curves_show_test_system(ds) {
-        c.free = vec![calibration::FreeParam {
-            key: Key::Strengths,
-            min: 1.0,
-            max: 60.0,
-            scale: calibration::Scale::Log,
-        }];
+        c.free = vec![calibration::FreeParam::log(Key::Strengths, 1.0, 60.0)];
         c.max_seeds = c.seeds.len();
         c.validation_seeds = vec![101, 102, 103, 104];
         c.design_points = 0;

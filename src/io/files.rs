@@ -3,6 +3,7 @@
 
 use crate::error::{Error, Result};
 use crate::math::Real;
+use plotters::coord::Shift;
 use plotters::prelude::*;
 use std::path::Path;
 
@@ -38,6 +39,35 @@ pub fn write_atomic(path: &Path, bytes: &[u8]) -> Result<()> {
 /// A plotting error at `path` as an I/O error of that file.
 pub fn svg_err(path: &Path, e: impl std::fmt::Display) -> Error {
     Error::io(path, std::io::Error::other(e.to_string()))
+}
+
+/// The SVG of `size` pixels that `draw` makes on a white page, written to `path`.
+pub fn write_svg(
+    path: &Path,
+    size: (u32, u32),
+    draw: impl FnOnce(&DrawingArea<SVGBackend<'_>, Shift>) -> Result<()>,
+) -> Result<()> {
+    let mut buf = String::new();
+    {
+        let root = SVGBackend::with_string(&mut buf, size).into_drawing_area();
+        root.fill(&WHITE).map_err(|e| svg_err(path, e))?;
+        draw(&root)?;
+        root.present().map_err(|e| svg_err(path, e))?;
+    }
+    write_atomic(path, buf.as_bytes())
+}
+
+/// The series labels of `chart` (drawing into `path`) in a white box with a black border.
+pub fn draw_legend<'a, CT: CoordTranslate>(
+    chart: &mut ChartContext<'a, SVGBackend<'a>, CT>,
+    path: &Path,
+) -> Result<()> {
+    chart
+        .configure_series_labels()
+        .background_style(WHITE.mix(0.8))
+        .border_style(BLACK)
+        .draw()
+        .map_err(|e| svg_err(path, e))
 }
 
 /// A lab band to draw on the curve plot: (strength range [MPa], displacement range [mm]).
@@ -78,10 +108,7 @@ fn line_chart(
     band: Option<Band>,
     from_zero: bool,
 ) -> Result<()> {
-    let mut buf = String::new();
-    {
-        let root = SVGBackend::with_string(&mut buf, (800, 560)).into_drawing_area();
-        root.fill(&WHITE).map_err(|e| svg_err(path, e))?;
+    write_svg(path, (800, 560), |root| {
         let pts = series.iter().flat_map(|s| s.1.iter());
         let inf = Real::INFINITY;
         let (mut x0, mut x1, mut y0, mut y1) = pts
@@ -103,7 +130,7 @@ fn line_chart(
         }
         let pad = 0.05 * (y1 - y0);
         let ylo = if from_zero { y0 } else { y0 - pad };
-        let mut chart = ChartBuilder::on(&root)
+        let mut chart = ChartBuilder::on(root)
             .caption(title, ("sans-serif", 20))
             .margin(15)
             .x_label_area_size(45)
@@ -137,13 +164,6 @@ fn line_chart(
                     PathElement::new(vec![(x, y), (x + 20, y)], color.stroke_width(2))
                 });
         }
-        chart
-            .configure_series_labels()
-            .background_style(WHITE.mix(0.8))
-            .border_style(BLACK)
-            .draw()
-            .map_err(|e| svg_err(path, e))?;
-        root.present().map_err(|e| svg_err(path, e))?;
-    }
-    write_atomic(path, buf.as_bytes())
+        draw_legend(&mut chart, path)
+    })
 }

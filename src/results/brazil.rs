@@ -4,7 +4,7 @@ use super::{cracks_csv, vtk};
 use crate::engine::laws::bond::Mode;
 use crate::engine::world::World;
 use crate::error::Result;
-use crate::io::files::{curves_svg, svg_err, write_atomic};
+use crate::io::files::{curves_svg, draw_legend, svg_err, write_atomic, write_svg};
 use crate::math::{Real, MM};
 use crate::protocols::brazil::Measurements;
 use plotters::prelude::*;
@@ -201,12 +201,9 @@ pub fn curve_points(m: &Measurements) -> Vec<(Real, Real)> {
 /// blue (shear), platens as bars.
 pub fn cracks_svg(path: &Path, w: &World, m: &Measurements, title: &str) -> Result<()> {
     let r = 0.5 * m.geometry.0 / MM;
-    let mut buf = String::new();
-    {
-        let root = SVGBackend::with_string(&mut buf, (640, 700)).into_drawing_area();
-        root.fill(&WHITE).map_err(|e| svg_err(path, e))?;
+    write_svg(path, (640, 700), |root| {
         let lim = 1.15 * r;
-        let mut chart = ChartBuilder::on(&root)
+        let mut chart = ChartBuilder::on(root)
             .caption(title, ("sans-serif", 18))
             .margin(10)
             .x_label_area_size(35)
@@ -259,15 +256,8 @@ pub fn cracks_svg(path: &Path, w: &World, m: &Measurements, title: &str) -> Resu
                 .label(label)
                 .legend(move |(x, y)| Circle::new((x + 8, y), 3, color.filled()));
         }
-        chart
-            .configure_series_labels()
-            .background_style(WHITE.mix(0.8))
-            .border_style(BLACK)
-            .draw()
-            .map_err(|e| svg_err(path, e))?;
-        root.present().map_err(|e| svg_err(path, e))?;
-    }
-    write_atomic(path, buf.as_bytes())
+        draw_legend(&mut chart, path)
+    })
 }
 
 /// Writes every output of one run into `dir`.
