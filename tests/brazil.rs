@@ -44,15 +44,15 @@ fn a_small_disc_splits_through_the_centre_within_the_derived_band() {
     let (r, w): (Measurements, World) = brazil::run(&m, |_| {}).unwrap();
     let (w0, _) = bpmcal::protocols::brazil::specimen(&m).unwrap();
     let estimate = affine_first_break(&w0, &m);
-    // Band: the affine estimate is an upper bound on the stiffness (real networks relax
-    // non-affinely, tens of percent softer) and ignores force chains (local bond forces a
-    // factor ~2 above the mean): first breaks come earlier, down to ~0.3 of it. Progressive
-    // failure after the first break carries the peak above first break, but the disc
-    // cannot hold much more once the central bonds along x have failed: up to ~1.3 of it.
+    // The affine estimate leaves out the network's non-affine relaxation (later breaks) and
+    // its force chains (earlier ones), and the peak comes after the first breaks. On seeds
+    // 1-8 of this disc the peak was 0.81-1.00 of it (mean 0.90, sd 0.06; seed 3: 0.864):
+    // the band is that mean ± 3.5 sd, so a change that moves the strength against the bond
+    // network by a fifth fails here.
     let s = r.tensile_strength;
     assert!(
-        s > 0.3 * estimate && s < 1.3 * estimate,
-        "strength {:.2} MPa outside [0.3, 1.3] x affine {:.2} MPa",
+        s > 0.7 * estimate && s < 1.1 * estimate,
+        "strength {:.2} MPa outside [0.7, 1.1] x affine {:.2} MPa",
         s / MPA,
         estimate / MPA
     );
@@ -328,3 +328,4 @@ fn both_platens_closing_keep_the_centre_still_and_balance_the_reactions() {
         100.0 * both
     );
 }
+
