@@ -328,4 +328,3 @@ fn both_platens_closing_keep_the_centre_still_and_balance_the_reactions() {
         100.0 * both
     );
 }
-

@@ -663,6 +663,33 @@ fn the_design_finds_targets_far_from_the_start() {
     );
 }
 
+/// The recovery study of `rocks` rocks from at most `draws` draws of seed 1, on the
+/// reference dataset, campaign and template of `study`, written to `out`.
+fn recover(
+    (reference, campaign, template): (&Dataset, &Campaign, &Config),
+    (rocks, draws): (usize, usize),
+    sim: Simulator,
+    out: &Path,
+    resume: bool,
+) -> calibration::recovery::Study {
+    let plan = calibration::recovery::Plan {
+        rocks,
+        draws,
+        seed: 1,
+    };
+    calibration::recovery::run(
+        reference,
+        campaign,
+        template,
+        plan,
+        sim,
+        out,
+        resume,
+        &|_, _, _| {},
+    )
+    .unwrap()
+}
+
 #[test]
 fn the_recovery_study_meets_rocks_made_over_the_default_bounds_on_a_standin() {
     // The study's pipeline on the stand-in: rocks drawn over the default campaign's six
@@ -670,22 +697,9 @@ fn the_recovery_study_meets_rocks_made_over_the_default_bounds_on_a_standin() {
     let reference = Dataset::load(Path::new("lab_data/gemencheh_granite")).unwrap();
     let campaign = Campaign::default_for(PathBuf::from("calibration/trials/trial3.toml"));
     let out = scratch("recovery");
-    let plan = calibration::recovery::Plan {
-        rocks: 5,
-        draws: 8,
-        seed: 1,
-    };
-    let study = calibration::recovery::run(
-        &reference,
-        &campaign,
-        &template(),
-        plan,
-        noisy(0.01),
-        &out,
-        false,
-        &|_, _, _| {},
-    )
-    .unwrap();
+    let template = template();
+    let inputs = (&reference, &campaign, &template);
+    let study = recover(inputs, (5, 8), noisy(0.01), &out, false);
     let table = std::fs::read_to_string(out.join("recovery.md")).unwrap();
     // At 1 % seed noise every draw the stand-in splits is a rock of the study.
     assert_eq!(study.rocks.len(), 5, "{table}");
@@ -712,19 +726,58 @@ fn the_recovery_study_meets_rocks_made_over_the_default_bounds_on_a_standin() {
         });
         sim
     };
-    let again = calibration::recovery::run(
-        &reference,
-        &campaign,
-        &template(),
-        plan,
-        counted,
-        &out,
-        true,
-        &|_, _, _| {},
+    let again = recover(inputs, (5, 8), counted, &out, true);
+    assert_eq!(calls.load(Ordering::SeqCst), 0);
+    // The same draws passed over for the same reasons, and the same rocks found (the table's
+    // wall times differ).
+    let passed = |s: &calibration::recovery::Study| -> Vec<_> {
+        s.draws.iter().map(|d| d.passed.clone()).collect()
+    };
+    assert_eq!(passed(&again), passed(&study));
+    for (a, b) in again.rocks.iter().zip(&study.rocks) {
+        assert_eq!(a.outcome.best.params, b.outcome.best.params);
+        assert_eq!(a.outcome.simulations, b.outcome.simulations);
+    }
+}
+
+#[test]
+fn a_real_rock_made_on_the_tiny_disc_is_met_by_its_calibration() {
+    // The recovery study's pipeline on the real simulator, small: the tiny disc (154
+    // particles), one factor on both strengths free over 3-30 MPa, targets from seeds
+    // 201-206, 2 search seeds (up to 4), 4 held out. The tiny disc scatters 12-16 % from seed
+    // to seed, so bands as narrow as the granite's (±8.9 %) cannot hold the interval of 4
+    // seeds (every draw of seed 1 is passed over so); the reference bands here are ±25 %,
+    // with a mode target.
+    let dir = scratch("real-rock-reference");
+    std::fs::create_dir_all(&dir).unwrap();
+    std::fs::write(
+        dir.join("dataset.toml"),
+        "version = 1\nname = \"wide\"\n[targets]\ntensile_strength_mpa = [7.5, 12.5]\npeak_displacement_mm = [0.75, 1.25]\nfailure_mode = \"central\"\n",
     )
     .unwrap();
-    assert_eq!(calls.load(Ordering::SeqCst), 0);
-    assert_eq!(calibration::recovery::table(&campaign, &again), table);
+    let reference = Dataset::load(&dir).unwrap();
+    let mut campaign = Campaign::default_for(PathBuf::from("tests/data/tiny_disc.toml"));
+    campaign.free = vec![FreeParam::log(Key::Strengths, 3.0, 30.0)];
+    campaign.seeds = vec![1, 2];
+    campaign.max_seeds = 4;
+    campaign.validation_seeds = vec![11, 12, 13, 14];
+    campaign.max_simulations = 30;
+    campaign.design_points = 0;
+    campaign.stall_evaluations = 4;
+    let template = Config::load(Path::new("tests/data/tiny_disc.toml")).unwrap();
+    let out = scratch("real-rock");
+    let inputs = (&reference, &campaign, &template);
+    let study = recover(inputs, (1, 6), calibration::simulator(), &out, false);
+    let table = std::fs::read_to_string(out.join("recovery.md")).unwrap();
+    assert_eq!(study.rocks.len(), 1, "{table}");
+    let rock = &study.rocks[0];
+    assert!(rock.outcome.meets(), "{table}");
+    assert!(rock.outcome.simulations <= 30, "{table}");
+    // Every draw passed over says why, and the rock is the last draw looked at.
+    assert!(study.draws[..study.draws.len() - 1]
+        .iter()
+        .all(|d| d.passed.is_some()));
+    assert!(study.draws.last().unwrap().passed.is_none());
 }
 
 #[test]

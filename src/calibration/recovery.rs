@@ -404,7 +404,7 @@ pub fn table(campaign: &Campaign, study: &Study) -> String {
     let met = study.rocks.iter().filter(|r| r.outcome.meets()).count();
     let _ = writeln!(
         s,
-        "\n{met} of {} rocks met on their held-out seeds, from {} draws looked at; a draw is a rock of the study when it splits centrally, scatters little enough for its bands at `max_seeds` = {} and its hidden set meets its targets on the search and the held-out seeds.",
+        "\n{met} of {} rocks met on their held-out seeds; draws looked at: {}. A draw is a rock of the study when it splits centrally, scatters little enough for its bands at `max_seeds` = {} and its hidden set meets its targets on the search and the held-out seeds.",
         study.rocks.len(),
         study.draws.len(),
         campaign.max_seeds
