@@ -181,7 +181,7 @@ pub fn rows(cases: &[Case], seeds: u64, results: &[Result<Measurements>]) -> Res
             Row {
                 name: c.name.to_string(),
                 velocity_m_s: c.config.loading.velocity_m_s,
-                dt_s: rs[0].dt,
+                dt_s: rs[0].run.dt,
                 peak_force_kn: stat(rs, &|m| m.peak_force_kn()),
                 peak_displacement_mm: stat(rs, &|m| m.peak_displacement_mm()),
                 force_change_pct: force,
@@ -199,7 +199,7 @@ pub fn rows(cases: &[Case], seeds: u64, results: &[Result<Measurements>]) -> Res
                     .map(|m| 100.0 * m.force_imbalance_at_peak)
                     .fold(0.0, f64::max),
                 kinetic_ratio: stat(rs, &|m| m.kinetic_ratio_at_peak).0,
-                steps: stat(rs, &|m| m.steps as f64).0,
+                steps: stat(rs, &|m| m.run.steps as f64).0,
                 modes: rs
                     .iter()
                     .map(|m| m.failure.mode.label().to_string())

@@ -56,7 +56,7 @@ fn a_small_disc_splits_through_the_centre_within_the_derived_band() {
         s / MPA,
         estimate / MPA
     );
-    assert!(r.post_peak, "the force must drop after the peak");
+    assert!(r.run.post_peak, "the force must drop after the peak");
     assert!(
         r.failure.split,
         "a crack must run through the disc: {:?}",
@@ -240,10 +240,10 @@ fn the_fast_elastic_branch_ends_before_the_first_break_and_saves_steps() {
             first_break * 1e3
         );
         assert!(
-            fast.steps < one.steps,
+            fast.run.steps < one.run.steps,
             "x{factor}: {} >= {} steps",
-            fast.steps,
-            one.steps
+            fast.run.steps,
+            one.run.steps
         );
         // The first drop is not chaotic (check: paired changes below 1 %), unlike the peak.
         let change = drop(&fast) / drop(&one) - 1.0;
@@ -264,7 +264,7 @@ fn a_run_that_stops_on_the_split_reports_the_disc_split() {
     c.seed = 21;
     c.loading.until_split = true;
     let (r, _) = brazil::run(&Model::from_config(&c).unwrap(), |_| {}).unwrap();
-    assert_eq!(r.stop, bpmcal::protocols::loading::StopReason::Split);
+    assert_eq!(r.run.stop, bpmcal::protocols::loading::StopReason::Split);
     assert!(r.failure.split && r.failure.pieces >= 2, "{:?}", r.failure);
     assert_ne!(r.failure.mode, FailureMode::None, "{:?}", r.failure);
 }

@@ -52,7 +52,7 @@ fn a_small_cylinder_has_the_modulus_of_its_bond_network() {
         r.youngs_modulus_platen / 1e9,
         e / 1e9
     );
-    assert!(r.post_peak, "the force must fall after the peak");
+    assert!(r.run.post_peak, "the force must fall after the peak");
     assert_eq!(r.curve.len(), r.gauges.len());
     // Platen friction holds the ends from spreading: the gauges read a stiffer, less
     // expansive cylinder.

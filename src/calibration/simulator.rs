@@ -113,7 +113,7 @@ pub fn watched(watch: Watch) -> Simulator {
                             .insert(Measure::PeakDisplacement, r.peak_displacement_mm());
                         s.failure_mode = r.failure.mode;
                         s.crushing = r.failure.crushing;
-                        s.post_peak &= r.post_peak;
+                        s.post_peak &= r.run.post_peak;
                         s.detail.curve = r.curve
                             [..=r.peak_index.min(r.curve.len().saturating_sub(1))]
                             .iter()
@@ -127,7 +127,7 @@ pub fn watched(watch: Watch) -> Simulator {
                         s.values
                             .insert(Measure::YoungsModulus, r.youngs_modulus_gpa());
                         s.values.insert(Measure::PoissonRatio, r.poisson_ratio);
-                        s.post_peak &= r.post_peak;
+                        s.post_peak &= r.run.post_peak;
                         s.detail.platen_modulus_gpa = Some(r.youngs_modulus_platen / GPA);
                     }
                 }

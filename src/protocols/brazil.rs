@@ -19,7 +19,7 @@ use crate::io::keyword;
 use crate::math::{Real, KN, MM, MPA};
 use crate::model::Model;
 use crate::protocols::failure::{self, FailureReport, Thresholds};
-use crate::protocols::loading::{self, Protocol};
+use crate::protocols::loading::{self, Protocol, Record};
 pub use crate::protocols::loading::{Progress, Sample, StopReason};
 use serde::Serialize;
 use std::f64::consts::PI;
@@ -70,20 +70,9 @@ pub struct Measurements {
     pub coordination: Real,
     /// Failure classification at the end.
     pub failure: FailureReport,
-    /// Packing quality.
-    pub packing: PackingStats,
-    /// Steps taken.
-    pub steps: u64,
-    /// Time step [s].
-    pub dt: Real,
-    /// Why the run ended.
-    pub stop: StopReason,
-    /// The force dropped below the stop fraction after the peak, or a crack ran through.
-    pub post_peak: bool,
-    /// Wall-clock time [s].
-    pub wall_s: Real,
-    /// Disc diameter [m] and thickness [m].
-    pub geometry: (Real, Real),
+    /// How the run went; its geometry is the disc's diameter and thickness [m].
+    #[serde(flatten)]
+    pub run: Record,
 }
 
 /// The disc's part of the protocol: no gauges, cut through by a through-crack.
@@ -211,13 +200,7 @@ pub fn run_on(
             .count(),
         coordination: 2.0 * w.bonds_created as Real / n as Real,
         failure,
-        packing,
-        steps: w.step,
-        dt: w.dt,
-        stop: run.stop,
-        post_peak: run.post_peak,
-        wall_s: start.elapsed().as_secs_f64(),
-        geometry: (d, t),
+        run: Record::of(&run, &w, packing, start, (d, t)),
         curve: run.curve,
     };
     Ok((m, w))
@@ -250,6 +233,6 @@ impl Measurements {
     }
     /// Nominal stress 2F / (π D t) of a force `f` [N], in MPa.
     pub fn stress_mpa(&self, f: Real) -> Real {
-        2.0 * f / (PI * self.geometry.0 * self.geometry.1) / MPA
+        2.0 * f / (PI * self.run.geometry.0 * self.run.geometry.1) / MPA
     }
 }

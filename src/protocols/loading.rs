@@ -17,11 +17,13 @@
 //! past the cut; otherwise the run stops once that average has stayed below `stop_fraction`
 //! of the peak for 5 samples. Either way it stops at `max_displacement_mm`.
 
+use crate::engine::packing::PackingStats;
 use crate::engine::world::World;
 use crate::error::{Error, Result};
 use crate::math::Real;
 use crate::model::Model;
 use serde::Serialize;
+use std::time::Instant;
 
 /// One point of the load curve.
 #[derive(Clone, Copy, Debug, Serialize)]
@@ -123,6 +125,46 @@ pub struct Loaded<P> {
     /// Platen travel at which the platen began to slow from the elastic branch's speed [m] (0
     /// with one speed).
     pub slowed_at: Real,
+}
+
+/// How a run of any test went: its specimen, the steps, why it ended and its time.
+#[derive(Clone, Debug, Serialize)]
+pub struct Record {
+    /// Packing quality.
+    pub packing: PackingStats,
+    /// Steps taken.
+    pub steps: u64,
+    /// Time step [s].
+    pub dt: Real,
+    /// Why the run ended.
+    pub stop: StopReason,
+    /// The force fell below the stop fraction after the peak, or a cut ran through.
+    pub post_peak: bool,
+    /// Wall-clock time [s].
+    pub wall_s: Real,
+    /// Specimen diameter [m] and its thickness (disc) or height (cylinder) [m].
+    pub geometry: (Real, Real),
+}
+
+impl Record {
+    /// The record of `run` on `w`, packed as `packing`, timed from `start`.
+    pub fn of<P>(
+        run: &Loaded<P>,
+        w: &World,
+        packing: PackingStats,
+        start: Instant,
+        geometry: (Real, Real),
+    ) -> Record {
+        Record {
+            packing,
+            steps: w.step,
+            dt: w.dt,
+            stop: run.stop,
+            post_peak: run.post_peak,
+            wall_s: start.elapsed().as_secs_f64(),
+            geometry,
+        }
+    }
 }
 
 impl<P> Loaded<P> {

@@ -22,7 +22,7 @@ use crate::engine::world::World;
 use crate::error::{Error, Result};
 use crate::math::{Real, GPA, MM, MPA};
 use crate::model::Model;
-use crate::protocols::loading::{self, Progress, Protocol, Sample, StopReason};
+use crate::protocols::loading::{self, Progress, Protocol, Record, Sample};
 use serde::Serialize;
 use std::f64::consts::PI;
 use std::time::Instant;
@@ -67,20 +67,9 @@ pub struct Compression {
     pub bonds_broken_at_peak: usize,
     /// Bonds broken by the end.
     pub bonds_broken: usize,
-    /// Packing quality.
-    pub packing: PackingStats,
-    /// Steps taken.
-    pub steps: u64,
-    /// Time step [s].
-    pub dt: Real,
-    /// Why the run ended.
-    pub stop: StopReason,
-    /// The force fell below the stop fraction after the peak.
-    pub post_peak: bool,
-    /// Wall-clock time [s].
-    pub wall_s: Real,
-    /// Cylinder diameter [m] and height [m].
-    pub geometry: (Real, Real),
+    /// How the run went; its geometry is the cylinder's diameter and height [m].
+    #[serde(flatten)]
+    pub run: Record,
 }
 
 /// The cylinder's part of the protocol: its gauges; it is never cut, the run stops on the
@@ -215,13 +204,7 @@ pub fn run(model: &Model, progress: impl FnMut(Progress)) -> Result<(Compression
         bonds: w.bonds_created,
         bonds_broken_at_peak: run.bonds_broken_at_peak,
         bonds_broken: w.cracks.len(),
-        packing,
-        steps: w.step,
-        dt: w.dt,
-        stop: run.stop,
-        post_peak: run.post_peak,
-        wall_s: start.elapsed().as_secs_f64(),
-        geometry: (2.0 * radius, height),
+        run: Record::of(&run, &w, packing, start, (2.0 * radius, height)),
         curve: run.curve,
         gauges: run.probes,
     };
@@ -318,7 +301,7 @@ impl Compression {
     }
     /// Axial stress of every sample [MPa].
     pub fn stress_mpa(&self) -> Vec<Real> {
-        let r = 0.5 * self.geometry.0;
+        let r = 0.5 * self.run.geometry.0;
         self.curve
             .iter()
             .map(|s| s.force() / (PI * r * r) / MPA)

@@ -1,6 +1,6 @@
 //! What one Brazilian test writes.
 
-use super::{cracks_csv, vtk};
+use super::{cracks_csv, vtk, with_record};
 use crate::engine::laws::bond::Mode;
 use crate::engine::world::World;
 use crate::error::Result;
@@ -14,7 +14,7 @@ use std::path::Path;
 
 /// The public one-line JSON summary of a run (`simulate --json`).
 pub fn summary_json(m: &Measurements) -> serde_json::Value {
-    json!({
+    let v = json!({
         "tensile_strength_mpa": m.tensile_strength_mpa(),
         "peak_force_kn": m.peak_force_kn(),
         "peak_displacement_mm": m.peak_displacement_mm(),
@@ -26,9 +26,7 @@ pub fn summary_json(m: &Measurements) -> serde_json::Value {
         "initiation_height": m.failure.initiation_height,
         "main_crack_cut": m.failure.clusters.first().map(|c| c.cut),
         "central_pieces": m.failure.pieces,
-        "diameter_mm": m.geometry.0 / MM,
-        "thickness_mm": m.geometry.1 / MM,
-        "particles": m.packing.particles,
+        "thickness_mm": m.run.geometry.1 / MM,
         "bonds": m.bonds,
         "bonds_broken": m.bonds_broken,
         "bonds_broken_at_peak": m.bonds_broken_at_peak,
@@ -38,20 +36,15 @@ pub fn summary_json(m: &Measurements) -> serde_json::Value {
         "first_drop_mm": m.first_drop.map(|d| d.1 / MM),
         "bonds_broken_tension": m.bonds_broken_tension,
         "coordination": m.coordination,
-        "contact_coordination": m.packing.contact_coordination,
-        "solid_fraction": m.packing.solid_fraction,
-        "max_overlap_ratio": m.packing.max_overlap,
+        "contact_coordination": m.run.packing.contact_coordination,
+        "max_overlap_ratio": m.run.packing.max_overlap,
         "force_imbalance_at_peak": m.force_imbalance_at_peak,
         "kinetic_ratio_at_peak": m.kinetic_ratio_at_peak,
         "platen_contacts_at_peak": m.platen_contacts_at_peak,
         "platen_indentation_at_peak_mm": m.platen_indentation_at_peak / MM,
         "contact_width_at_peak_mm": [m.contact_width_at_peak[0] / MM, m.contact_width_at_peak[1] / MM],
-        "stop_reason": m.stop,
-        "post_peak": m.post_peak,
-        "steps": m.steps,
-        "dt_s": m.dt,
-        "wall_s": m.wall_s,
-    })
+    });
+    with_record(v, &m.run)
 }
 
 /// `curve.csv`: `displacement_mm,force_kn,stress_mpa` (mean platen force), then the top and
@@ -113,14 +106,18 @@ pub fn summary_md(m: &Measurements, title: &str) -> String {
         ),
         (
             "disc",
-            format!("{:.1} mm x {:.1} mm", m.geometry.0 / MM, m.geometry.1 / MM),
+            format!(
+                "{:.1} mm x {:.1} mm",
+                m.run.geometry.0 / MM,
+                m.run.geometry.1 / MM
+            ),
         ),
-        ("particles", format!("{}", m.packing.particles)),
+        ("particles", format!("{}", m.run.packing.particles)),
         (
             "solid fraction (core)",
             format!(
                 "{:.3} ({:.3})",
-                m.packing.solid_fraction, m.packing.core_solid_fraction
+                m.run.packing.solid_fraction, m.run.packing.core_solid_fraction
             ),
         ),
         (
@@ -129,7 +126,7 @@ pub fn summary_md(m: &Measurements, title: &str) -> String {
         ),
         (
             "touching neighbours per particle",
-            format!("{:.2}", m.packing.contact_coordination),
+            format!("{:.2}", m.run.packing.contact_coordination),
         ),
         (
             "bonds broken at peak / at end",
@@ -169,9 +166,12 @@ pub fn summary_md(m: &Measurements, title: &str) -> String {
                 m.contact_width_at_peak[1] / MM
             ),
         ),
-        ("time step / steps", format!("{:.3e} s / {}", m.dt, m.steps)),
-        ("stop", format!("{:?}", m.stop)),
-        ("wall time", format!("{:.2} s", m.wall_s)),
+        (
+            "time step / steps",
+            format!("{:.3e} s / {}", m.run.dt, m.run.steps),
+        ),
+        ("stop", format!("{:?}", m.run.stop)),
+        ("wall time", format!("{:.2} s", m.run.wall_s)),
     ];
     for (k, v) in rows {
         let _ = writeln!(s, "| {k} | {v} |");
@@ -200,7 +200,7 @@ pub fn curve_points(m: &Measurements) -> Vec<(Real, Real)> {
 /// Crack pattern on the disc face (x-y): particles in grey, broken bonds red (tension) and
 /// blue (shear), platens as bars.
 pub fn cracks_svg(path: &Path, w: &World, m: &Measurements, title: &str) -> Result<()> {
-    let r = 0.5 * m.geometry.0 / MM;
+    let r = 0.5 * m.run.geometry.0 / MM;
     write_svg(path, (640, 700), |root| {
         let lim = 1.15 * r;
         let mut chart = ChartBuilder::on(root)

@@ -11,8 +11,28 @@ use crate::error::Result;
 use crate::io::files::{write_atomic, xy_svg};
 use crate::math::{Real, MM};
 use crate::protocols::field;
+use crate::protocols::loading::Record;
 use std::fmt::Write as _;
 use std::path::Path;
+
+/// A test's `summary.json` fields `v` with how its run went: the specimen's diameter, particles
+/// and solid fraction, why the run ended, its steps, time step and wall time.
+fn with_record(mut v: serde_json::Value, r: &Record) -> serde_json::Value {
+    let record = serde_json::json!({
+        "diameter_mm": r.geometry.0 / MM,
+        "particles": r.packing.particles,
+        "solid_fraction": r.packing.solid_fraction,
+        "stop_reason": r.stop,
+        "post_peak": r.post_peak,
+        "steps": r.steps,
+        "dt_s": r.dt,
+        "wall_s": r.wall_s,
+    });
+    if let (Some(v), serde_json::Value::Object(record)) = (v.as_object_mut(), record) {
+        v.extend(record);
+    }
+    v
+}
 
 /// The specimen as plain text for other DEM codes: `packing.txt` (one sphere a line,
 /// `x y z r` in m, the loading axis y, the disc axis z) and `bonds.txt` (`i j`, 0-based, one

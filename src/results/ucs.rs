@@ -1,6 +1,6 @@
 //! What one compression test writes.
 
-use super::{cracks_csv, vtk};
+use super::{cracks_csv, vtk, with_record};
 use crate::engine::world::World;
 use crate::error::Result;
 use crate::io::files::{write_atomic, xy_svg};
@@ -12,7 +12,7 @@ use std::path::Path;
 
 /// The public one-line JSON summary of a compression test (`simulate --test ucs --json`).
 pub fn summary_json(m: &Compression) -> serde_json::Value {
-    json!({
+    let v = json!({
         "test": "ucs",
         "ucs_mpa": m.ucs_mpa(),
         "youngs_modulus_gpa": m.youngs_modulus_gpa(),
@@ -21,21 +21,14 @@ pub fn summary_json(m: &Compression) -> serde_json::Value {
         "poisson_ratio": m.poisson_ratio,
         "axial_strain_at_peak": m.axial_strain_at_peak,
         "peak_displacement_mm": m.peak_displacement_mm(),
-        "diameter_mm": m.geometry.0 / MM,
-        "height_mm": m.geometry.1 / MM,
-        "particles": m.packing.particles,
+        "height_mm": m.run.geometry.1 / MM,
         "bonds": m.bonds,
         "bonds_broken": m.bonds_broken,
         "bonds_broken_at_peak": m.bonds_broken_at_peak,
-        "solid_fraction": m.packing.solid_fraction,
         "force_imbalance_at_peak": m.force_imbalance_at_peak,
         "kinetic_ratio_at_peak": m.kinetic_ratio_at_peak,
-        "stop_reason": m.stop,
-        "post_peak": m.post_peak,
-        "steps": m.steps,
-        "dt_s": m.dt,
-        "wall_s": m.wall_s,
-    })
+    });
+    with_record(v, &m.run)
 }
 
 /// `curve.csv` of a compression test: gauge strains, stress and platen readings.
@@ -85,9 +78,9 @@ pub fn summary_md(m: &Compression, title: &str) -> String {
             "cylinder",
             format!(
                 "{:.1} mm x {:.1} mm, {} particles, {} bonds",
-                m.geometry.0 / MM,
-                m.geometry.1 / MM,
-                m.packing.particles,
+                m.run.geometry.0 / MM,
+                m.run.geometry.1 / MM,
+                m.run.packing.particles,
                 m.bonds
             ),
         ),
@@ -104,7 +97,10 @@ pub fn summary_md(m: &Compression, title: &str) -> String {
         ),
         (
             "stop",
-            format!("{:?} after {} steps, {:.1} s", m.stop, m.steps, m.wall_s),
+            format!(
+                "{:?} after {} steps, {:.1} s",
+                m.run.stop, m.run.steps, m.run.wall_s
+            ),
         ),
     ];
     let mut s = format!("# {title}\n\n| quantity | value |\n|---|---|\n");
