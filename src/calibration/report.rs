@@ -24,9 +24,14 @@ fn measured(o: &Outcome) -> Vec<Measure> {
         .collect()
 }
 
-/// A range bound as written, without the float noise of a computed tolerance.
+/// A range bound at 4 significant digits, as a lab writes it (8.71, 0.95, 16.07), without the
+/// float noise of a computed tolerance or a band made from seed means.
 fn short(x: f64) -> String {
-    format!("{}", (x * 1e6).round() / 1e6)
+    if x == 0.0 || !x.is_finite() {
+        return format!("{x}");
+    }
+    let scale = 10f64.powi(3 - x.abs().log10().floor() as i32);
+    format!("{}", (x * scale).round() / scale)
 }
 
 /// The public JSON object of `calibrate --json`: each measure's mean and sd under its name
@@ -332,13 +337,13 @@ pub fn unmet(o: &Outcome) -> Vec<String> {
             .filter(|c| c.strength().0 >= slo)
             .map(|c| c.displacement().0)
             .collect();
-        let short: Vec<f64> = o
+        let early: Vec<f64> = o
             .history
             .iter()
             .filter(|c| c.displacement().0 <= dhi)
             .map(|c| c.strength().0)
             .collect();
-        if !strong.is_empty() && !short.is_empty() && strong.iter().all(|d| *d > dhi) {
+        if !strong.is_empty() && !early.is_empty() && strong.iter().all(|d| *d > dhi) {
             let system: Vec<&str> = o
                 .free
                 .iter()
@@ -346,11 +351,13 @@ pub fn unmet(o: &Outcome) -> Vec<String> {
                 .map(|f| f.key.name())
                 .collect();
             out.push(format!(
-                "strength and displacement pulled against each other on what the search covered ({} candidates after {} design screenings on one seed over the bounds): every candidate reaching {slo} MPa had its peak at {:.2} mm or more, and every candidate peaking by {dhi} mm reached at most {:.2} MPa; {}",
+                "strength and displacement pulled against each other on what the search covered ({} candidates after {} design screenings on one seed over the bounds): every candidate reaching {} MPa had its peak at {:.2} mm or more, and every candidate peaking by {} mm reached at most {:.2} MPa; {}",
                 o.history.len(),
                 o.screened.len(),
+                short(slo),
                 strong.iter().cloned().fold(f64::INFINITY, f64::min),
-                short.iter().cloned().fold(0.0, f64::max),
+                short(dhi),
+                early.iter().cloned().fold(0.0, f64::max),
                 if system.is_empty() {
                     "no test-system parameter (platen.sfp, test_system.compliance_mm_per_kn) was free".to_string()
                 } else {
@@ -482,4 +489,22 @@ pub fn write(dir: &Path, o: &Outcome, best_run: Option<&Measurements>) -> Result
         )?;
     }
     Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::short;
+
+    #[test]
+    fn a_band_edge_is_written_at_four_significant_digits_as_a_lab_writes_it() {
+        assert_eq!(short(8.71), "8.71");
+        assert_eq!(short(10.42), "10.42");
+        assert_eq!(short(0.95), "0.95");
+        // The granite's E × 0.9, and the edges of a band made from seed means.
+        assert_eq!(short(20.76 * 0.9), "18.68");
+        assert_eq!(short(16.066669767564026), "16.07");
+        assert_eq!(short(1.2514005647522464), "1.251");
+        assert_eq!(short(-0.05), "-0.05");
+        assert_eq!(short(0.0), "0");
+    }
 }
