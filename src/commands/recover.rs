@@ -27,7 +27,8 @@ pub struct Args {
     /// Output folder.
     #[arg(long, default_value = "out/recovery")]
     pub out: PathBuf,
-    /// Replay the rocks' ledgers.
+    /// Replay the screening runs and the rocks' ledgers (`OUT/screen.jsonl`,
+    /// `OUT/rock_<k>/ledger.jsonl`).
     #[arg(long)]
     pub resume: bool,
 }
