@@ -231,29 +231,21 @@ pub fn run(
         let runs = brazil_runs(&truth, &TRUTH_SEEDS, &simulator, &screening)?;
         let targets = targets_of(&runs, &reference.targets);
         let mut passed = screen(&runs, &targets, campaign.max_seeds);
-        if passed.is_none()
-            && !meets_on(
-                &truth,
-                &targets,
-                &campaign.seeds,
-                &campaign.more_seeds(),
-                &simulator,
-                &screening,
-            )?
-        {
-            passed = Some(Passed::HiddenMisses("search seeds"));
-        }
-        if passed.is_none()
-            && !meets_on(
-                &truth,
-                &targets,
+        // The hidden set judged as the calibration judges a set: search seeds, then held out.
+        let judged = [
+            ("search seeds", &campaign.seeds, campaign.more_seeds()),
+            (
+                "held-out seeds",
                 &campaign.validation_seeds,
-                &campaign.more_validation_seeds(),
-                &simulator,
-                &screening,
-            )?
-        {
-            passed = Some(Passed::HiddenMisses("held-out seeds"));
+                campaign.more_validation_seeds(),
+            ),
+        ];
+        for (which, seeds, more) in judged {
+            if passed.is_none()
+                && !meets_on(&truth, &targets, seeds, &more, &simulator, &screening)?
+            {
+                passed = Some(Passed::HiddenMisses(which));
+            }
         }
         let draw = Draw {
             truth: campaign.free.iter().map(|f| f.key.get(&truth)).collect(),
