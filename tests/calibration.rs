@@ -676,6 +676,7 @@ fn recover(
         rocks,
         draws,
         seed: 1,
+        screen_only: false,
     };
     calibration::recovery::run(
         reference,
@@ -699,7 +700,42 @@ fn the_recovery_study_meets_rocks_made_over_the_default_bounds_on_a_standin() {
     let out = scratch("recovery");
     let template = template();
     let inputs = (&reference, &campaign, &template);
-    let study = recover(inputs, (5, 8), noisy(0.01), &out, false);
+    let counted = |calls: &Arc<AtomicUsize>| -> Simulator {
+        let (calls, inner) = (calls.clone(), noisy(0.01));
+        Arc::new(move |c: &Config, t: &[Test]| {
+            calls.fetch_add(1, Ordering::SeqCst);
+            inner(c, t)
+        })
+    };
+    // The screening alone finds the rocks and calibrates none.
+    let screening = Arc::new(AtomicUsize::new(0));
+    let plan = calibration::recovery::Plan {
+        rocks: 5,
+        draws: 8,
+        seed: 1,
+        screen_only: true,
+    };
+    let screen = calibration::recovery::run(
+        &reference,
+        &campaign,
+        &template,
+        plan,
+        counted(&screening),
+        &out,
+        false,
+        &|_, _, _| {},
+    )
+    .unwrap();
+    assert_eq!((screen.found(), screen.rocks.len()), (5, 0));
+    let table = std::fs::read_to_string(out.join("recovery.md")).unwrap();
+    assert!(table.contains("(5 more found, not calibrated)"), "{table}");
+    // Resumed, it replays the screening and calibrates them: no screening run is redone.
+    let screened = screening.load(Ordering::SeqCst);
+    let calibrating = Arc::new(AtomicUsize::new(0));
+    let study = recover(inputs, (5, 8), counted(&calibrating), &out, true);
+    let simulations: usize = study.rocks.iter().map(|r| r.outcome.simulations).sum();
+    assert_eq!(calibrating.load(Ordering::SeqCst), simulations);
+    assert!(screened > 0);
     let table = std::fs::read_to_string(out.join("recovery.md")).unwrap();
     // At 1 % seed noise every draw the stand-in splits is a rock of the study.
     assert_eq!(study.rocks.len(), 5, "{table}");
@@ -717,16 +753,7 @@ fn the_recovery_study_meets_rocks_made_over_the_default_bounds_on_a_standin() {
     assert!(table.contains(&format!("{met} of 5 rocks met")), "{table}");
     // A resumed study replays every run: the stand-in is never called.
     let calls = Arc::new(AtomicUsize::new(0));
-    let counted = {
-        let calls = calls.clone();
-        let inner = noisy(0.01);
-        let sim: Simulator = Arc::new(move |c: &Config, t: &[Test]| {
-            calls.fetch_add(1, Ordering::SeqCst);
-            inner(c, t)
-        });
-        sim
-    };
-    let again = recover(inputs, (5, 8), counted, &out, true);
+    let again = recover(inputs, (5, 8), counted(&calls), &out, true);
     assert_eq!(calls.load(Ordering::SeqCst), 0);
     // The same draws passed over for the same reasons, and the same rocks found (the table's
     // wall times differ).
@@ -734,6 +761,7 @@ fn the_recovery_study_meets_rocks_made_over_the_default_bounds_on_a_standin() {
         s.draws.iter().map(|d| d.passed.clone()).collect()
     };
     assert_eq!(passed(&again), passed(&study));
+    assert_eq!(passed(&screen), passed(&study));
     for (a, b) in again.rocks.iter().zip(&study.rocks) {
         assert_eq!(a.outcome.best.params, b.outcome.best.params);
         assert_eq!(a.outcome.simulations, b.outcome.simulations);

@@ -44,6 +44,9 @@ pub struct Plan {
     pub draws: usize,
     /// Seed of the draws.
     pub seed: u64,
+    /// Find the rocks and do not calibrate them (a later run with `resume` does, on the
+    /// screening replayed).
+    pub screen_only: bool,
 }
 
 /// Why a draw is no rock of the study.
@@ -107,6 +110,13 @@ pub struct Study {
     pub draws: Vec<Draw>,
     /// The rocks (the draws passed over by nothing), calibrated.
     pub rocks: Vec<Rock>,
+}
+
+impl Study {
+    /// The rocks found among the draws, calibrated or not.
+    pub fn found(&self) -> usize {
+        self.draws.iter().filter(|d| d.passed.is_none()).count()
+    }
 }
 
 /// The Brazilian tests of `config` on `seeds` in parallel, replayed from `ledger` where done.
@@ -220,8 +230,9 @@ pub fn run(
         draws: Vec::new(),
         rocks: Vec::new(),
     };
+    let mut found = 0;
     for (k, u) in design.iter().enumerate() {
-        if study.rocks.len() == plan.rocks {
+        if found == plan.rocks {
             break;
         }
         let mut truth = template.clone();
@@ -255,17 +266,10 @@ pub fn run(
                 .then(|| targets.clone()),
             passed,
         };
-        let rock = if draw.passed.is_none() {
+        found += usize::from(draw.passed.is_none());
+        let rock = if draw.passed.is_none() && !plan.screen_only {
             Some(calibrate_rock(
-                study.rocks.len() + 1,
-                &truth,
-                &draw,
-                targets,
-                reference,
-                campaign,
-                template,
-                &simulator,
-                out,
+                found, &truth, &draw, targets, reference, campaign, template, &simulator, out,
                 resume,
             )?)
         } else {
@@ -394,10 +398,16 @@ pub fn table(campaign: &Campaign, study: &Study) -> String {
         );
     }
     let met = study.rocks.iter().filter(|r| r.outcome.meets()).count();
+    let uncalibrated = study.found() - study.rocks.len();
     let _ = writeln!(
         s,
-        "\n{met} of {} rocks met on their held-out seeds; draws looked at: {}. A draw is a rock of the study when it splits centrally, scatters little enough for its bands at `max_seeds` = {} and its hidden set meets its targets on the search and the held-out seeds.",
+        "\n{met} of {} rocks met on their held-out seeds{}; draws looked at: {}. A draw is a rock of the study when it splits centrally, scatters little enough for its bands at `max_seeds` = {} and its hidden set meets its targets on the search and the held-out seeds.",
         study.rocks.len(),
+        if uncalibrated > 0 {
+            format!(" ({uncalibrated} more found, not calibrated)")
+        } else {
+            String::new()
+        },
         study.draws.len(),
         campaign.max_seeds
     );

@@ -27,6 +27,10 @@ pub struct Args {
     /// Output folder.
     #[arg(long, default_value = "out/recovery")]
     pub out: PathBuf,
+    /// Find the rocks and stop: no calibration (a later `--resume` replays the screening
+    /// and calibrates them).
+    #[arg(long)]
+    pub screen_only: bool,
     /// Replay the screening runs and the rocks' ledgers (`OUT/screen.jsonl`,
     /// `OUT/rock_<k>/ledger.jsonl`).
     #[arg(long)]
@@ -48,6 +52,7 @@ pub fn run(a: Args) -> Result<ExitCode> {
         rocks: a.rocks,
         draws: a.draws,
         seed: a.seed,
+        screen_only: a.screen_only,
     };
     let study = recovery::run(
         &reference,
@@ -70,10 +75,10 @@ pub fn run(a: Args) -> Result<ExitCode> {
         },
     )?;
     print!("{}", recovery::table(&campaign, &study));
-    if study.rocks.len() < a.rocks {
+    if study.found() < a.rocks {
         println!(
             "only {} of {} rocks among {} draws",
-            study.rocks.len(),
+            study.found(),
             a.rocks,
             a.draws
         );
