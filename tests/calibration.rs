@@ -34,7 +34,7 @@ fn calibrate(ds: &Dataset, campaign: &Campaign, sim: Simulator) -> calibration::
 fn standin(calls: Arc<AtomicUsize>) -> Simulator {
     Arc::new(move |c: &Config, tests: &[Test]| {
         calls.fetch_add(1, Ordering::SeqCst);
-        let noise = 1.0 + 0.01 * (((c.seed * 7919) % 13) as f64 / 6.0 - 1.0);
+        let noise = seed_noise(c.seed);
         let b = &c.bond;
         let s = 0.33 * b.pbn_s * (b.sfa / 1.35).powi(2) * noise;
         let mut values = std::collections::BTreeMap::from([
@@ -90,6 +90,27 @@ fn two_free() -> Campaign {
     c.max_simulations = 300;
     c.stall_evaluations = 40;
     c
+}
+
+/// The stand-ins' seed noise: ±1 %, fixed per seed.
+fn seed_noise(seed: u64) -> f64 {
+    1.0 + 0.01 * (((seed * 7919) % 13) as f64 / 6.0 - 1.0)
+}
+
+/// A stand-in's Brazilian test: strength, displacement at peak and mode, split after a peak.
+fn brazil(strength: f64, displacement: f64, mode: FailureMode) -> RunSummary {
+    RunSummary {
+        values: std::collections::BTreeMap::from([
+            (Measure::TensileStrength, strength),
+            (Measure::PeakDisplacement, displacement),
+        ]),
+        failure_mode: mode,
+        crushing: false,
+        post_peak: true,
+        error: None,
+        wall_s: 0.0,
+        detail: Default::default(),
+    }
 }
 
 #[test]
@@ -812,14 +833,11 @@ fn a_real_rock_made_on_the_tiny_disc_is_met_by_its_calibration() {
 fn a_draw_is_a_rock_of_the_study_only_when_it_splits_and_its_scatter_fits_the_band() {
     use bpmcal::calibration::recovery::{screen, Passed};
     use bpmcal::io::lab::{Source, Target, Targets};
-    let run = |strength: f64, mode: FailureMode| RunSummary {
-        values: [(Measure::TensileStrength, strength)].into_iter().collect(),
-        failure_mode: mode,
-        crushing: false,
-        post_peak: true,
-        error: None,
-        wall_s: 0.0,
-        detail: Default::default(),
+    // A strength only: the bands below are on the strength.
+    let run = |strength: f64, mode: FailureMode| {
+        let mut r = brazil(strength, 0.0, mode);
+        r.values.remove(&Measure::PeakDisplacement);
+        r
     };
     let band = |lo: f64, hi: f64| Targets {
         ranges: vec![Target {
@@ -888,22 +906,27 @@ fn pbn_is_held_to_the_lab_modulus_by_the_affine_modulus_of_each_candidate() {
 /// platen contacts in series); ±1 % seed noise; central-multiple always.
 fn coupled() -> Simulator {
     Arc::new(|c: &Config, _: &[Test]| {
-        let noise = 1.0 + 0.01 * (((c.seed * 7919) % 13) as f64 / 6.0 - 1.0);
+        let noise = seed_noise(c.seed);
         let sfp = c.platen.sfp;
         let s = 0.33 * c.bond.pbn_s * sfp.powf(-0.27) * noise;
-        RunSummary {
-            values: std::collections::BTreeMap::from([
-                (Measure::TensileStrength, s),
-                (Measure::PeakDisplacement, s * (0.05 + 0.08 / sfp) * noise),
-            ]),
-            failure_mode: FailureMode::CentralMultiple,
-            crushing: false,
-            post_peak: true,
-            error: None,
-            wall_s: 0.0,
-            detail: Default::default(),
-        }
+        brazil(
+            s,
+            s * (0.05 + 0.08 / sfp) * noise,
+            FailureMode::CentralMultiple,
+        )
     })
+}
+
+/// The default campaign over `keys` only, with their default bounds, and no design: the
+/// search starts at Trial 3.
+fn design_free(keys: &[Key]) -> Campaign {
+    let mut c = Campaign::default_for(PathBuf::from("calibration/trials/trial3.toml"));
+    c.free = calibration::default_free()
+        .into_iter()
+        .filter(|f| keys.contains(&f.key))
+        .collect();
+    c.design_points = 0;
+    c
 }
 
 #[test]
@@ -911,13 +934,7 @@ fn the_warm_start_moves_the_platen_coupling_to_carry_the_displacement() {
     // Strength 9.5 MPa at 0.728 mm needs SFP 3 (0.05 + 0.08 / 3 = 0.0767 mm/MPa); the
     // template has SFP 1 and PBN_S 30 MPa, so both targets are off at the start.
     let ds = dataset(&scratch("coupling"), [9.0, 10.0], [0.69, 0.77]);
-    let mut campaign = Campaign::default_for(PathBuf::from("calibration/trials/trial3.toml"));
-    // PBN_S and SFP with their default bounds.
-    campaign.free = calibration::default_free()
-        .into_iter()
-        .filter(|f| matches!(f.key, Key::PbnS | Key::Sfp))
-        .collect();
-    campaign.design_points = 0;
+    let campaign = design_free(&[Key::PbnS, Key::Sfp]);
     let run = |warm: bool| {
         let mut c = campaign.clone();
         c.warm_start = warm;
@@ -936,6 +953,40 @@ fn the_warm_start_moves_the_platen_coupling_to_carry_the_displacement() {
         cold.history.len(),
         warm.history.len()
     );
+}
+
+/// A stand-in whose mode is carried by the bond size: strength = 0.33 PBN_S (SFA / 1.35)²
+/// (a bond's force at break is its strength times its area), displacement at peak 0.1 mm/MPa,
+/// ±1 % seed noise; `central-multiple` from SFA 1.5 up, `central` below.
+fn sized() -> Simulator {
+    Arc::new(|c: &Config, _: &[Test]| {
+        let s = 0.33 * c.bond.pbn_s * (c.bond.sfa / 1.35).powi(2) * seed_noise(c.seed);
+        let mode = if c.bond.sfa >= 1.5 {
+            FailureMode::CentralMultiple
+        } else {
+            FailureMode::Central
+        };
+        brazil(s, 0.1 * s, mode)
+    })
+}
+
+#[test]
+fn the_warm_start_steps_the_bond_size_toward_the_target_mode_at_a_fixed_strength() {
+    // Trial 3 (PBN_S 30 MPa, SFA 1.35) gives 9.9 MPa and 0.99 mm, in band, and splits
+    // `central` against a `central-multiple` target: only the mode is off.
+    let ds = dataset(&scratch("mode-step"), [9.0, 10.5], [0.9, 1.1]);
+    let o = calibrate(&ds, &design_free(&[Key::PbnS, Key::Sfa]), sized());
+    assert!(o.meets(), "stop {:?}, best {:?}", o.stop, o.best);
+    // One step of 0.3 of SFA's range (0.8-1.6): 1.35 to 1.59, PBN_S by (1.35 / 1.59)².
+    assert_eq!(o.history.len(), 2, "{:?}", o.history);
+    let (sfa, pbn_s) = (o.best_config.bond.sfa, o.best_config.bond.pbn_s);
+    assert!((sfa - (1.35 + 0.3 * 0.8)).abs() < 1e-9, "SFA {sfa}");
+    assert!(
+        (pbn_s / (30.0 * (1.35 / sfa).powi(2)) - 1.0).abs() < 1e-9,
+        "PBN_S {pbn_s}"
+    );
+    let (was, now) = (o.history[0].strength().0, o.history[1].strength().0);
+    assert!((now / was - 1.0).abs() < 0.01, "{was} MPa to {now} MPa");
 }
 
 #[test]

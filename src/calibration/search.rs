@@ -11,7 +11,7 @@ use super::campaign::{Campaign, Key, STRENGTHS};
 use super::objective::{score, Book, Evaluation, Objective};
 use crate::error::{Error, Result};
 use crate::io::config::Config;
-use crate::measure::Measure;
+use crate::measure::{FailureMode, Measure};
 use crate::rng::Rng;
 use argmin::core::{IterState, Problem, Solver, State};
 use argmin::solver::neldermead::NelderMead;
@@ -289,6 +289,9 @@ fn strength_scaled(obj: &Objective, e: &Evaluation, u: &[f64]) -> Option<(f64, V
 /// Warm-start evaluations at most.
 const WARM_STEPS: usize = 4;
 
+/// The warm start's step of SFA toward the target mode, in its normalised coordinate.
+const MODE_STEP: f64 = 0.3;
+
 /// The warm start from `u0`: each target moved by the parameter that carries it, a few times.
 /// - Ratio updates (MatDEM style): at fixed geometry the disc strength is proportional to the
 ///   bond strengths (PBN_S, PBS_S), and E to the bond stiffness PBN; each group is scaled by
@@ -299,6 +302,13 @@ const WARM_STEPS: usize = 4;
 ///   steps so far (first guess −0.5: half the travel in the contacts); the step is at most a
 ///   factor 3. Where the strengths are not free, ln(displacement) is stepped to its centre.
 ///   A step that leaves the branch further from its target is taken back, and SFP stays.
+/// - The mode by the bond size at a fixed strength: when the target mode is
+///   `central-multiple` and the candidate splits mostly `central` (or the reverse), SFA steps
+///   up (down) by [`MODE_STEP`] of its range and the strengths by the square of its inverse
+///   ratio, since the disc strength goes with PBN_S SFA² (a bond's force at break is its
+///   strength times its area). The idea came from the recovery study's rock 1, where SFA 1.0
+///   to 1.5 at PBN_S SFA² held raised `central-multiple` from 3 of 16 seeds to 4 of 6 at the
+///   same strength; rock 2 and the granite are the held-out evidence (docs/calibration.md).
 /// It stops when a candidate meets its targets or nothing moves by 3 % or more.
 fn warm_start(obj: &Objective, u0: &mut [f64]) -> Result<()> {
     let free = |keys: &[Key]| obj.free.iter().any(|f| keys.contains(&f.key));
@@ -309,7 +319,18 @@ fn warm_start(obj: &Objective, u0: &mut [f64]) -> Result<()> {
         .filter(|_| free(&[Key::Sfp]))
         .map(|d| (d / strength.unwrap_or(1.0)).ln());
     let sfp = obj.free.iter().position(|f| f.key == Key::Sfp);
-    if strength.is_none() && modulus.is_none() && branch.is_none() {
+    // The mode's step direction on SFA, by the mode a candidate splits in mostly.
+    let sfa = obj
+        .free
+        .iter()
+        .position(|f| f.key == Key::Sfa)
+        .filter(|_| free(STRENGTHS));
+    let toward = |have: FailureMode| match (obj.targets.failure_mode, have) {
+        (Some(FailureMode::CentralMultiple), FailureMode::Central) => 1.0,
+        (Some(FailureMode::Central), FailureMode::CentralMultiple) => -1.0,
+        _ => 0.0,
+    };
+    if strength.is_none() && modulus.is_none() && branch.is_none() && sfa.is_none() {
         return Ok(());
     }
     let mut slope = -0.5;
@@ -338,6 +359,14 @@ fn warm_start(obj: &Objective, u0: &mut [f64]) -> Result<()> {
             let x = e.stat(m).0;
             if let Some(c) = target.filter(|c| usable(x) && (c / x - 1.0).abs() >= 0.03) {
                 scale(keys, c / x, u0);
+            }
+        }
+        if let Some(k) = sfa.filter(|_| toward(e.mode) != 0.0) {
+            let was = obj.free[k].value(u0[k]);
+            u0[k] = (u0[k] + toward(e.mode) * MODE_STEP).clamp(0.0, 1.0);
+            let now = obj.free[k].value(u0[k]);
+            if (now / was - 1.0).abs() >= 1e-3 {
+                scale(STRENGTHS, (was / now).powi(2), u0);
             }
         }
         let (d, s) = (
