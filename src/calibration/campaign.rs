@@ -341,7 +341,7 @@ pub struct Campaign {
     #[serde(default = "d_budget")]
     pub max_simulations: usize,
     /// Points of the space-filling design (a Latin hypercube over the bounds, on the first
-    /// seed) that the local search starts from; 0 = start at the template (default: 16).
+    /// seed) that the local search starts from; 0 = start at the template (default: 64).
     #[serde(default = "d_design")]
     pub design_points: usize,
     /// Stop after this many candidates without an improvement beyond noise (default: 12).
@@ -380,7 +380,7 @@ fn d_budget() -> usize {
     150
 }
 fn d_design() -> usize {
-    16
+    64
 }
 fn d_stall() -> usize {
     12
