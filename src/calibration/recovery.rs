@@ -230,9 +230,8 @@ pub fn run(
         draws: Vec::new(),
         rocks: Vec::new(),
     };
-    let mut found = 0;
     for (k, u) in design.iter().enumerate() {
-        if found == plan.rocks {
+        if study.found() == plan.rocks {
             break;
         }
         let mut truth = template.clone();
@@ -266,10 +265,18 @@ pub fn run(
                 .then(|| targets.clone()),
             passed,
         };
-        found += usize::from(draw.passed.is_none());
         let rock = if draw.passed.is_none() && !plan.screen_only {
+            // Rocks are numbered in the order found, calibrated or not.
             Some(calibrate_rock(
-                found, &truth, &draw, targets, reference, campaign, template, &simulator, out,
+                study.found() + 1,
+                &truth,
+                &draw,
+                targets,
+                reference,
+                campaign,
+                template,
+                &simulator,
+                out,
                 resume,
             )?)
         } else {
