@@ -990,6 +990,41 @@ fn the_warm_start_steps_the_bond_size_toward_the_target_mode_at_a_fixed_strength
 }
 
 #[test]
+fn a_met_candidate_whose_mode_is_a_bare_majority_is_stepped_toward_it_before_its_held_out_check() {
+    // Below SFA 1.5 `central-multiple` on the odd seeds only: 2 of the search seeds 1-3 (met,
+    // the most frequent), 4 of the held-out 101-108 (a tie, which goes to `central`).
+    let coin: Simulator = Arc::new(|c: &Config, tests: &[Test]| {
+        let mut r = sized()(c, tests);
+        if c.bond.sfa < 1.5 && c.seed % 2 == 1 {
+            r.failure_mode = FailureMode::CentralMultiple;
+        }
+        r
+    });
+    let ds = dataset(&scratch("mode-share"), [9.0, 10.5], [0.9, 1.1]);
+    let o = calibrate(&ds, &design_free(&[Key::PbnS, Key::Sfa]), coin);
+    assert!(o.history[0].meets, "{:?}", o.history[0]);
+    assert!(o.meets(), "stop {:?}, best {:?}", o.stop, o.best);
+    // Trial 3 met at a share of 2/3 < 3/4, stepped to SFA 1.59 before any held-out seed ran.
+    assert_eq!(o.history.len(), 2, "{:?}", o.history);
+    assert!((o.best_config.bond.sfa - (1.35 + 0.3 * 0.8)).abs() < 1e-9);
+    assert!(o.history[1].cost < o.history[0].cost);
+}
+
+#[test]
+fn nelder_meads_best_candidate_is_stepped_to_the_target_strength() {
+    // Without the warm start: the best vertex of the initial simplex is scaled to the band's
+    // centre (12.5 MPa at PBN_S 37.9 MPa) and meets, where Nelder-Mead would walk.
+    let ds = dataset(&scratch("nm-step"), [12.0, 13.0], [1.5, 1.75]);
+    let mut campaign = design_free(&[Key::PbnS]);
+    campaign.warm_start = false;
+    let o = calibrate(&ds, &campaign, coupled());
+    assert!(o.meets(), "stop {:?}, best {:?}", o.stop, o.best);
+    assert_eq!(o.history.len(), 3, "{:?}", o.history);
+    let s = o.best.strength().0;
+    assert!((s / 12.5 - 1.0).abs() < 1e-6, "{s} MPa");
+}
+
+#[test]
 fn a_target_mode_on_a_minority_of_the_first_seeds_gets_more_seeds_to_decide_it() {
     use bpmcal::calibration::objective::Objective;
     // Central-multiple on seeds 3, 4, 5, 7 and 8: 1 of the first 3, 3 of 6 (a tie, which

@@ -1,11 +1,14 @@
 //! The search: a Latin-hypercube design over the bounds screened on the first seed (the
 //! global phase; its best points are screened again with their strengths scaled to the
 //! target), a warm start from the best design point (or from the template without a design)
-//! that moves the strengths and the platen coupling toward the targets they carry, then
-//! argmin's Nelder-Mead over the normalised free parameters. It stops when a candidate meets
-//! the targets on its seeds and then on the held-out seeds (`accept`), when nothing improves
-//! beyond the cost's seed noise, or at the simulation budget. A candidate met on its seeds but not on the held-out ones ranks
-//! with the others by its cost.
+//! that moves the strengths, the platen coupling and the bond size toward the targets they
+//! carry ([`step`]), then argmin's Nelder-Mead over the normalised free parameters, whose best
+//! candidate is stepped so once as well. A candidate met on its seeds is stepped toward the
+//! centres and the target mode before its held-out check, and the better of the two goes on.
+//! It stops when a candidate meets the targets on its seeds and then on the held-out seeds
+//! (`accept`), when nothing improves beyond the cost's seed noise, or at the simulation
+//! budget. A candidate met on its seeds but not on the held-out ones ranks with the others by
+//! its cost.
 
 use super::campaign::{Campaign, Key, STRENGTHS};
 use super::objective::{score, Book, Evaluation, Objective};
@@ -93,11 +96,26 @@ pub fn search(
         u0 = points[best].clone();
     }
     let rejected = std::cell::RefCell::new(Vec::<usize>::new());
-    let centred = std::cell::RefCell::new(Vec::<usize>::new());
+    let polished = std::cell::RefCell::new(Vec::<usize>::new());
     let probe = obj.clone();
-    // The best-ranked candidate met on its seeds and not yet tried on the held-out ones. One
-    // whose strength is 3 % or more off the band's centre is first moved there along the
-    // strength axis and the moved point evaluated: of the two, the better one met goes on.
+    // A candidate's [`step`] toward the targets, once per candidate: the moved point's
+    // evaluation, or `None` when it does not move (or was stepped before).
+    let polish = |e: &Evaluation| -> Result<Option<Evaluation>> {
+        if polished.borrow().contains(&e.index) {
+            return Ok(None);
+        }
+        polished.borrow_mut().push(e.index);
+        let u: Vec<f64> = (probe.free.iter().zip(&e.params))
+            .map(|(f, &v)| f.coord(v))
+            .collect();
+        match step(&probe, e, &u, Some(BRANCH_SLOPE)) {
+            Some(v) => probe.evaluate(&v).map(Some),
+            None => Ok(None),
+        }
+    };
+    // The best-ranked candidate met on its seeds and not yet tried on the held-out ones. It
+    // is first stepped toward the centres and the target mode, and the moved point
+    // evaluated: of the two, the better one met goes on.
     let held = |book: &Arc<Mutex<Book>>| -> Result<Option<Evaluation>> {
         loop {
             let pending = {
@@ -112,24 +130,9 @@ pub fn search(
             let Some(e) = pending else {
                 return Ok(None);
             };
-            if !centred.borrow().contains(&e.index) {
-                centred.borrow_mut().push(e.index);
-                let u: Vec<f64> = probe
-                    .free
-                    .iter()
-                    .zip(&e.params)
-                    .map(|(f, &v)| f.coord(v))
-                    .collect();
-                if let Some((_, v)) = strength_scaled(&probe, &e, &u).filter(|_| {
-                    probe
-                        .targets
-                        .get(Measure::TensileStrength)
-                        .is_some_and(|t| (t.centre() / e.strength().0 - 1.0).abs() >= 0.03)
-                }) {
-                    let moved = probe.evaluate(&v)?;
-                    centred.borrow_mut().push(moved.index);
-                    continue;
-                }
+            if let Some(moved) = polish(&e)? {
+                polished.borrow_mut().push(moved.index);
+                continue;
             }
             if accept(&e)? {
                 return Ok(Some(e));
@@ -213,6 +216,14 @@ pub fn search(
             best_cost = best.cost;
             best_at = evals;
         }
+        // The best candidate, none met standing, is stepped toward the targets once: a
+        // better point is stepped in turn, as in the warm start.
+        match polish(&best) {
+            Ok(Some(_)) => continue,
+            Ok(None) => {}
+            Err(Error::BudgetSpent) => break StopReason::Budget,
+            Err(e) => return Err(e),
+        }
         if evals - best_at >= campaign.stall_evaluations {
             break StopReason::NoImprovement;
         }
@@ -289,117 +300,165 @@ fn strength_scaled(obj: &Objective, e: &Evaluation, u: &[f64]) -> Option<(f64, V
 /// Warm-start evaluations at most.
 const WARM_STEPS: usize = 4;
 
-/// The warm start's step of SFA toward the target mode, in its normalised coordinate.
+/// The step of SFA toward the target mode, in its normalised coordinate.
 const MODE_STEP: f64 = 0.3;
 
-/// The warm start from `u0`: each target moved by the parameter that carries it, a few times.
+/// The share of seeds in the target mode below which SFA steps toward it: at a share of 3/4
+/// the mode is the most frequent on 8 held-out seeds 89 % of the time (binomial, 5 or more of
+/// 8), at 3/5 only 59 %.
+const MODE_SHARE: f64 = 0.75;
+
+/// The first guess of the slope of ln(displacement / strength) over ln SFP: half the travel
+/// in the platen contacts.
+const BRANCH_SLOPE: f64 = -0.5;
+
+/// One step of candidate `e`, at normalised point `u`, toward every target by the parameter
+/// that carries it; `None` when nothing moves by 3 % or more.
 /// - Ratio updates (MatDEM style): at fixed geometry the disc strength is proportional to the
 ///   bond strengths (PBN_S, PBS_S), and E to the bond stiffness PBN; each group is scaled by
 ///   the target's centre over the measured mean.
-/// - The loading branch by the platen coupling: at a given strength the displacement at peak
-///   is set by the stiffness in series, rock and platen contacts, so ln(displacement /
-///   strength) is stepped to the targets' ratio along ln SFP with the secant slope of the
-///   steps so far (first guess −0.5: half the travel in the contacts); the step is at most a
-///   factor 3. Where the strengths are not free, ln(displacement) is stepped to its centre.
-///   A step that leaves the branch further from its target is taken back, and SFP stays.
-/// - The mode by the bond size at a fixed strength: when the target mode is
-///   `central-multiple` and the candidate splits mostly `central` (or the reverse), SFA steps
-///   up (down) by [`MODE_STEP`] of its range and the strengths by the square of its inverse
-///   ratio, since the disc strength goes with PBN_S SFA² (a bond's force at break is its
-///   strength times its area). The idea came from the recovery study's rock 1, where SFA 1.0
-///   to 1.5 at PBN_S SFA² held raised `central-multiple` from 3 of 16 seeds to 4 of 6 at the
-///   same strength; rock 2 and the granite are the held-out evidence (docs/calibration.md).
-/// It stops when a candidate meets its targets or nothing moves by 3 % or more.
-fn warm_start(obj: &Objective, u0: &mut [f64]) -> Result<()> {
+/// - The loading branch by the platen coupling, when `slope` is given: at a given strength
+///   the displacement at peak is set by the stiffness in series, rock and platen contacts, so
+///   ln(displacement / strength) is stepped to the targets' ratio along ln SFP with `slope`,
+///   by a factor of 3 at most. Where the strengths are not free, ln(displacement) is stepped
+///   to its centre.
+/// - The mode by the bond size at a fixed strength: when fewer than [`MODE_SHARE`] of the
+///   seeds split in the target mode `central-multiple` and the others mostly `central` (or the
+///   reverse), SFA steps up (down) by [`MODE_STEP`] of its range and the strengths by the
+///   square of its inverse ratio, since the disc strength goes with PBN_S SFA² (a bond's force
+///   at break is its strength times its area). The idea came from the recovery study's rock
+///   1, where SFA 1.0 to 1.5 at PBN_S SFA² held raised `central-multiple` from 3 of 16 seeds
+///   to 4 of 6 at the same strength; rock 2 and the granite are the held-out evidence
+///   (docs/calibration.md).
+fn step(obj: &Objective, e: &Evaluation, u: &[f64], slope: Option<f64>) -> Option<Vec<f64>> {
     let free = |keys: &[Key]| obj.free.iter().any(|f| keys.contains(&f.key));
     let centre = |m: Measure| obj.targets.get(m).map(|t| t.centre());
-    let strength = centre(Measure::TensileStrength).filter(|_| free(STRENGTHS));
-    let modulus = centre(Measure::YoungsModulus).filter(|_| free(&[Key::Pbn]));
-    let branch = centre(Measure::PeakDisplacement)
-        .filter(|_| free(&[Key::Sfp]))
-        .map(|d| (d / strength.unwrap_or(1.0)).ln());
-    let sfp = obj.free.iter().position(|f| f.key == Key::Sfp);
-    // The mode's step direction on SFA, by the mode a candidate splits in mostly.
-    let sfa = obj
-        .free
-        .iter()
-        .position(|f| f.key == Key::Sfa)
-        .filter(|_| free(STRENGTHS));
-    let toward = |have: FailureMode| match (obj.targets.failure_mode, have) {
-        (Some(FailureMode::CentralMultiple), FailureMode::Central) => 1.0,
-        (Some(FailureMode::Central), FailureMode::CentralMultiple) => -1.0,
-        _ => 0.0,
+    let usable = |x: f64| x > 0.0 && x.is_finite();
+    let mut v = u.to_vec();
+    let mut moved = false;
+    let mut scale = |keys: &[Key], ratio: f64, v: &mut [f64]| {
+        for (f, x) in obj.free.iter().zip(v.iter_mut()) {
+            if keys.contains(&f.key) {
+                *x = f.coord(f.value(*x) * ratio).clamp(0.0, 1.0);
+                moved = true;
+            }
+        }
     };
-    if strength.is_none() && modulus.is_none() && branch.is_none() && sfa.is_none() {
-        return Ok(());
+    for (m, keys) in [
+        (Measure::TensileStrength, STRENGTHS),
+        (Measure::YoungsModulus, &[Key::Pbn][..]),
+    ] {
+        let x = e.stat(m).0;
+        let target = centre(m).filter(|_| free(keys));
+        if let Some(c) = target.filter(|c| usable(x) && (c / x - 1.0).abs() >= 0.03) {
+            scale(keys, c / x, &mut v);
+        }
     }
-    let mut slope = -0.5;
-    // ln SFP, ln(displacement / strength) and SFP's coordinate at the last evaluation.
+    if let Some(k) = (obj.free.iter().position(|f| f.key == Key::Sfa)).filter(|_| free(STRENGTHS)) {
+        let dir = mode_direction(obj, e);
+        let was = obj.free[k].value(v[k]);
+        v[k] = (v[k] + dir * MODE_STEP).clamp(0.0, 1.0);
+        let now = obj.free[k].value(v[k]);
+        if (now / was - 1.0).abs() >= 1e-3 {
+            scale(STRENGTHS, (was / now).powi(2), &mut v);
+        }
+    }
+    let sfp = free(&[Key::Sfp]);
+    if let (Some(slope), Some(want), Some(q)) = (slope, branch_target(obj), branch(obj, e)) {
+        if sfp && (want - q).abs() >= 0.03 {
+            let step = ((want - q) / slope).clamp(-3f64.ln(), 3f64.ln());
+            scale(&[Key::Sfp], step.exp(), &mut v);
+        }
+    }
+    moved.then_some(v)
+}
+
+/// The strength target carries the loading branch: it is given and the strengths are free.
+fn by_strength(obj: &Objective) -> bool {
+    obj.targets.get(Measure::TensileStrength).is_some()
+        && obj.free.iter().any(|f| STRENGTHS.contains(&f.key))
+}
+
+/// The loading branch's target: ln(displacement / strength) of the centres, or
+/// ln(displacement) where the strength does not carry it ([`by_strength`]).
+fn branch_target(obj: &Objective) -> Option<f64> {
+    let d = obj.targets.get(Measure::PeakDisplacement)?.centre();
+    let s = (obj.targets.get(Measure::TensileStrength))
+        .filter(|_| by_strength(obj))
+        .map_or(1.0, |t| t.centre());
+    Some((d / s).ln())
+}
+
+/// The loading branch of `e`, as [`branch_target`] takes it of the centres.
+fn branch(obj: &Objective, e: &Evaluation) -> Option<f64> {
+    let (d, s) = (e.displacement().0, e.strength().0);
+    let s = if by_strength(obj) { s } else { 1.0 };
+    (d > 0.0 && d.is_finite() && s > 0.0 && s.is_finite()).then(|| (d / s).ln())
+}
+
+/// Where SFA steps for the target mode: +1 (up) when the target is `central-multiple`, fewer
+/// than [`MODE_SHARE`] of `e`'s seeds split so and the others mostly `central`, −1 in the
+/// reverse case, else 0.
+fn mode_direction(obj: &Objective, e: &Evaluation) -> f64 {
+    let Some(target) = obj.targets.failure_mode else {
+        return 0.0;
+    };
+    let modes: Vec<FailureMode> = (e.runs.iter().filter(|r| r.error.is_none()))
+        .map(|r| r.failure_mode)
+        .collect();
+    let share = modes.iter().filter(|&&m| m == target).count() as f64 / modes.len().max(1) as f64;
+    let other = FailureMode::most_frequent(modes.into_iter().filter(|&m| m != target));
+    match (target, other) {
+        _ if share >= MODE_SHARE => 0.0,
+        (FailureMode::CentralMultiple, Some(FailureMode::Central)) => 1.0,
+        (FailureMode::Central, Some(FailureMode::CentralMultiple)) => -1.0,
+        _ => 0.0,
+    }
+}
+
+/// The warm start from `u0`: [`step`] a few times, the loading branch's slope along ln SFP
+/// the secant of the steps so far ([`BRANCH_SLOPE`] first). A step that leaves the branch
+/// further from its target is taken back, and SFP stays. It stops when a candidate meets its
+/// targets or nothing moves.
+fn warm_start(obj: &Objective, u0: &mut Vec<f64>) -> Result<()> {
+    let sfp = obj.free.iter().position(|f| f.key == Key::Sfp);
+    let want = branch_target(obj);
+    let mut slope = Some(BRANCH_SLOPE).filter(|_| sfp.is_some() && want.is_some());
+    // ln SFP, the branch and SFP's coordinate at the last evaluation.
     let mut last: Option<(f64, f64, f64)> = None;
-    let mut stepping = true;
     for _ in 0..WARM_STEPS {
         let e = obj.evaluate(u0)?;
         if e.meets {
             break;
         }
-        let mut moved = false;
-        let mut scale = |keys: &[Key], ratio: f64, u0: &mut [f64]| {
-            for (f, u) in obj.free.iter().zip(u0.iter_mut()) {
-                if keys.contains(&f.key) {
-                    *u = f.coord(f.value(*u) * ratio).clamp(0.0, 1.0);
-                    moved = true;
+        let mut back = None;
+        if let (Some(k), Some(want), Some(q), Some(s)) = (sfp, want, branch(obj, &e), slope) {
+            let ln_sfp = obj.free[k].value(u0[k]).ln();
+            match last {
+                // The last step went the wrong way: back to where it was, and no more.
+                Some((_, q0, u)) if (want - q).abs() > (want - q0).abs() => {
+                    back = Some(u);
+                    slope = None;
                 }
-            }
-        };
-        let usable = |x: f64| x > 0.0 && x.is_finite();
-        for (m, target, keys) in [
-            (Measure::TensileStrength, strength, STRENGTHS),
-            (Measure::YoungsModulus, modulus, &[Key::Pbn][..]),
-        ] {
-            let x = e.stat(m).0;
-            if let Some(c) = target.filter(|c| usable(x) && (c / x - 1.0).abs() >= 0.03) {
-                scale(keys, c / x, u0);
-            }
-        }
-        if let Some(k) = sfa.filter(|_| toward(e.mode) != 0.0) {
-            let was = obj.free[k].value(u0[k]);
-            u0[k] = (u0[k] + toward(e.mode) * MODE_STEP).clamp(0.0, 1.0);
-            let now = obj.free[k].value(u0[k]);
-            if (now / was - 1.0).abs() >= 1e-3 {
-                scale(STRENGTHS, (was / now).powi(2), u0);
-            }
-        }
-        let (d, s) = (
-            e.stat(Measure::PeakDisplacement).0,
-            e.stat(Measure::TensileStrength).0,
-        );
-        if let (Some(want), Some(k)) = (branch.filter(|_| stepping), sfp) {
-            if usable(d) && (usable(s) || strength.is_none()) {
-                let f = &obj.free[k];
-                let ln_sfp = f.value(u0[k]).ln();
-                let q = (d / if strength.is_some() { s } else { 1.0 }).ln();
-                match last {
-                    // The last step went the wrong way: back to where it was, and no more.
-                    Some((_, q0, u)) if (want - q).abs() > (want - q0).abs() => {
-                        u0[k] = u;
-                        stepping = false;
+                _ => {
+                    if let Some((l0, q0, _)) = last.filter(|(l0, ..)| (ln_sfp - l0).abs() > 1e-3) {
+                        slope = Some(((q - q0) / (ln_sfp - l0)).clamp(-1.0, -0.05));
+                    } else {
+                        slope = Some(s);
                     }
-                    _ => {
-                        if let Some((l0, q0, _)) =
-                            last.filter(|(l0, ..)| (ln_sfp - l0).abs() > 1e-3)
-                        {
-                            slope = ((q - q0) / (ln_sfp - l0)).clamp(-1.0, -0.05);
-                        }
-                        last = Some((ln_sfp, q, u0[k]));
-                        if (want - q).abs() >= 0.03 {
-                            let step = ((want - q) / slope).clamp(-3f64.ln(), 3f64.ln());
-                            scale(&[Key::Sfp], step.exp(), u0);
-                        }
-                    }
+                    last = Some((ln_sfp, q, u0[k]));
                 }
             }
         }
-        if !moved {
+        let moved = step(obj, &e, u0, slope);
+        let done = moved.is_none();
+        if let Some(v) = moved {
+            *u0 = v;
+        }
+        if let (Some(k), Some(u)) = (sfp, back) {
+            u0[k] = u;
+        }
+        if done {
             break;
         }
     }
