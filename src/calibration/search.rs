@@ -115,7 +115,8 @@ pub fn search(
     };
     // The best-ranked candidate met on its seeds and not yet tried on the held-out ones. It
     // is first stepped toward the centres and the target mode, and the moved point
-    // evaluated: of the two, the better one met goes on.
+    // evaluated: of the two, the better one met goes on, stepped in turn until a step moves
+    // nothing or the budget is spent.
     let held = |book: &Arc<Mutex<Book>>| -> Result<Option<Evaluation>> {
         loop {
             let pending = {
@@ -130,8 +131,7 @@ pub fn search(
             let Some(e) = pending else {
                 return Ok(None);
             };
-            if let Some(moved) = polish(&e)? {
-                polished.borrow_mut().push(moved.index);
+            if polish(&e)?.is_some() {
                 continue;
             }
             if accept(&e)? {
