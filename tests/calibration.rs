@@ -990,6 +990,48 @@ fn the_warm_start_steps_the_bond_size_toward_the_target_mode_at_a_fixed_strength
 }
 
 #[test]
+fn where_sfa_meets_its_bound_maxgap_takes_the_rest_of_the_mode_step_at_a_fixed_strength() {
+    // Strength ∝ PBN_S SFA² exp(−0.585 MAXGAP), the law the step holds; `central-multiple`
+    // only below MAXGAP −0.8 mm. From SFA 1.5 and MAXGAP −0.65 mm, splitting `central`.
+    let bonded: Simulator = Arc::new(|c: &Config, _: &[Test]| {
+        let b = &c.bond;
+        let s = 0.33 * b.pbn_s * (b.sfa / 1.35).powi(2) * (-0.585 * (b.maxgap + 0.65)).exp();
+        let mode = if b.maxgap < -0.8 {
+            FailureMode::CentralMultiple
+        } else {
+            FailureMode::Central
+        };
+        brazil(s * seed_noise(c.seed), 0.1 * s, mode)
+    });
+    let mut start = template();
+    (start.bond.sfa, start.bond.maxgap) = (1.5, -0.65);
+    let ds = dataset(&scratch("maxgap-step"), [11.5, 13.0], [1.15, 1.3]);
+    let campaign = design_free(&[Key::PbnS, Key::Sfa, Key::Maxgap]);
+    let o = calibration::calibrate(
+        &ds,
+        &campaign,
+        &start,
+        bonded,
+        Ledger::memory(),
+        Arc::new(|_| {}),
+    )
+    .unwrap();
+    assert!(o.meets(), "stop {:?}, best {:?}", o.stop, o.best);
+    assert_eq!(o.history.len(), 2, "{:?}", o.history);
+    // 0.3 of the normalised range: SFA takes 0.125 of it (1.5 to 1.6), MAXGAP the other
+    // 0.175 of its 1.55 mm.
+    let b = &o.best_config.bond;
+    assert!((b.sfa - 1.6).abs() < 1e-9, "SFA {}", b.sfa);
+    assert!(
+        (b.maxgap - (-0.65 - 0.175 * 1.55)).abs() < 1e-9,
+        "MAXGAP {}",
+        b.maxgap
+    );
+    let (was, now) = (o.history[0].strength().0, o.history[1].strength().0);
+    assert!((now / was - 1.0).abs() < 0.01, "{was} MPa to {now} MPa");
+}
+
+#[test]
 fn a_met_candidate_whose_mode_is_a_bare_majority_is_stepped_toward_it_before_its_held_out_check() {
     // Below SFA 1.5 `central-multiple` on the odd seeds only: 2 of the search seeds 1-3 (met,
     // the most frequent), 4 of the held-out 101-108 (a tie, which goes to `central`).

@@ -308,6 +308,13 @@ const MODE_STEP: f64 = 0.3;
 /// 8), at 3/5 only 59 %.
 const MODE_SHARE: f64 = 0.75;
 
+/// The bond strengths times exp(MAXGAP_HOLD ΔMAXGAP) hold the disc strength when MAXGAP
+/// moves by ΔMAXGAP [mm]: d ln(strength) / d MAXGAP = −0.585 per mm, a linear fit over the
+/// recovery study's 849 screening runs that split centrally (the five rocks' draws left out).
+/// On the granite's previous met set, MAXGAP −0.65 to −1.5 mm raised the strength 1.63 times
+/// (0.58 per mm).
+const MAXGAP_HOLD: f64 = 0.585;
+
 /// The first guess of the slope of ln(displacement / strength) over ln SFP: half the travel
 /// in the platen contacts.
 const BRANCH_SLOPE: f64 = -0.5;
@@ -329,7 +336,10 @@ const BRANCH_SLOPE: f64 = -0.5;
 ///   at break is its strength times its area). The idea came from the recovery study's rock
 ///   1, where SFA 1.0 to 1.5 at PBN_S SFA² held raised `central-multiple` from 3 of 16 seeds
 ///   to 4 of 6 at the same strength; rock 2 and the granite are the held-out evidence
-///   (docs/calibration.md).
+///   (docs/calibration.md). What SFA's bound leaves of the step, MAXGAP takes, down (up) by
+///   the same share of its range, the strengths held by [`MAXGAP_HOLD`]: more bonds at a
+///   fixed strength split `central-multiple` more often (the granite's previous met set, 7 to
+///   14 of 16 seeds at MAXGAP −0.65 to −1.5 mm).
 fn step(obj: &Objective, e: &Evaluation, u: &[f64], slope: Option<f64>) -> Option<Vec<f64>> {
     let free = |keys: &[Key]| obj.free.iter().any(|f| keys.contains(&f.key));
     let centre = |m: Measure| obj.targets.get(m).map(|t| t.centre());
@@ -354,13 +364,24 @@ fn step(obj: &Objective, e: &Evaluation, u: &[f64], slope: Option<f64>) -> Optio
             scale(keys, c / x, &mut v);
         }
     }
-    if let Some(k) = (obj.free.iter().position(|f| f.key == Key::Sfa)).filter(|_| free(STRENGTHS)) {
-        let dir = mode_direction(obj, e);
-        let was = obj.free[k].value(v[k]);
-        v[k] = (v[k] + dir * MODE_STEP).clamp(0.0, 1.0);
+    // The mode's step, in normalised units: SFA takes it, MAXGAP what SFA's bound leaves.
+    let mut left = mode_direction(obj, e) * MODE_STEP;
+    let at = |key: Key| (obj.free.iter().position(|f| f.key == key)).filter(|_| free(STRENGTHS));
+    if let Some(k) = at(Key::Sfa).filter(|_| left != 0.0) {
+        let (u0, was) = (v[k], obj.free[k].value(v[k]));
+        v[k] = (v[k] + left).clamp(0.0, 1.0);
+        left -= v[k] - u0;
         let now = obj.free[k].value(v[k]);
         if (now / was - 1.0).abs() >= 1e-3 {
             scale(STRENGTHS, (was / now).powi(2), &mut v);
+        }
+    }
+    if let Some(k) = at(Key::Maxgap).filter(|_| left.abs() > 1e-9) {
+        let was = obj.free[k].value(v[k]);
+        v[k] = (v[k] - left).clamp(0.0, 1.0);
+        let change = obj.free[k].value(v[k]) - was;
+        if change.abs() >= 1e-3 {
+            scale(STRENGTHS, (MAXGAP_HOLD * change).exp(), &mut v);
         }
     }
     let sfp = free(&[Key::Sfp]);
