@@ -4,7 +4,8 @@
 //! that moves the strengths, the platen coupling and the bond size toward the targets they
 //! carry ([`step`]), then argmin's Nelder-Mead over the normalised free parameters, whose best
 //! candidate is stepped so once as well. A candidate met on its seeds is stepped toward the
-//! centres and the target mode before its held-out check, and the better of the two goes on.
+//! centres and the target mode before its held-out check, and the better of the two goes on
+//! (stepped in turn, until a step moves nothing).
 //! It stops when a candidate meets the targets on its seeds and then on the held-out seeds
 //! (`accept`), when nothing improves beyond the cost's seed noise, or at the simulation
 //! budget. A candidate met on its seeds but not on the held-out ones ranks with the others by
@@ -254,7 +255,7 @@ pub const RESCREENED: usize = 4;
 fn strength_scaled(obj: &Objective, e: &Evaluation, u: &[f64]) -> Option<(f64, Vec<f64>)> {
     let centre = obj.targets.get(Measure::TensileStrength)?.centre();
     let x = e.strength().0;
-    if !(x > 0.0 && x.is_finite()) || !obj.free.iter().any(|f| STRENGTHS.contains(&f.key)) {
+    if !(x > 0.0 && x.is_finite() && obj.free.iter().any(|f| STRENGTHS.contains(&f.key))) {
         return None;
     }
     // The ratio the bounds allow, the same for every strength.
@@ -303,7 +304,7 @@ const WARM_STEPS: usize = 4;
 /// The step of SFA toward the target mode, in its normalised coordinate.
 const MODE_STEP: f64 = 0.3;
 
-/// The share of seeds in the target mode below which SFA steps toward it: at a share of 3/4
+/// The share of seeds in the target mode below which the mode's step acts: at a share of 3/4
 /// the mode is the most frequent on 8 held-out seeds 89 % of the time (binomial, 5 or more of
 /// 8), at 3/5 only 59 %.
 const MODE_SHARE: f64 = 0.75;

@@ -70,10 +70,13 @@ impl Set {
     }
 }
 
+/// A segment between two points (mm).
+type Segment = ((Real, Real), (Real, Real));
+
 /// A disc of radius 24 mm as a square lattice of particles 1 mm apart, each bonded to its
-/// four neighbours; a bond crossing one of the `cuts` (segments, mm) is broken.
-fn lattice(cuts: &[((Real, Real), (Real, Real))]) -> Set {
-    let cross = |p: (Real, Real), q: (Real, Real), (a, b): ((Real, Real), (Real, Real))| {
+/// four neighbours; a bond crossing one of the `cuts` is broken.
+fn lattice(cuts: &[Segment]) -> Set {
+    let cross = |p: (Real, Real), q: (Real, Real), (a, b): Segment| {
         let side = |o: (Real, Real), x: (Real, Real), y: (Real, Real)| {
             ((x.0 - o.0) * (y.1 - o.1) - (x.1 - o.1) * (y.0 - o.0)).signum()
         };
