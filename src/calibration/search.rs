@@ -301,7 +301,8 @@ fn strength_scaled(obj: &Objective, e: &Evaluation, u: &[f64]) -> Option<(f64, V
 /// Warm-start evaluations at most.
 const WARM_STEPS: usize = 4;
 
-/// The step of SFA toward the target mode, in its normalised coordinate.
+/// The mode's step toward the target mode, in normalised coordinates: SFA takes it, MAXGAP
+/// what SFA's bound leaves.
 const MODE_STEP: f64 = 0.3;
 
 /// The share of seeds in the target mode below which the mode's step acts: at a share of 3/4
@@ -418,9 +419,9 @@ fn branch(obj: &Objective, e: &Evaluation) -> Option<f64> {
     (d > 0.0 && d.is_finite() && s > 0.0 && s.is_finite()).then(|| (d / s).ln())
 }
 
-/// Where SFA steps for the target mode: +1 (up) when the target is `central-multiple`, fewer
-/// than [`MODE_SHARE`] of `e`'s seeds split so and the others mostly `central`, −1 in the
-/// reverse case, else 0.
+/// Which way the mode's step goes: +1 (SFA up, then MAXGAP down) when the target is
+/// `central-multiple`, fewer than [`MODE_SHARE`] of `e`'s seeds split so and the others
+/// mostly `central`; −1 in the reverse case; else 0.
 fn mode_direction(obj: &Objective, e: &Evaluation) -> f64 {
     let Some(target) = obj.targets.failure_mode else {
         return 0.0;
