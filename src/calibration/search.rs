@@ -255,7 +255,7 @@ pub const RESCREENED: usize = 4;
 fn strength_scaled(obj: &Objective, e: &Evaluation, u: &[f64]) -> Option<(f64, Vec<f64>)> {
     let centre = obj.targets.get(Measure::TensileStrength)?.centre();
     let x = e.strength().0;
-    if !(x > 0.0 && x.is_finite() && obj.free.iter().any(|f| STRENGTHS.contains(&f.key))) {
+    if !(x > 0.0 && x.is_finite() && by_strength(obj)) {
         return None;
     }
     // The ratio the bounds allow, the same for every strength.
@@ -455,7 +455,7 @@ fn warm_start(obj: &Objective, u0: &mut Vec<f64>) -> Result<()> {
             break;
         }
         let mut back = None;
-        if let (Some(k), Some(want), Some(q), Some(s)) = (sfp, want, branch(obj, &e), slope) {
+        if let (Some(k), Some(want), Some(q), Some(_)) = (sfp, want, branch(obj, &e), slope) {
             let ln_sfp = obj.free[k].value(u0[k]).ln();
             match last {
                 // The last step went the wrong way: back to where it was, and no more.
@@ -466,8 +466,6 @@ fn warm_start(obj: &Objective, u0: &mut Vec<f64>) -> Result<()> {
                 _ => {
                     if let Some((l0, q0, _)) = last.filter(|(l0, ..)| (ln_sfp - l0).abs() > 1e-3) {
                         slope = Some(((q - q0) / (ln_sfp - l0)).clamp(-1.0, -0.05));
-                    } else {
-                        slope = Some(s);
                     }
                     last = Some((ln_sfp, q, u0[k]));
                 }
