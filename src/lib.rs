@@ -37,6 +37,7 @@ pub mod model;
 pub mod paper;
 pub mod protocols;
 pub mod readings;
+pub mod record;
 pub mod results;
 pub mod rng;
 
