@@ -15,10 +15,10 @@ pub const RAMP_POINTS: usize = 4;
 /// Huber's tuning constant, in robust standard deviations: 95 % efficiency on Gaussian noise,
 /// bounded weight on a drop.
 const HUBER: f64 = 1.345;
-/// Share of the seating's points below this share of the rise that makes it a plateau.
+/// Share of the seating's travel at a held force that makes it a plateau.
 const PLATEAU_SHARE: f64 = 0.8;
 /// The rise share under which a point counts as held at the pre-load.
-const HELD: f64 = 0.1;
+const HELD: f64 = 0.05;
 /// A zero whose displacement at peak is shorter than this share of the record's own ramp
 /// (from the pre-load to the peak at the ramp's stiffness) was set late.
 const LATE_ZERO: f64 = 0.8;
@@ -218,9 +218,12 @@ fn read_from(rising: &[(f64, f64)], f0: f64, window: [f64; 2]) -> Result<Reading
     let seating = if seating_mm <= (3.0 * noise_mm).max(0.005) {
         Seating::None
     } else {
-        let before: Vec<&(f64, f64)> = rising.iter().filter(|p| p.0 < foot).collect();
-        let held = before.iter().filter(|p| p.1 < f0 + HELD * rise).count();
-        if held as f64 >= PLATEAU_SHARE * before.len() as f64 {
+        // The travel before the force first leaves the held band.
+        let left = rising
+            .iter()
+            .find(|p| p.1 >= f0 + HELD * rise)
+            .map_or(foot, |p| p.0);
+        if left - start >= PLATEAU_SHARE * seating_mm {
             Seating::Plateau
         } else {
             Seating::Gradual

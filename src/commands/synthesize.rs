@@ -23,10 +23,22 @@ pub struct Args {
     /// Output dataset folder.
     #[arg(long)]
     pub out: PathBuf,
-    /// Curves as a load-stroke machine records them: a pre-load of 15 % of the peak, 30-130
-    /// points at irregular displacements, force noise of 0.5 % of the peak.
+    /// Curves as a load-stroke machine records them: a pre-load of 15 % of the peak, 80-250
+    /// points at irregular displacements, force noise of 0.5 % of the peak, two small drops
+    /// before the peak.
     #[arg(long)]
     pub real_like: bool,
+    /// These specimens' records travel at a held pre-load (10-25 % of the peak) for 0.3-1.2 mm
+    /// before their ramp: a seating, beside whatever CAUSE hides. By number, e.g. `1,2,4`.
+    #[arg(long, value_delimiter = ',')]
+    pub plateau: Vec<usize>,
+    /// This specimen's record is zeroed late: its displacement at peak reads 0.02-0.05 mm.
+    #[arg(long)]
+    pub late_zero: Option<usize>,
+    /// Stroke only, as a lab without gauges gives it: no [material] (E, ν, UCS), one diameter
+    /// (the config's) and one loading rate.
+    #[arg(long)]
+    pub stroke_only: bool,
     /// Hide the effect in these specimens only, by number (1 is s1), e.g. `--only 2,5`.
     #[arg(long, value_delimiter = ',')]
     pub only: Option<Vec<usize>>,
@@ -56,21 +68,25 @@ fn synthesize(a: &Args) -> Result<()> {
             format!("must be one of {}, got {cause:?}", names.join(", ")),
         )
     })?;
-    let carriers = a
-        .only
-        .as_ref()
-        .map(|k| {
-            k.iter()
-                .map(|&n| match n {
-                    1.. if n <= a.specimens => Ok(n - 1),
-                    _ => Err(bpmcal::Error::invalid(
-                        "--only",
-                        format!("specimens are numbered 1 to {}, got {n}", a.specimens),
-                    )),
-                })
-                .collect::<Result<Vec<usize>>>()
-        })
-        .transpose()?;
+    let index = |flag: &str, k: &[usize]| -> Result<Vec<usize>> {
+        k.iter()
+            .map(|&n| match n {
+                1.. if n <= a.specimens => Ok(n - 1),
+                _ => Err(bpmcal::Error::invalid(
+                    flag,
+                    format!("specimens are numbered 1 to {}, got {n}", a.specimens),
+                )),
+            })
+            .collect()
+    };
+    let carriers = a.only.as_ref().map(|k| index("--only", k)).transpose()?;
+    let records = synthetic::Records {
+        plateaus: index("--plateau", &a.plateau)?,
+        late_zero: index("--late-zero", a.late_zero.as_slice())?
+            .first()
+            .copied(),
+        stroke_only: a.stroke_only,
+    };
     let (base, m) = load(&a.config, None)?;
     // The effect's scale: the true model's own peak on its first specimen seed.
     let (r, _) = brazil::run(&m, |_| {})?;
@@ -92,6 +108,7 @@ fn synthesize(a: &Args) -> Result<()> {
                 Machine::CLEAN
             },
             carriers,
+            records,
         },
         out,
     )?;

@@ -10,6 +10,7 @@ use crate::io::config::Config;
 use crate::io::lab::{Dataset, Specimen};
 use crate::math::{mean_sd, MM};
 use crate::measure::{Measure, Test};
+use crate::record::{self, Reading};
 use rayon::prelude::*;
 use std::f64::consts::PI;
 
@@ -17,9 +18,6 @@ use std::f64::consts::PI;
 pub(crate) const STRENGTH_FLOOR: f64 = 0.01;
 /// Measurement noise floor of a lab displacement [mm] (LVDT).
 pub(crate) const DISPLACEMENT_FLOOR_MM: f64 = 0.002;
-/// Force levels, as fractions of the smaller peak, of the line fitted to each rising curve:
-/// above the toe, below the damage that precedes the peak.
-pub(crate) const LINE: [f64; 5] = [0.2, 0.3, 0.4, 0.5, 0.6];
 
 /// What one specimen's seeds gave.
 #[derive(Clone)]
@@ -48,11 +46,7 @@ impl Sims {
                 .map(|(c, &u)| read(u, c.last().map_or(0.0, |p| p.1)))
                 .collect(),
             indentation: self.indentation.clone(),
-            curves: self
-                .curves
-                .iter()
-                .map(|c| c.iter().map(|&(u, f)| (read(u, f), f)).collect())
-                .collect(),
+            curves: self.curves.iter().map(|c| ts.read_curve(c)).collect(),
         }
     }
 }
@@ -200,45 +194,6 @@ pub(crate) fn peak_force(curve: &[(f64, f64)]) -> f64 {
     curve.iter().map(|p| p.1).fold(0.0, f64::max)
 }
 
-/// What the curves show against the model: per specimen, the intercept [mm] and slope
-/// [mm/kN] of the line through `LINE` (each with the seed variance pooled over the
-/// specimens), both read from the lab record's zero.
-pub(crate) struct CurveFeatures {
-    /// Lab minus model intercept of the line [mm], x the reference force [kN].
-    pub intercepts: Vec<Residual>,
-    /// Lab minus model slope [mm/kN], x the reference force [kN].
-    pub slopes: Vec<Residual>,
-    /// The disc of each intercept and slope.
-    pub discs: Vec<usize>,
-}
-
-/// Least-squares intercept and slope of u(F) through the `LINE` levels of `f_ref`.
-fn line(curve: &[(f64, f64)], f_ref: f64) -> Option<(f64, f64)> {
-    let pts: Vec<(f64, f64)> = LINE
-        .iter()
-        .map(|l| Some((l * f_ref, displacement_at(curve, l * f_ref)?)))
-        .collect::<Option<_>>()?;
-    Some(fit_line(&pts))
-}
-
-/// The line [`line`] reads off a displacement `g(F)` added to a curve (the reading is linear
-/// in the curve's displacements): a test-system term's share of the intercept and the slope.
-pub(crate) fn line_of(g: impl Fn(f64) -> f64, f_ref: f64) -> (f64, f64) {
-    fit_line(&LINE.map(|l| (l * f_ref, g(l * f_ref))))
-}
-
-/// Least-squares intercept and slope of points (F, u).
-fn fit_line(pts: &[(f64, f64)]) -> (f64, f64) {
-    let n = pts.len() as f64;
-    let (fm, um) = (
-        pts.iter().map(|p| p.0).sum::<f64>() / n,
-        pts.iter().map(|p| p.1).sum::<f64>() / n,
-    );
-    let sff: f64 = pts.iter().map(|p| (p.0 - fm).powi(2)).sum();
-    let b = pts.iter().map(|p| (p.0 - fm) * (p.1 - um)).sum::<f64>() / sff;
-    (um - b * fm, b)
-}
-
 /// The force at which a lab record starts [kN]: its pre-load, where its displacement was
 /// zeroed (0 for a record from first contact).
 fn preload(disc: &Disc) -> f64 {
@@ -247,10 +202,30 @@ fn preload(disc: &Disc) -> f64 {
         .map_or(0.0, |p| p.1.max(0.0))
 }
 
-/// A model curve read as the lab recorded: its displacement zeroed at the lab's pre-load `f0`.
-fn zeroed(curve: &[(f64, f64)], f0: f64) -> Vec<(f64, f64)> {
-    let u0 = displacement_at(curve, f0).unwrap_or(0.0);
-    curve.iter().map(|&(u, f)| (u - u0, f)).collect()
+/// A specimen's record read beside the model's curves, each read as the record was.
+#[derive(Clone, Debug)]
+pub(crate) struct Readings {
+    /// The lab record's reading.
+    pub lab: Reading,
+    /// Each noise seed's model curve, read at the record's pre-load and ramp forces.
+    pub model: Vec<Reading>,
+}
+
+/// What the records show against the model, per specimen whose record can be read: the
+/// seating travel [mm] and the ramp compliance 1/k [mm/kN], lab minus model, each with the
+/// model's seed variance pooled over the specimens as c / (D² t), the lab reading's own and
+/// a floor. The lab's specimen scatter is fitted beside them (`fit`).
+pub(crate) struct CurveFeatures {
+    /// Seating travel residuals [mm], x the lab's pre-load [kN].
+    pub seating: Vec<Residual>,
+    /// The disc of each seating residual.
+    pub seating_discs: Vec<usize>,
+    /// Ramp compliance residuals [mm/kN], x the ramp's middle force [kN].
+    pub slopes: Vec<Residual>,
+    /// Every disc's readings (`None`: no record, or none that can be read).
+    pub readings: Vec<Option<Readings>>,
+    /// The records, or the parts of them, left out, and why: (disc, what is left out, why).
+    pub left_out: Vec<(usize, &'static str, String)>,
 }
 
 /// The rising part of a lab curve, up to its largest force.
@@ -263,61 +238,104 @@ pub(crate) fn rising(curve: &[(f64, f64)]) -> &[(f64, f64)] {
     &curve[..=k]
 }
 
-/// One specimen's line against the model's: (Δ intercept, its seed variance, Δ slope, its
-/// seed variance, reference force, D² t).
-type Row = (f64, f64, f64, f64, f64, f64);
-
 /// A disc's size measure D² t [mm³], to which its particle count is proportional.
 fn size(d: &Disc) -> f64 {
     d.d * d.d * d.t
 }
 
+/// Every disc's lab record and model curves read, or why not.
+fn read_all(
+    discs: &[Disc],
+    sims: &[Sims],
+) -> (Vec<Option<Readings>>, Vec<(usize, &'static str, String)>) {
+    let mut left_out = Vec::new();
+    let readings = discs
+        .iter()
+        .zip(sims)
+        .enumerate()
+        .map(|(i, (disc, s))| {
+            let curve = disc.lab.and_then(|l| l.curve.as_ref())?;
+            let lab = match record::read(curve) {
+                Ok(r) => r,
+                Err(why) => {
+                    left_out.push((i, "the record", why));
+                    return None;
+                }
+            };
+            let model: std::result::Result<Vec<Reading>, String> =
+                s.curves.iter().map(|c| record::read_as(c, &lab)).collect();
+            match model {
+                Ok(model) => Some(Readings { lab, model }),
+                Err(why) => {
+                    left_out.push((i, "the record", format!("the model's curve: {why}")));
+                    None
+                }
+            }
+        })
+        .collect();
+    (readings, left_out)
+}
+
 pub(crate) fn curve_features(discs: &[Disc], sims: &[Sims]) -> CurveFeatures {
-    let (mut rows, mut of_row): (Vec<Row>, _) = (Vec::new(), Vec::new());
-    for (i, (disc, s)) in discs.iter().zip(sims).enumerate() {
-        let Some(lab) = disc.lab.and_then(|l| l.curve.as_ref()) else {
-            continue;
-        };
-        let lab = rising(lab);
-        let f0 = preload(disc);
-        let curves: Vec<Vec<(f64, f64)>> = s.curves.iter().map(|c| zeroed(c, f0)).collect();
-        let f_ref = curves
-            .iter()
-            .map(|c| peak_force(c))
-            .fold(peak_force(lab), f64::min);
-        let seeds: Option<Vec<(f64, f64)>> = curves.iter().map(|c| line(c, f_ref)).collect();
-        let (Some(l), Some(seeds)) = (line(lab, f_ref), seeds) else {
-            continue;
-        };
-        let (a, sa) = mean_sd(&seeds.iter().map(|p| p.0).collect::<Vec<_>>());
-        let (b, sb) = mean_sd(&seeds.iter().map(|p| p.1).collect::<Vec<_>>());
-        rows.push((l.0 - a, sa * sa, l.1 - b, sb * sb, f_ref, size(disc)));
-        of_row.push(i);
-    }
-    // The seed variances pooled over the specimens as c / (D² t), as in `seed_variances`,
-    // with the mean's own.
+    let (readings, mut left_out) = read_all(discs, sims);
     let k = sims.first().map_or(1, |s| s.curves.len()) as f64;
-    let pool = |v: &dyn Fn(&Row) -> f64| pooled(rows.iter().map(|r| (v(r), r.5))) * (1.0 + 1.0 / k);
-    let (c_a, c_b) = (pool(&|r| r.1), pool(&|r| r.3));
+    // Per disc: (lab − model mean, the model's seed variance, the lab reading's variance, D² t).
+    type Row = (usize, f64, f64, f64, f64, f64);
+    let (mut seat, mut slope): (Vec<Row>, Vec<Row>) = (vec![], vec![]);
+    for (i, r) in readings.iter().enumerate() {
+        let Some(r) = r else { continue };
+        let lab = &r.lab;
+        let (c, c_se) = lab.ramp.compliance();
+        let (cm, cs) = mean_sd(
+            &r.model
+                .iter()
+                .map(|m| m.ramp.compliance().0)
+                .collect::<Vec<_>>(),
+        );
+        let mid = 0.5 * (lab.ramp.force_kn[0] + lab.ramp.force_kn[1]);
+        slope.push((i, c - cm, cs * cs, c_se * c_se, mid, size(&discs[i])));
+        match &lab.start_note {
+            Some(why) => left_out.push((i, "its seating", why.clone())),
+            None => {
+                let (sm, ss) = mean_sd(&r.model.iter().map(|m| m.seating_mm).collect::<Vec<_>>());
+                // The ramp's foot at the pre-load: the line's scatter there.
+                let k = lab.ramp.stiffness_kn_mm;
+                let lever = (lab.ramp.centre.1 - lab.preload_kn) * lab.ramp.se_kn_mm / (k * k);
+                let own = (lab.ramp.noise_kn / k).powi(2) / lab.ramp.points as f64 + lever * lever;
+                seat.push((
+                    i,
+                    lab.seating_mm - sm,
+                    ss * ss,
+                    own,
+                    lab.preload_kn,
+                    size(&discs[i]),
+                ));
+            }
+        }
+        if let Some(why) = &lab.zero_note {
+            left_out.push((i, "its displacement at peak", why.clone()));
+        }
+    }
+    // The seed variances pooled over the specimens as c / (D² t), with the mean's own.
+    let residuals = |rows: &[Row], floor: &dyn Fn(&Row) -> f64| -> Vec<Residual> {
+        let c = pooled(rows.iter().map(|r| (r.2, r.5))) * (1.0 + 1.0 / k);
+        let df = rows.len() as f64 * (k - 1.0);
+        rows.iter()
+            .map(|r| Residual {
+                x: r.4,
+                r: r.1,
+                var: c / r.5 + r.3 + floor(r),
+                df,
+            })
+            .collect()
+    };
     CurveFeatures {
-        intercepts: rows
-            .iter()
-            .map(|r| Residual {
-                x: r.4,
-                r: r.0,
-                var: c_a / r.5 + DISPLACEMENT_FLOOR_MM.powi(2),
-            })
-            .collect(),
-        slopes: rows
-            .iter()
-            .map(|r| Residual {
-                x: r.4,
-                r: r.2,
-                // The LVDT floor on a slope read over 0.4 of the peak force.
-                var: c_b / r.5 + (DISPLACEMENT_FLOOR_MM / (0.4 * r.4)).powi(2),
-            })
-            .collect(),
-        discs: of_row,
+        seating: residuals(&seat, &|_| DISPLACEMENT_FLOOR_MM.powi(2)),
+        seating_discs: seat.iter().map(|r| r.0).collect(),
+        // The LVDT floor on a compliance read over 0.4 of the rise.
+        slopes: residuals(&slope, &|r| (DISPLACEMENT_FLOOR_MM / (0.8 * r.4)).powi(2)),
+        readings,
+        left_out,
     }
 }
 
@@ -333,6 +351,13 @@ fn seed_variances(discs: &[Disc], sims: &[Sims], values: impl Fn(&Sims) -> Vec<f
             .map(|(d, s)| (mean_sd(&values(s)).1.powi(2), size(d))),
     );
     discs.iter().map(|d| c / size(d)).collect()
+}
+
+/// The degrees of freedom of a seed variance pooled over every disc of `sims`.
+fn seed_df(sims: &[Sims]) -> f64 {
+    sims.iter()
+        .map(|s| s.strength.len().saturating_sub(1) as f64)
+        .sum()
 }
 
 /// The c of a variance c / (D² t) pooled over (variance, D² t) pairs: the mean of their
@@ -353,14 +378,18 @@ pub(crate) fn from_zero(disc: &Disc, s: &Sims) -> Vec<f64> {
         .collect()
 }
 
-/// Displacement residuals at the peaks (x = lab peak force [kN], r [mm]).
-pub(crate) fn peak_residuals(discs: &[Disc], sims: &[Sims]) -> Vec<Residual> {
+/// Displacement residuals at the peaks (x = lab peak force [kN], r [mm]), but for the discs
+/// in `skip` (a record whose zero cannot be read).
+pub(crate) fn peak_residuals(discs: &[Disc], sims: &[Sims], skip: &[usize]) -> Vec<Residual> {
     let vars = seed_variances(discs, sims, |s| s.displacement.clone());
+    let df = seed_df(sims);
     discs
         .iter()
         .zip(sims)
         .zip(vars)
-        .filter_map(|((disc, s), var)| {
+        .enumerate()
+        .filter(|(i, _)| !skip.contains(i))
+        .filter_map(|(_, ((disc, s), var))| {
             let lab = disc.lab?;
             let (u, st) = (lab.peak_displacement_mm?, lab.tensile_strength_mpa?);
             let k = s.displacement.len() as f64;
@@ -369,6 +398,7 @@ pub(crate) fn peak_residuals(discs: &[Disc], sims: &[Sims]) -> Vec<Residual> {
                 x: st * PI * disc.d * disc.t / 2.0 / 1e3,
                 r: u - mean_sd(&model).0,
                 var: var * (1.0 + 1.0 / k) + DISPLACEMENT_FLOOR_MM.powi(2),
+                df,
             })
         })
         .collect()
@@ -382,6 +412,7 @@ pub(crate) fn strength_residuals(
 ) -> Vec<Residual> {
     let logs = |s: &Sims| s.strength.iter().map(|y| y.ln()).collect::<Vec<_>>();
     let vars = seed_variances(discs, sims, logs);
+    let df = seed_df(sims);
     discs
         .iter()
         .zip(sims)
@@ -393,6 +424,7 @@ pub(crate) fn strength_residuals(
                 x: covariate(disc)?,
                 r: x.ln() - mean_sd(&logs(s)).0,
                 var: var * (1.0 + 1.0 / k) + STRENGTH_FLOOR.powi(2),
+                df,
             })
         })
         .collect()
@@ -467,9 +499,17 @@ pub(crate) struct Evidence<'a> {
 impl<'a> Evidence<'a> {
     /// The residuals of `sims` in `ctx`.
     pub fn new(ctx: Context<'a>, sims: &'a [Sims], sfp: f64) -> Evidence<'a> {
+        let curves = curve_features(ctx.discs, sims);
+        let late: Vec<usize> = curves
+            .readings
+            .iter()
+            .enumerate()
+            .filter(|(_, r)| r.as_ref().is_some_and(|r| r.lab.zero_note.is_some()))
+            .map(|(i, _)| i)
+            .collect();
         Evidence {
-            curves: curve_features(ctx.discs, sims),
-            peaks: peak_residuals(ctx.discs, sims),
+            peaks: peak_residuals(ctx.discs, sims, &late),
+            curves,
             cov: Covariates::of(ctx.discs),
             ctx,
             sims,

@@ -1,14 +1,20 @@
 //! The fits of the causes' compact extensions to the residuals, each scored by Akaike's
-//! criterion against the model alone (reference notes ../shared/reference/calibration.md §3).
-//! The cause that calls a fit names its parameters.
+//! criterion against the model alone and by its gain on specimens held out from the fit
+//! (reference notes ../shared/reference/calibration.md §3.3).
 //!
 //! Every residual carries its noise: the model's own seed variance (of one specimen around
-//! the seed mean, plus the mean's own variance) and a measurement floor. With that noise
-//! known, −2 ln L = χ² + Σ ln σ², and an extension of k parameters scores
-//! ΔAIC = Δ(−2 ln L) + 2k. A cause is supported when ΔAIC < −5: for one parameter that is
-//! Δχ² > 7, a chance of 0.8 % on clean data, so that over the seven causes a clean dataset
-//! raises a false alarm in about 6 % of cases (Bonferroni). The winner is the supported
-//! cause of lowest ΔAIC.
+//! the seed mean, plus the mean's own variance), the lab reading's, and a measurement floor.
+//! Real specimens scatter beyond that, one from the next: the likelihood carries that lab
+//! scatter τ², fitted, beside each residual's noise, in the model alone and in its extension
+//! alike, so that an extension is charged for what the specimens' own scatter explains. With
+//! −2 ln L = Σ (r − μ)² / (σ² + τ²) + ln(σ² + τ²), an extension of k parameters scores
+//! ΔAIC = Δ(−2 ln L) + 2k, supported below −5: for one parameter a chance of 0.8 % on clean
+//! data, about 6 % over the seven causes (Bonferroni).
+//!
+//! A supported extension is named only if it predicts specimens held out from its fit better
+//! than the model alone does: leave-one-out over the specimens, the gain in held-out deviance
+//! −2 ln p (the density that accounts for a mixture or a scatter, not only a mean), with its
+//! standard error. One that fits in-sample only is never named.
 
 use serde::Serialize;
 
@@ -24,6 +30,37 @@ pub struct Residual {
     pub r: f64,
     /// Noise variance.
     pub var: f64,
+    /// Degrees of freedom of that variance, where it is estimated from the model's seeds
+    /// (the residual then follows Student's t); infinite where it is known.
+    pub df: f64,
+}
+
+impl Residual {
+    /// A residual whose noise variance is known.
+    pub fn known(x: f64, r: f64, var: f64) -> Residual {
+        Residual {
+            x,
+            r,
+            var,
+            df: f64::INFINITY,
+        }
+    }
+}
+
+/// The gain of an extension on specimens held out from its fit (leave-one-out).
+#[derive(Clone, Copy, Debug, Serialize)]
+pub struct HeldOut {
+    /// Mean held-out deviance gain per specimen, 2 (ln p_extension − ln p_model): > 0 when
+    /// the extension predicts a specimen it has not seen the better.
+    pub gain: f64,
+    /// Its standard error over the specimens.
+    pub se: f64,
+    /// RMS held-out error of the model alone's mean prediction, in the residuals' units.
+    pub rms_before: f64,
+    /// RMS held-out error of the extension's mean prediction.
+    pub rms_after: f64,
+    /// Specimens held out, one at a time.
+    pub n: usize,
 }
 
 /// A fitted extension.
@@ -37,10 +74,26 @@ pub struct Fit {
     pub rms_before: f64,
     /// RMS residual after.
     pub rms_after: f64,
+    /// The lab's specimen scatter τ fitted beside the noise, in the model alone and with the
+    /// extension, in the residuals' units.
+    pub scatter: (f64, f64),
+    /// The gain on held-out specimens; `None` where fewer than 3 residuals allow none.
+    pub held_out: Option<HeldOut>,
     /// The residuals that carry the extension, when only some do (a mixture); `None`: all.
     /// A cause maps them to its discs.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub carriers: Option<Vec<usize>>,
+    /// Each residual's own fitted effect, where the extension gives one per residual (a
+    /// mixture's carriers); empty otherwise.
+    #[serde(skip)]
+    pub effects: Vec<f64>,
+}
+
+impl Fit {
+    /// Whether the held-out specimens allow the extension: a gain > 0, or no held-out test.
+    pub fn holds_out(&self) -> bool {
+        self.held_out.is_none_or(|h| h.gain > 0.0)
+    }
 }
 
 fn rms(v: impl Iterator<Item = f64>) -> f64 {
@@ -52,79 +105,97 @@ fn rms(v: impl Iterator<Item = f64>) -> f64 {
     }
 }
 
-fn chi2(d: &[Residual], model: impl Fn(f64) -> f64) -> f64 {
-    d.iter().map(|p| (p.r - model(p.x)).powi(2) / p.var).sum()
+/// The mean a shape gives a residual at covariate x.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum Shape {
+    /// r = 0: the model alone.
+    Zero,
+    /// r = a, a ≥ 0 unless `signed`.
+    Level {
+        /// a may take either sign.
+        signed: bool,
+    },
+    /// r = c x, c ≥ 0 unless `signed`.
+    Proportional {
+        /// c may take either sign.
+        signed: bool,
+    },
+    /// r = a + b x.
+    Trend,
+    /// Some residuals carry an effect and the rest none: with probability π, r = δ with
+    /// δ ~ N(μ, ω²), μ ≥ 0; else r = 0 (3 parameters: π, μ, ω).
+    Mixture,
 }
 
-/// Weighted mean of the residuals.
-fn offset(d: &[Residual]) -> f64 {
-    let w: f64 = d.iter().map(|p| 1.0 / p.var).sum();
-    d.iter().map(|p| p.r / p.var).sum::<f64>() / w
+/// A shape, with the lab's specimen scatter τ² fitted (`scatter`) or held at 0.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Model {
+    /// The mean.
+    pub shape: Shape,
+    /// τ² fitted beside the noise.
+    pub scatter: bool,
 }
 
-/// Residuals that share one non-negative level: r = a ≥ 0 against r = 0, charged `k`
-/// parameters (a seating offset in the intercepts, a compliance in the slopes).
-pub fn level(d: &[Residual], key: &str, k: usize) -> Fit {
-    let a = offset(d).max(0.0);
-    Fit {
-        params: vec![(key.into(), a)],
-        delta_aic: chi2(d, |_| a) - chi2(d, |_| 0.0) + 2.0 * k as f64,
-        rms_before: rms(d.iter().map(|p| p.r)),
-        rms_after: rms(d.iter().map(|p| p.r - a)),
-        carriers: None,
+impl Model {
+    /// `shape` with the lab's specimen scatter fitted.
+    pub const fn scattered(shape: Shape) -> Model {
+        Model {
+            shape,
+            scatter: true,
+        }
     }
 }
 
-/// Displacement residual proportional to force: r = c F, c ≥ 0 (a series spring; 1 param).
-pub fn compliance(d: &[Residual], key: &str) -> Fit {
-    let num: f64 = d.iter().map(|p| p.r * p.x / p.var).sum();
-    let den: f64 = d.iter().map(|p| p.x * p.x / p.var).sum();
-    let c = if den > 0.0 { (num / den).max(0.0) } else { 0.0 };
-    Fit {
-        params: vec![(key.into(), c)],
-        delta_aic: chi2(d, |x| c * x) - chi2(d, |_| 0.0) + 2.0,
-        rms_before: rms(d.iter().map(|p| p.r)),
-        rms_after: rms(d.iter().map(|p| p.r - c * p.x)),
-        carriers: None,
-    }
+/// A shape fitted at its best τ²: its parameters (Level [a], Proportional [c], Trend [a, b],
+/// Mixture [π, μ, ω²]), τ², −2 ln L, and each residual's share in the mixture's effect.
+#[derive(Clone, Debug)]
+struct Fitted {
+    theta: Vec<f64>,
+    tau2: f64,
+    m2l: f64,
+    resp: Vec<f64>,
+    /// Caps on the degrees of freedom of a prediction for a residual it has not seen: the
+    /// values that informed its main part and its carriers' (∞ in-sample).
+    df_cap: (f64, f64),
 }
 
-/// The weighted level a of the residuals, of either sign: r = a, or r = a x with `per_force`.
-pub fn signed_level(d: &[Residual], per_force: bool) -> f64 {
-    let g = |x: f64| if per_force { x } else { 1.0 };
-    let num: f64 = d.iter().map(|p| p.r * g(p.x) / p.var).sum();
-    let den: f64 = d.iter().map(|p| g(p.x).powi(2) / p.var).sum();
-    if den > 0.0 {
-        num / den
-    } else {
-        0.0
+/// The log density of Student's t with `df` degrees of freedom and scale² `var` at `r`
+/// (Gaussian for infinite `df`).
+fn t_ln(r: f64, var: f64, df: f64) -> f64 {
+    if !df.is_finite() {
+        return -0.5 * (r * r / var + var.ln() + (2.0 * std::f64::consts::PI).ln());
     }
+    let df = df.max(1.0);
+    ln_gamma(0.5 * (df + 1.0))
+        - ln_gamma(0.5 * df)
+        - 0.5 * (df * std::f64::consts::PI * var).ln()
+        - 0.5 * (df + 1.0) * (r * r / (df * var)).ln_1p()
 }
 
-/// The model's own platen coupling off the lab's: the residuals (lab − model slopes [mm/kN],
-/// or peak displacements over their force) share a level a of either sign, which the
-/// coupling takes up. Its compliance `c_p` [mm/kN] scales as 1 / SFP, so
-/// SFP' = SFP c_p / (c_p + a): stiffer for a lab stiffer than the model (a < 0), softer for
-/// one softer (a > 0), within a tenth and ten times SFP (1 param). `per_force`: the residuals
-/// are peak displacements, r = a F.
-pub fn coupling(d: &[Residual], c_p: f64, sfp: f64, per_force: bool, key: &str) -> Fit {
-    let g = |x: f64| if per_force { x } else { 1.0 };
-    let a = signed_level(d, per_force);
-    let left = c_p + a;
-    let sfp_new = if a == 0.0 || c_p <= 0.0 {
-        sfp
-    } else if left > 0.1 * c_p {
-        (sfp * c_p / left).max(0.1 * sfp)
-    } else {
-        10.0 * sfp
-    };
-    Fit {
-        params: vec![(key.into(), sfp_new)],
-        delta_aic: chi2(d, |x| a * g(x)) - chi2(d, |_| 0.0) + 2.0,
-        rms_before: rms(d.iter().map(|p| p.r)),
-        rms_after: rms(d.iter().map(|p| p.r - a * g(p.x))),
-        carriers: None,
+/// ln Γ(x) for x > 0 (Lanczos, g = 7, 9 terms: about 15 digits).
+fn ln_gamma(x: f64) -> f64 {
+    const C: [f64; 9] = [
+        0.999_999_999_999_809_9,
+        676.520_368_121_885_1,
+        -1_259.139_216_722_402_8,
+        771.323_428_777_653_1,
+        -176.615_029_162_140_6,
+        12.507_343_278_686_905,
+        -0.138_571_095_265_720_12,
+        9.984_369_578_019_572e-6,
+        1.505_632_735_149_311_6e-7,
+    ];
+    if x < 0.5 {
+        let pi = std::f64::consts::PI;
+        return (pi / (pi * x).sin()).ln() - ln_gamma(1.0 - x);
     }
+    let x = x - 1.0;
+    let t = x + 7.5;
+    let a = C[1..]
+        .iter()
+        .enumerate()
+        .fold(C[0], |a, (k, c)| a + c / (x + 1.0 + k as f64));
+    0.5 * (2.0 * std::f64::consts::PI).ln() + (x + 0.5) * t.ln() - t + a.ln()
 }
 
 /// ln(e^x + e^y), without overflow.
@@ -133,167 +204,308 @@ fn ln_add(x: f64, y: f64) -> f64 {
     m + ((x - m).exp() + (y - m).exp()).ln()
 }
 
-/// Seating seen through the curves' lines: a closure u_c (1 − e^(−F/F_c)) adds u_c h_i to
-/// curve i's intercept residual and u_c s_i to its slope residual, where (h_i, s_i) =
-/// `shape(F_c, x_i)` is the line read off 1 − e^(−F/F_c) at that curve's levels (x_i its
-/// reference force). u_c ≥ 0 is fitted on both residuals, F_c on a log grid from 1 % to 100 %
-/// of the largest reference force (2 params, named `keys`).
-///
-/// `mixed`: only some curves carry it. The two-part mixture, each curve carrying the closure
-/// with probability π or nothing, is fitted by expectation-maximisation and charged π besides
-/// (3 params); the carriers are the curves more likely in the closure's part.
-pub fn seating(
-    intercepts: &[Residual],
-    slopes: &[Residual],
-    shape: &dyn Fn(f64, f64) -> (f64, f64),
-    keys: [&str; 2],
-    mixed: bool,
-) -> Fit {
-    let d: Vec<(&Residual, &Residual)> = intercepts.iter().zip(slopes).collect();
-    let null: f64 = d
-        .iter()
-        .map(|(a, b)| a.r * a.r / a.var + b.r * b.r / b.var)
-        .sum();
-    let f_max = d.iter().map(|p| p.0.x).fold(0.0, f64::max).max(1e-12);
-    // The best (−2 ln L less what the parts share, u_c, F_c, posteriors) over the grid.
-    let mut best = (null, 0.0, f_max, vec![1.0; d.len()]);
-    for k in 0..=40 {
-        let fc = f_max * 10f64.powf(-2.0 + 2.0 * k as f64 / 40.0);
-        let hs: Vec<(f64, f64)> = d.iter().map(|p| shape(fc, p.0.x)).collect();
-        // Each curve's −χ²/2 with the closure u and without, and u's weighted estimate.
-        let with = |u: f64, i: usize| {
-            let ((a, b), (h, s)) = (d[i], hs[i]);
-            -0.5 * ((a.r - u * h).powi(2) / a.var + (b.r - u * s).powi(2) / b.var)
-        };
-        let without =
-            |i: usize| -0.5 * (d[i].0.r.powi(2) / d[i].0.var + d[i].1.r.powi(2) / d[i].1.var);
-        let estimate = |w: &[f64]| {
-            let (mut num, mut den) = (0.0, 0.0);
-            for (i, ((a, b), (h, s))) in d.iter().zip(&hs).enumerate() {
-                num += w[i] * (a.r * h / a.var + b.r * s / b.var);
-                den += w[i] * (h * h / a.var + s * s / b.var);
+/// The variance grid of τ² or ω²: 0 and 24 steps from 1 % to 3 times the data's scale.
+fn grid(d: &[Residual]) -> Vec<f64> {
+    let scale = rms(d.iter().map(|p| p.r))
+        .max(d.iter().map(|p| p.var.sqrt()).fold(0.0, f64::max))
+        .max(1e-12);
+    std::iter::once(0.0)
+        .chain((0..24).map(|k| (scale * 10f64.powf(-2.0 + 2.5 * k as f64 / 23.0)).powi(2)))
+        .collect()
+}
+
+impl Fitted {
+    /// The mean it predicts at covariate x.
+    fn mean(&self, shape: Shape, x: f64) -> f64 {
+        match shape {
+            Shape::Zero => 0.0,
+            Shape::Level { .. } => self.theta[0],
+            Shape::Proportional { .. } => self.theta[0] * x,
+            Shape::Trend => self.theta[0] + self.theta[1] * x,
+            Shape::Mixture => self.theta[0] * self.theta[1],
+        }
+    }
+
+    /// The log density it gives residual `p`.
+    fn ln_p(&self, shape: Shape, p: &Residual) -> f64 {
+        let v = p.var + self.tau2;
+        let df = p.df.min(self.df_cap.0);
+        match shape {
+            Shape::Mixture => {
+                let (pi, mu, w2) = (self.theta[0], self.theta[1], self.theta[2]);
+                ln_add(
+                    pi.ln() + t_ln(p.r - mu, v + w2, p.df.min(self.df_cap.1)),
+                    (1.0 - pi).ln() + t_ln(p.r, v, df),
+                )
             }
-            if den > 0.0 {
-                (num / den).max(0.0)
+            _ => t_ln(p.r - self.mean(shape, p.x), v, df),
+        }
+    }
+}
+
+/// Weighted least squares of `shape` on `d` at lab scatter `tau2`.
+fn wls(d: &[Residual], shape: Shape, tau2: f64) -> Vec<f64> {
+    let w = |p: &Residual| 1.0 / (p.var + tau2);
+    let sum = |f: &dyn Fn(&Residual) -> f64| d.iter().map(|p| w(p) * f(p)).sum::<f64>();
+    let clamp = |v: f64, signed: bool| if signed { v } else { v.max(0.0) };
+    match shape {
+        Shape::Zero | Shape::Mixture => vec![],
+        Shape::Level { signed } => vec![clamp(sum(&|p| p.r) / sum(&|_| 1.0), signed)],
+        Shape::Proportional { signed } => {
+            let den = sum(&|p| p.x * p.x);
+            vec![if den > 0.0 {
+                clamp(sum(&|p| p.r * p.x) / den, signed)
             } else {
                 0.0
-            }
-        };
-        let (value, u, post) = if !mixed {
-            let u = estimate(&vec![1.0; d.len()]);
-            let v = -2.0 * (0..d.len()).map(|i| with(u, i)).sum::<f64>();
-            (v, u, vec![1.0; d.len()])
+            }]
+        }
+        Shape::Trend => {
+            let sw = sum(&|_| 1.0);
+            let (xm, rm) = (sum(&|p| p.x) / sw, sum(&|p| p.r) / sw);
+            let sxx = sum(&|p| (p.x - xm).powi(2));
+            let b = if sxx > 0.0 {
+                sum(&|p| (p.x - xm) * (p.r - rm)) / sxx
+            } else {
+                0.0
+            };
+            vec![rm - b * xm, b]
+        }
+    }
+}
+
+/// The mixture at lab scatter `tau2` and carrier spread `w2`, by expectation-maximisation
+/// from two starts (the largest residual alone carries it, or all do).
+fn mixture(d: &[Residual], tau2: f64, w2: f64) -> Fitted {
+    let n = d.len();
+    let mu_of = |resp: &[f64]| {
+        let (mut num, mut den) = (0.0, 0.0);
+        for (p, q) in d.iter().zip(resp) {
+            let v = p.var + tau2 + w2;
+            num += q * p.r / v;
+            den += q / v;
+        }
+        if den > 0.0 {
+            (num / den).max(0.0)
         } else {
-            // Two starts: one curve carries it (the largest closure alone), or all do.
-            let lone = (0..d.len())
-                .map(|i| {
-                    let mut w = vec![0.0; d.len()];
-                    w[i] = 1.0;
-                    estimate(&w)
-                })
-                .fold(0.0, f64::max);
-            let mut found = (f64::INFINITY, 0.0, vec![]);
-            for u0 in [lone, estimate(&vec![1.0; d.len()])] {
-                let (mut u, mut pi) = (u0, 0.5f64);
-                let mut post = vec![0.5; d.len()];
-                let mut value = f64::INFINITY;
-                for _ in 0..300 {
-                    let mut total = 0.0;
-                    for (i, w) in post.iter_mut().enumerate() {
-                        let (la, l0) = (pi.ln() + with(u, i), (1.0 - pi).ln() + without(i));
-                        let l = ln_add(la, l0);
-                        total -= 2.0 * l;
-                        *w = (la - l).exp();
-                    }
-                    let step = value - total;
-                    value = total;
-                    u = estimate(&post);
-                    pi = (post.iter().sum::<f64>() / d.len() as f64).clamp(1e-6, 1.0 - 1e-6);
-                    if step.abs() < 1e-10 {
-                        break;
-                    }
-                }
-                if value < found.0 {
-                    found = (value, u, post);
-                }
+            0.0
+        }
+    };
+    let lone = d.iter().map(|p| p.r).fold(0.0, f64::max);
+    let mut best: Option<Fitted> = None;
+    for mu0 in [lone, mu_of(&vec![1.0; n])] {
+        let (mut pi, mut mu) = (0.5f64, mu0);
+        let mut resp = vec![0.5; n];
+        let mut value = f64::INFINITY;
+        for _ in 0..200 {
+            let mut total = 0.0;
+            for (p, q) in d.iter().zip(resp.iter_mut()) {
+                let v = p.var + tau2;
+                let la = pi.ln() + t_ln(p.r - mu, v + w2, p.df);
+                let l = ln_add(la, (1.0 - pi).ln() + t_ln(p.r, v, p.df));
+                total -= 2.0 * l;
+                *q = (la - l).exp();
             }
-            found
+            let step = value - total;
+            value = total;
+            mu = mu_of(&resp);
+            pi = (resp.iter().sum::<f64>() / n as f64).clamp(1e-6, 1.0 - 1e-6);
+            if step.abs() < 1e-10 {
+                break;
+            }
+        }
+        if best.as_ref().is_none_or(|b| value < b.m2l) {
+            best = Some(Fitted {
+                theta: vec![pi, mu, w2],
+                tau2,
+                m2l: value,
+                resp,
+                df_cap: (f64::INFINITY, f64::INFINITY),
+            });
+        }
+    }
+    best.expect("two starts")
+}
+
+/// `model` fitted to `d`: its parameters at the τ² of largest likelihood.
+fn fit(d: &[Residual], model: Model) -> Fitted {
+    let taus = if model.scatter { grid(d) } else { vec![0.0] };
+    let mut best: Option<Fitted> = None;
+    for &tau2 in &taus {
+        let candidates: Vec<Fitted> = match model.shape {
+            Shape::Mixture => grid(d).into_iter().map(|w2| mixture(d, tau2, w2)).collect(),
+            shape => {
+                let theta = wls(d, shape, tau2);
+                let mut f = Fitted {
+                    theta,
+                    tau2,
+                    m2l: 0.0,
+                    resp: vec![],
+                    df_cap: (f64::INFINITY, f64::INFINITY),
+                };
+                f.m2l = -2.0 * d.iter().map(|p| f.ln_p(shape, p)).sum::<f64>();
+                vec![f]
+            }
         };
-        if value < best.0 {
-            best = (value, u, fc, post);
+        for f in candidates {
+            if best.as_ref().is_none_or(|b| f.m2l < b.m2l) {
+                best = Some(f);
+            }
         }
     }
-    let (value, u, fc, post) = best;
-    let carries: Vec<bool> = post.iter().map(|&w| w > 0.5).collect();
-    let after = d.iter().zip(&carries).map(|(p, &c)| {
-        let h = shape(fc, p.0.x).0;
-        p.0.r - if c { u * h } else { 0.0 }
+    best.expect("a grid of at least one")
+}
+
+/// The parameters an extension is charged beyond the model alone.
+fn charge(shape: Shape) -> f64 {
+    match shape {
+        Shape::Zero => 0.0,
+        Shape::Level { .. } | Shape::Proportional { .. } => 1.0,
+        Shape::Trend => 2.0,
+        Shape::Mixture => 3.0,
+    }
+}
+
+/// Extension `alt` against the model alone `null` on residuals `d`: ΔAIC, the in-sample and
+/// held-out gains, and the fitted parameters as `Fit::params` in the shape's order (Level
+/// [a], Proportional [c], Trend [b], Mixture [μ]), named by `keys`.
+pub fn compare(d: &[Residual], null: Model, alt: Model, keys: &[&str]) -> Fit {
+    let (f0, f1) = (fit(d, null), fit(d, alt));
+    let theta: Vec<f64> = match alt.shape {
+        Shape::Trend => vec![f1.theta[1]],
+        Shape::Mixture => vec![f1.theta[1]],
+        _ => f1.theta.clone(),
+    };
+    let carriers = (alt.shape == Shape::Mixture).then(|| {
+        (0..d.len())
+            .filter(|&i| f1.resp[i] > 0.5)
+            .collect::<Vec<_>>()
     });
-    Fit {
-        params: vec![(keys[0].into(), u), (keys[1].into(), fc)],
-        delta_aic: value - null + 2.0 * if mixed { 3.0 } else { 2.0 },
-        rms_before: rms(d.iter().map(|p| p.0.r)),
-        rms_after: rms(after),
-        carriers: mixed.then(|| (0..d.len()).filter(|&i| carries[i]).collect()),
-    }
-}
-
-/// Strength log-residuals with a trend in the covariate: r = a + b x against r = a (1 param).
-/// `key` names the parameter b lands in (negated for a size exponent by the caller).
-pub fn trend(d: &[Residual], key: &str) -> Fit {
-    let a0 = offset(d);
-    let w: f64 = d.iter().map(|p| 1.0 / p.var).sum();
-    let xm = d.iter().map(|p| p.x / p.var).sum::<f64>() / w;
-    let sxx: f64 = d.iter().map(|p| (p.x - xm).powi(2) / p.var).sum();
-    let sxy: f64 = d.iter().map(|p| (p.x - xm) * (p.r - a0) / p.var).sum();
-    let b = if sxx > 0.0 { sxy / sxx } else { 0.0 };
-    let a = a0 - b * xm;
-    Fit {
-        params: vec![(key.into(), b)],
-        delta_aic: chi2(d, |x| a + b * x) - chi2(d, |_| a0) + 2.0,
-        rms_before: rms(d.iter().map(|p| p.r - a0)),
-        rms_after: rms(d.iter().map(|p| p.r - a - b * p.x)),
-        carriers: None,
-    }
-}
-
-/// Strength log-residuals scattered beyond their noise: r ~ N(a, var + τ²) against
-/// N(a, var) (1 param, τ, named `key`). τ is searched on a grid up to 5 times the largest
-/// noise sd.
-pub fn scatter(d: &[Residual], key: &str) -> Fit {
-    let m2l = |tau2: f64| -> f64 {
-        let w: f64 = d.iter().map(|p| 1.0 / (p.var + tau2)).sum();
-        let a = d.iter().map(|p| p.r / (p.var + tau2)).sum::<f64>() / w;
-        d.iter()
-            .map(|p| (p.r - a).powi(2) / (p.var + tau2) + (p.var + tau2).ln())
-            .sum()
-    };
-    let sd_max = d.iter().map(|p| p.var.sqrt()).fold(0.0, f64::max);
-    let spread = {
-        let a = offset(d);
-        rms(d.iter().map(|p| p.r - a))
-    };
-    let top = (5.0 * sd_max).max(2.0 * spread);
-    let mut best = (m2l(0.0), 0.0);
-    for k in 1..=200 {
-        let tau = top * k as f64 / 200.0;
-        let v = m2l(tau * tau);
-        if v < best.0 {
-            best = (v, tau);
+    let effects = match alt.shape {
+        // A carrier's own effect: its posterior mean given its residual.
+        Shape::Mixture => {
+            let (mu, w2) = (f1.theta[1], f1.theta[2]);
+            d.iter()
+                .map(|p| mu + w2 / (p.var + f1.tau2 + w2) * (p.r - mu))
+                .collect()
         }
-    }
-    let noise = rms(d.iter().map(|p| p.var.sqrt()));
+        _ => vec![],
+    };
+    let after = d.iter().enumerate().map(|(i, p)| match &carriers {
+        Some(k) if k.contains(&i) => p.r - effects[i],
+        Some(_) => p.r,
+        None => p.r - f1.mean(alt.shape, p.x),
+    });
+    let null_k = charge(null.shape) + if null.scatter { 1.0 } else { 0.0 };
+    let alt_k = charge(alt.shape) + if alt.scatter { 1.0 } else { 0.0 };
     Fit {
-        params: vec![(key.into(), best.1)],
-        delta_aic: best.0 - m2l(0.0) + 2.0,
-        // Spread in units of the model's own noise, before and after adding τ.
-        rms_before: spread / noise.max(1e-12),
-        rms_after: spread / (noise * noise + best.1 * best.1).sqrt().max(1e-12),
-        carriers: None,
+        params: keys.iter().map(|k| k.to_string()).zip(theta).collect(),
+        delta_aic: f1.m2l - f0.m2l + 2.0 * (alt_k - null_k),
+        rms_before: rms(d.iter().map(|p| p.r - f0.mean(null.shape, p.x))),
+        rms_after: rms(after),
+        scatter: (f0.tau2.sqrt(), f1.tau2.sqrt()),
+        held_out: held_out(d, null, alt),
+        carriers,
+        effects,
     }
 }
 
-/// [`scatter`] from a summary: n lab values of sample variance `s2` against noise `var`.
+/// `model` fitted to `rest` to predict a residual it has not seen: Student's t with as many
+/// degrees of freedom as values informed each part, less its mean's parameters (the
+/// predictive of a Gaussian whose variance is estimated; a mixture's carriers are the values
+/// in its carriers' part).
+fn predictive(rest: &[Residual], model: Model) -> Fitted {
+    let mut f = fit(rest, model);
+    let n = rest.len() as f64;
+    let own = match model.shape {
+        Shape::Zero | Shape::Mixture => 0.0,
+        Shape::Trend => 2.0,
+        _ => 1.0,
+    };
+    let tau = if model.scatter { 1.0 } else { 0.0 };
+    let carriers = f.resp.iter().sum::<f64>();
+    f.df_cap = if model.scatter || model.shape == Shape::Mixture {
+        ((n - own - tau).max(1.0), (carriers - 1.0).max(1.0))
+    } else {
+        (f64::INFINITY, f64::INFINITY)
+    };
+    f
+}
+
+/// Leave-one-out over the residuals: each predicted by `null` and by `alt` fitted to the
+/// others (at least 3 in all).
+fn held_out(d: &[Residual], null: Model, alt: Model) -> Option<HeldOut> {
+    if d.len() < 3 {
+        return None;
+    }
+    let (mut gains, mut e0, mut e1) = (vec![], vec![], vec![]);
+    for i in 0..d.len() {
+        let rest: Vec<Residual> = d
+            .iter()
+            .enumerate()
+            .filter(|&(j, _)| j != i)
+            .map(|(_, p)| *p)
+            .collect();
+        let (f0, f1) = (predictive(&rest, null), predictive(&rest, alt));
+        let p = &d[i];
+        gains.push(2.0 * (f1.ln_p(alt.shape, p) - f0.ln_p(null.shape, p)));
+        e0.push(p.r - f0.mean(null.shape, p.x));
+        e1.push(p.r - f1.mean(alt.shape, p.x));
+    }
+    let (gain, sd) = crate::math::mean_sd(&gains);
+    Some(HeldOut {
+        gain,
+        se: sd / (gains.len() as f64).sqrt(),
+        rms_before: rms(e0.into_iter()),
+        rms_after: rms(e1.into_iter()),
+        n: d.len(),
+    })
+}
+
+/// The weighted level a of the residuals, of either sign, at the lab scatter the model alone
+/// fits them with: r = a, or r = a x with `per_force`.
+pub fn signed_level(d: &[Residual], per_force: bool) -> f64 {
+    let shape = if per_force {
+        Shape::Proportional { signed: true }
+    } else {
+        Shape::Level { signed: true }
+    };
+    let tau2 = fit(d, Model::scattered(Shape::Zero)).tau2;
+    wls(d, shape, tau2).first().copied().unwrap_or(0.0)
+}
+
+/// The model's own platen coupling off the lab's: the residuals (lab − model ramp
+/// compliances [mm/kN], or peak displacements over their force) share a level a of either
+/// sign, which the coupling takes up. Its compliance `c_p` [mm/kN] scales as 1 / SFP, so
+/// SFP' = SFP c_p / (c_p + a): stiffer for a lab stiffer than the model (a < 0), softer for
+/// one softer (a > 0), within a tenth and ten times SFP (1 param). `per_force`: the residuals
+/// are peak displacements, r = a F. The second value says whether SFP' stopped at a bound.
+pub fn coupling(d: &[Residual], c_p: f64, sfp: f64, per_force: bool, key: &str) -> (Fit, bool) {
+    let shape = if per_force {
+        Shape::Proportional { signed: true }
+    } else {
+        Shape::Level { signed: true }
+    };
+    let mut f = compare(
+        d,
+        Model::scattered(Shape::Zero),
+        Model::scattered(shape),
+        &[key],
+    );
+    let a = f.params[0].1;
+    let left = c_p + a;
+    let (sfp_new, bound) = if a == 0.0 || c_p <= 0.0 {
+        (sfp, false)
+    } else if left > 0.1 * c_p {
+        let s = sfp * c_p / left;
+        (s.max(0.1 * sfp), s < 0.1 * sfp)
+    } else {
+        (10.0 * sfp, true)
+    };
+    f.params[0].1 = sfp_new;
+    (f, bound)
+}
+
+/// The heterogeneity fit from a summary: n lab values of sample variance `s2` against noise `var`.
 pub fn scatter_summary(n: usize, s2: f64, var: f64, key: &str) -> Fit {
     let nf = n as f64;
     let m2l = |v: f64| nf * v.ln() + (nf - 1.0) * s2 / v;
@@ -303,7 +515,10 @@ pub fn scatter_summary(n: usize, s2: f64, var: f64, key: &str) -> Fit {
         delta_aic: m2l(fitted) - m2l(var) + 2.0,
         rms_before: (s2 / var).sqrt(),
         rms_after: (s2 / fitted).sqrt(),
+        scatter: (0.0, (fitted - var).sqrt()),
+        held_out: None,
         carriers: None,
+        effects: vec![],
     }
 }
 
@@ -315,202 +530,202 @@ pub fn ratio(d: Residual, key: &str) -> Fit {
         delta_aic: -d.r * d.r / d.var + 2.0,
         rms_before: d.r.abs(),
         rms_after: 0.0,
+        scatter: (0.0, 0.0),
+        held_out: None,
         carriers: None,
+        effects: vec![],
     }
+}
+
+/// The strength causes' common null: the model's strengths off the lab's by one factor, the
+/// specimens scattering by the model's seed noise alone. Heterogeneity adds a lab scatter to
+/// it, a trend adds its slope and that scatter, so the three are ranked on one footing: a
+/// trend is named over heterogeneity only if it explains more than a scatter would.
+const STRENGTH_NULL: Model = Model {
+    shape: Shape::Level { signed: true },
+    scatter: false,
+};
+
+/// Strength log-residuals with a trend in the covariate and a lab scatter, r = a + b x with
+/// τ², against `STRENGTH_NULL` (2 params; `key` names b, negated for a size exponent by the
+/// caller).
+pub fn trend(d: &[Residual], key: &str) -> Fit {
+    compare(d, STRENGTH_NULL, Model::scattered(Shape::Trend), &[key])
+}
+
+/// Strength log-residuals scattered beyond their noise: r ~ N(a, σ² + τ²) against
+/// `STRENGTH_NULL`, N(a, σ²) (1 param, τ, named `key`). The RMS figures are the spread in units of the noise.
+pub fn scatter(d: &[Residual], key: &str) -> Fit {
+    let mut f = compare(d, STRENGTH_NULL, Model::scattered(STRENGTH_NULL.shape), &[]);
+    let noise = rms(d.iter().map(|p| p.var.sqrt())).max(1e-12);
+    let spread = f.rms_before;
+    f.params = vec![(key.into(), f.scatter.1)];
+    f.rms_before = spread / noise;
+    f.rms_after = spread / (noise * noise + f.scatter.1.powi(2)).sqrt();
+    f
 }
 
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::diagnose::evidence::line_of;
 
     fn data(f: impl Fn(f64) -> f64, var: f64) -> Vec<Residual> {
         (1..=10)
             .map(|k| {
                 let x = k as f64;
-                Residual { x, r: f(x), var }
+                Residual::known(x, f(x), var)
             })
             .collect()
     }
 
+    fn zero() -> Model {
+        Model::scattered(Shape::Zero)
+    }
+
     #[test]
     fn the_coupling_takes_a_level_of_either_sign_into_its_sfp() {
-        let at = |r: f64| Residual {
-            x: 5.0,
-            r,
-            var: 1e-4,
-        };
-        // The lab's slope is 0.05 mm/kN below the model's, whose coupling gives 0.1 of it.
-        let f = coupling(&[at(-0.05), at(-0.048), at(-0.052)], 0.1, 1.0, false, "sfp");
-        assert!(f.delta_aic < SUPPORT, "{f:?}");
+        let at = |r: f64| Residual::known(5.0, r, 1e-4);
+        // The lab's ramp compliance is 0.05 mm/kN below the model's, whose coupling gives 0.1.
+        let (f, bound) = coupling(&[at(-0.05), at(-0.048), at(-0.052)], 0.1, 1.0, false, "sfp");
+        assert!(f.delta_aic < SUPPORT && f.holds_out() && !bound, "{f:?}");
         assert!((f.params[0].1 - 2.0).abs() < 1e-9, "{f:?}");
         // A lab 0.05 mm/kN softer: a coupling of 0.15 mm/kN, SFP 0.1 / 0.15 of the model's.
-        let g = coupling(&[at(0.05), at(0.048), at(0.052)], 0.1, 1.0, false, "sfp");
+        let (g, _) = coupling(&[at(0.05), at(0.048), at(0.052)], 0.1, 1.0, false, "sfp");
         assert!(g.delta_aic < SUPPORT, "{g:?}");
         assert!((g.params[0].1 - 2.0 / 3.0).abs() < 1e-9, "{g:?}");
-        // More than the coupling holds: SFP stops at ten times, or at a tenth.
-        let h = coupling(&[at(-0.2)], 0.1, 1.5, false, "sfp");
-        assert_eq!(h.params[0].1, 15.0);
-        let i = coupling(&[at(5.0)], 0.1, 1.5, false, "sfp");
-        assert!((i.params[0].1 - 0.15).abs() < 1e-12, "{i:?}");
+        // More than the coupling holds: SFP stops at ten times, or at a tenth, and says so.
+        let (h, bound) = coupling(&[at(-0.2)], 0.1, 1.5, false, "sfp");
+        assert_eq!((h.params[0].1, bound), (15.0, true));
+        let (i, bound) = coupling(&[at(5.0)], 0.1, 1.5, false, "sfp");
+        assert!((i.params[0].1 - 0.15).abs() < 1e-12 && bound, "{i:?}");
         // Nothing to take up: SFP kept, the parameter charged.
-        let j = coupling(&[at(0.0), at(0.0)], 0.1, 1.5, false, "sfp");
+        let (j, _) = coupling(&[at(0.0), at(0.0), at(0.0)], 0.1, 1.5, false, "sfp");
         assert_eq!(j.params[0].1, 1.5);
-        assert!((j.delta_aic - 2.0).abs() < 1e-12, "{j:?}");
+        assert!((j.delta_aic - 2.0).abs() < 1e-9, "{j:?}");
     }
 
     #[test]
     fn a_series_spring_is_found_and_charged_one_parameter() {
-        let d = data(|x| 0.02 * x, 1e-4);
-        let fit = compliance(&d, "c");
+        let spring = Model::scattered(Shape::Proportional { signed: false });
+        let fit = compare(&data(|x| 0.02 * x, 1e-4), zero(), spring, &["c"]);
         assert!((fit.params[0].1 - 0.02).abs() < 1e-12);
-        // χ² falls from Σ (0.02 k)² / 1e-4 = 4 Σ k² = 1540 to 0.
-        assert!((fit.delta_aic - (-1540.0 + 2.0)).abs() < 1e-6, "{fit:?}");
-        let none = compliance(&data(|_| 0.0, 1e-4), "c");
+        assert!(fit.delta_aic < -30.0 && fit.holds_out(), "{fit:?}");
+        assert!(fit.held_out.unwrap().rms_after < 1e-9, "{fit:?}");
+        let none = compare(&data(|_| 0.0, 1e-4), zero(), spring, &["c"]);
         assert_eq!(
             none.delta_aic, 2.0,
             "nothing to explain costs its parameter"
         );
     }
 
-    /// Curves of reference forces 1-8 kN, with (intercept, slope) residuals `f(i, f_ref)`.
-    fn lines(f: impl Fn(usize, f64) -> (f64, f64)) -> (Vec<Residual>, Vec<Residual>) {
-        (1..=8)
-            .map(|i| {
-                let x = i as f64;
-                let (r, q) = f(i, x);
-                (
-                    Residual { x, r, var: 1e-6 },
-                    Residual { x, r: q, var: 1e-6 },
-                )
-            })
-            .unzip()
-    }
-
-    fn closure(fc: f64, f_ref: f64) -> (f64, f64) {
-        line_of(|f| 1.0 - (-f / fc).exp(), f_ref)
+    #[test]
+    fn the_specimens_own_scatter_is_charged_before_a_level_is_supported() {
+        // ±0.1 from specimen to specimen, a level of 0.02 and a seed noise of 0.01: without
+        // the lab's scatter in the likelihood the level would look 20 standard errors strong.
+        let d = data(|x| 0.02 + if x as i64 % 2 == 0 { 0.1 } else { -0.1 }, 1e-4);
+        let level = Model::scattered(Shape::Level { signed: false });
+        let f = compare(&d, zero(), level, &["a"]);
+        assert!(f.delta_aic > SUPPORT, "{f:?}");
+        assert!(
+            (f.scatter.0 - 0.1).abs() < 0.02,
+            "the scatter it charged: {f:?}"
+        );
+        let naive = compare(
+            &d,
+            Model {
+                scatter: false,
+                ..zero()
+            },
+            Model {
+                scatter: false,
+                ..level
+            },
+            &["a"],
+        );
+        assert!(naive.delta_aic < -30.0, "{naive:?}");
+        // The same level alone, with the noise: supported.
+        let g = compare(
+            &data(|x| 0.1 + 0.005 * (x % 3.0 - 1.0), 1e-4),
+            zero(),
+            level,
+            &["a"],
+        );
+        assert!(g.delta_aic < SUPPORT && g.holds_out(), "{g:?}");
     }
 
     #[test]
-    fn seating_closes_at_its_force_through_the_lines_it_bends() {
-        // 0.1 mm closing over 0.5 kN: on the 1 kN curve the line's intercept takes only part of
-        // it, the slope the rest.
-        let (a, b) = lines(|_, x| {
-            let (h, s) = closure(0.5, x);
-            (0.1 * h, 0.1 * s)
-        });
-        assert!(a[0].r < 0.08 && b[0].r > 0.0, "{a:?} {b:?}");
-        let fit = seating(&a, &b, &closure, ["u", "f"], false);
-        assert!((fit.params[0].1 - 0.1).abs() < 0.002, "{fit:?}");
-        assert!((fit.params[1].1 / 0.5 - 1.0).abs() < 0.15, "{fit:?}");
-        assert!(fit.delta_aic < -100.0 && fit.rms_after < 0.1 * fit.rms_before);
-        assert_eq!(fit.carriers, None);
-        // A pure spring (slopes 0.01 mm/kN softer, intercepts alike) is told by a level in the
-        // slopes, as the compliance cause fits it: a closure that never closes mimics it at
-        // one parameter more.
-        let (a, b) = lines(|_, _| (0.0, 0.01));
+    fn a_mixture_names_its_carriers_and_each_ones_own_effect() {
+        // Curves 2, 5 and 6 of 8 seat by 0.3-1.1 mm; the rest read within 0.01 mm.
+        let travel = [0.0, 0.3, 0.0, 0.0, 0.7, 1.1, 0.0, 0.0];
+        let d: Vec<Residual> = travel
+            .iter()
+            .enumerate()
+            .map(|(i, &t)| Residual::known(1.0, t + 0.01 * (i as f64 - 3.5) / 3.5, 1e-4))
+            .collect();
+        let m = compare(&d, zero(), Model::scattered(Shape::Mixture), &["u"]);
+        assert_eq!(m.carriers.as_deref(), Some(&[1, 4, 5][..]), "{m:?}");
+        for &i in &[1, 4, 5] {
+            assert!((m.effects[i] - d[i].r).abs() < 0.01, "{m:?}");
+        }
+        assert!(m.delta_aic < -20.0 && m.holds_out(), "{m:?}");
+        let common = compare(
+            &d,
+            zero(),
+            Model::scattered(Shape::Level { signed: false }),
+            &["u"],
+        );
         assert!(
-            level(&b, "c", 1).delta_aic < seating(&a, &b, &closure, ["u", "f"], false).delta_aic
+            m.delta_aic < common.delta_aic,
+            "mixture {m:?}, common {common:?}"
         );
-    }
-
-    #[test]
-    fn a_closure_on_some_curves_is_a_mixture_that_names_them() {
-        // Curves 2, 5 and 6 close 0.2 mm over 1 kN; their intercepts differ with their size.
-        let carried = [1, 4, 5];
-        let (a, b) = lines(|i, x| {
-            let (h, s) = closure(1.0, x);
-            let noise = 0.0005 * (i as f64 - 4.5) / 3.5;
-            if carried.contains(&(i - 1)) {
-                (0.2 * h + noise, 0.2 * s)
-            } else {
-                (noise, 0.0)
-            }
-        });
-        let m = seating(&a, &b, &closure, ["u", "f"], true);
-        assert_eq!(m.carriers.as_deref(), Some(&carried[..]), "{m:?}");
-        assert!((m.params[0].1 - 0.2).abs() < 0.005, "{m:?}");
-        let c = seating(&a, &b, &closure, ["u", "f"], false);
-        assert!(
-            m.delta_aic < c.delta_aic - 100.0,
-            "mixture {m:?}, common {c:?}"
-        );
-        // On every curve: the common closure, one parameter cheaper, is the better.
-        let (a, b) = lines(|_, x| {
-            let (h, s) = closure(1.0, x);
-            (0.2 * h, 0.2 * s)
-        });
-        let (m, c) = (
-            seating(&a, &b, &closure, ["u", "f"], true),
-            seating(&a, &b, &closure, ["u", "f"], false),
-        );
-        assert!(c.delta_aic < m.delta_aic, "mixture {m:?}, common {c:?}");
         // Nothing: no support.
-        let (a, b) = lines(|_, _| (0.0, 0.0));
-        assert!(seating(&a, &b, &closure, ["u", "f"], true).delta_aic > SUPPORT);
+        let clean = data(|x| 0.005 * (x % 3.0 - 1.0), 1e-4);
+        assert!(
+            compare(&clean, zero(), Model::scattered(Shape::Mixture), &["u"]).delta_aic > SUPPORT
+        );
+    }
+
+    #[test]
+    fn an_extension_that_fits_in_sample_only_loses_on_held_out_specimens() {
+        // Two of four specimens carry 0.3 and 3 at a noise of 0.001: in-sample the mixture
+        // fits them as a group of their own, but each, held out, is predicted from the other
+        // alone, ten times off.
+        let d: Vec<Residual> = [0.0, 0.001, 0.3, 3.0]
+            .iter()
+            .map(|&r| Residual::known(1.0, r, 1e-6))
+            .collect();
+        let m = compare(&d, zero(), Model::scattered(Shape::Mixture), &["u"]);
+        assert!(m.delta_aic < SUPPORT, "{m:?}");
+        let h = m.held_out.unwrap();
+        assert!(h.gain <= 0.0 && !m.holds_out(), "{m:?}");
     }
 
     #[test]
     fn a_trend_is_told_from_scatter() {
         let trendy = data(|x| 0.05 * x, 1e-4);
-        assert!(trend(&trendy, "b").delta_aic < scatter(&trendy, "tau").delta_aic);
-        // Scatter without trend: alternating ±0.1, noise sd 0.01.
-        let noisy: Vec<Residual> = (1..=10)
-            .map(|k| Residual {
-                x: k as f64,
-                r: if k % 2 == 0 { 0.1 } else { -0.1 },
-                var: 1e-4,
-            })
-            .collect();
-        let s = scatter(&noisy, "tau");
-        assert!(s.delta_aic < SUPPORT, "{s:?}");
-        assert!((s.params[0].1 - 0.1).abs() < 0.01, "τ {:?}", s.params);
-        // The alternation leans a little with x (it starts low and ends high), so a trend
-        // explains part of it too (Δχ² = 0.5² / 82.5 / 1e-4 = 30); the scatter explains more.
-        let t = trend(&noisy, "b");
+        let t = trend(&trendy, "b");
         assert!(
-            (t.delta_aic - (2.0 - 0.25 / 82.5 / 1e-4)).abs() < 1e-6,
+            t.delta_aic < SUPPORT && (t.params[0].1 - 0.05).abs() < 1e-9,
             "{t:?}"
         );
-        assert!(s.delta_aic < t.delta_aic, "scatter {s:?}, trend {t:?}");
+        assert!(t.delta_aic < scatter(&trendy, "tau").delta_aic);
+        // Scatter without trend: alternating ±0.1, noise sd 0.01.
+        let noisy = data(|x| if x as i64 % 2 == 0 { 0.1 } else { -0.1 }, 1e-4);
+        let s = scatter(&noisy, "tau");
+        assert!(s.delta_aic < SUPPORT && s.holds_out(), "{s:?}");
+        assert!((s.params[0].1 - 0.1).abs() < 0.02, "τ {:?}", s.params);
+        let t = trend(&noisy, "b");
+        assert!(s.delta_aic < t.delta_aic, "a scatter, not a trend: {t:?}");
         // Within the noise: nothing supported.
-        let clean: Vec<Residual> = (1..=10)
-            .map(|k| Residual {
-                x: k as f64,
-                r: if k % 2 == 0 { 0.01 } else { -0.01 },
-                var: 1e-4,
-            })
-            .collect();
-        assert!(
-            scatter(&clean, "tau").delta_aic > SUPPORT && trend(&clean, "b").delta_aic > SUPPORT
-        );
+        let clean = data(|x| if x as i64 % 2 == 0 { 0.01 } else { -0.01 }, 1e-4);
+        assert!(scatter(&clean, "tau").delta_aic > SUPPORT);
+        assert!(trend(&clean, "b").delta_aic > SUPPORT);
     }
 
     #[test]
     fn a_ratio_beyond_its_noise_is_supported() {
-        assert!(
-            ratio(
-                Residual {
-                    x: 0.0,
-                    r: 0.5,
-                    var: 0.01
-                },
-                "k"
-            )
-            .delta_aic
-                < SUPPORT
-        );
-        assert!(
-            ratio(
-                Residual {
-                    x: 0.0,
-                    r: 0.05,
-                    var: 0.01
-                },
-                "k"
-            )
-            .delta_aic
-                > SUPPORT
-        );
+        let at = |r: f64| Residual::known(0.0, r, 0.01);
+        assert!(ratio(at(0.5), "k").delta_aic < SUPPORT);
+        assert!(ratio(at(0.05), "k").delta_aic > SUPPORT);
     }
 }

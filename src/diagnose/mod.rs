@@ -32,6 +32,7 @@ use crate::io::lab::Dataset;
 use crate::math::mean_sd;
 use crate::measure::{Measure, Test};
 use crate::model::Model;
+use crate::record::Reading;
 pub use cause::{Cause, Finding, Gauge, Status};
 pub use evidence::displacement_at;
 use evidence::{compress, discs, simulate, Context, Evidence, Sims};
@@ -108,6 +109,10 @@ pub struct Row {
     pub model_displacement_mm: (f64, f64),
     /// Of the model's displacement at peak, what the platen contacts take up, mean [mm].
     pub model_indentation_mm: f64,
+    /// The lab record read as a lab engineer reads it (`None`: no record, or unreadable).
+    pub lab_reading: Option<Reading>,
+    /// The base model's curve (first noise seed) read as the record was.
+    pub model_reading: Option<Reading>,
     /// The lab curve (displacement mm, force kN).
     #[serde(skip)]
     pub lab_curve: Option<Vec<(f64, f64)>>,
@@ -130,6 +135,8 @@ pub struct Gain {
     pub criterion_delta: f64,
     /// `rerun` or `fit`.
     pub measured_by: &'static str,
+    /// The fit's gain on specimens held out from it (`None`: too few to hold any out).
+    pub held_out: Option<fit::HeldOut>,
     /// Units of the errors.
     pub units: &'static str,
 }
@@ -164,6 +171,10 @@ pub struct Diagnosis {
     pub extension_params: Vec<(String, f64)>,
     /// The specimens that carry it, when only some do (empty: all).
     pub carriers: Vec<String>,
+    /// Each specimen's own extension where they differ (a seating read per record).
+    pub per_specimen: Vec<(String, Vec<(String, f64)>)>,
+    /// Records, or parts of them, left out of the causes that need them, and why.
+    pub left_out: Vec<String>,
     /// Its gain.
     pub gain: Option<Gain>,
     /// What remains unexplained.
@@ -366,6 +377,7 @@ pub fn diagnose(
     let mut extended: Option<Vec<Sims>> = None;
     let mut unexplained = Vec::new();
     let mut causes_after: Vec<Finding> = Vec::new();
+    let mut per_disc = Vec::new();
     if let Some(w) = winner {
         let law = w.cause.law();
         let fit = w.fit.clone().expect("a supported cause was fitted");
@@ -378,23 +390,25 @@ pub fn diagnose(
             // terms are added.
             // Only the discs that carry it are read through it.
             Gauge::ReadThrough => {
-                let mut delta = base.clone();
-                delta.test_system = Default::default();
-                law.extend(&mut delta, &extension_params);
-                let ts = Model::from_config(&delta)?.test_system;
+                let own = law.per_disc(&fit, &ev);
+                let ts_of = |params: &[(String, f64)]| -> Result<crate::model::TestSystem> {
+                    let mut delta = base.clone();
+                    delta.test_system = Default::default();
+                    law.extend(&mut delta, params);
+                    Ok(Model::from_config(&delta)?.test_system)
+                };
+                let common = ts_of(&extension_params)?;
                 let carries = |i: usize| fit.carriers.as_ref().is_none_or(|k| k.contains(&i));
-                Some(
-                    sims.iter()
-                        .enumerate()
-                        .map(|(i, s)| {
-                            if carries(i) {
-                                s.read_through(&ts)
-                            } else {
-                                s.clone()
-                            }
-                        })
-                        .collect::<Vec<_>>(),
-                )
+                let mut read = Vec::with_capacity(sims.len());
+                for (i, s) in sims.iter().enumerate() {
+                    read.push(match own.iter().find(|(d, _)| *d == i) {
+                        Some((_, p)) => s.read_through(&ts_of(p)?),
+                        None if own.is_empty() && carries(i) => s.read_through(&common),
+                        None => s.clone(),
+                    });
+                }
+                per_disc = own;
+                Some(read)
             }
             Gauge::Rerun => Some(simulate(&simulator, &config, &discs, seeds)?),
         };
@@ -430,9 +444,27 @@ pub fn diagnose(
             error_after,
             criterion_delta: fit.delta_aic,
             measured_by: gauge.label(),
+            held_out: fit.held_out,
             units,
         });
         extended = after;
+    }
+    // An extension that does not lower the error it was fitted to on its own runs explains
+    // nothing it can show: the cause is not named.
+    let mut winner = winner;
+    if let Some(g) = gain.as_ref().filter(|g| g.error_after >= g.error_before) {
+        unexplained.push(format!(
+            "{} fitted, but its extension took the error from {:.4} to {:.4} {} ({}): not named",
+            winner.map_or("none", |w| w.cause.name()),
+            g.error_before,
+            g.error_after,
+            g.units,
+            g.measured_by
+        ));
+        winner = None;
+        config = base.clone();
+        extension_params.clear();
+        per_disc.clear();
     }
     // The other causes, before the extension and on the extended model's runs: one the
     // extension explains, one that stays (a second cause), and one the base model hid (a soft
@@ -470,6 +502,22 @@ pub fn diagnose(
     for c in causes.iter().filter(|c| c.status == Status::Untestable) {
         unexplained.push(format!("{}: untestable, {}", c.cause.name(), c.note));
     }
+    let reads: Vec<(Option<Reading>, Option<Reading>)> = ev
+        .curves
+        .readings
+        .iter()
+        .map(|r| match r {
+            Some(r) => (Some(r.lab.clone()), r.model.first().cloned()),
+            None => (None, None),
+        })
+        .collect();
+    let left_out: Vec<String> = ev
+        .curves
+        .left_out
+        .iter()
+        .map(|(i, what, why)| format!("{}: {what} is left out: {why}", discs[*i].id))
+        .collect();
+    drop(ev);
     Ok(Diagnosis {
         dataset: ds.name.clone(),
         modulus,
@@ -496,6 +544,8 @@ pub fn diagnose(
                 lab_displacement_mm: d.lab.and_then(|l| l.peak_displacement_mm),
                 model_displacement_mm: mean_sd(&evidence::from_zero(d, s)),
                 model_indentation_mm: mean_sd(&s.indentation).0,
+                lab_reading: reads[i].0.clone(),
+                model_reading: reads[i].1.clone(),
                 lab_curve: d.lab.and_then(|l| l.curve.clone()),
                 model_curve: s.curves.first().cloned().unwrap_or_default(),
                 extended_curve: extended
@@ -509,6 +559,11 @@ pub fn diagnose(
             .and_then(|w| w.fit.as_ref()?.carriers.as_ref())
             .map(|k| k.iter().map(|&i| discs[i].id.clone()).collect())
             .unwrap_or_default(),
+        per_specimen: per_disc
+            .into_iter()
+            .map(|(i, p)| (discs[i].id.clone(), p))
+            .collect(),
+        left_out,
         causes,
         causes_after,
         extension_params,

@@ -5,7 +5,8 @@
 
 use super::{Diagnosis, Status};
 use crate::error::Result;
-use crate::io::files::{write_atomic, xy_svg};
+use crate::io::files::{svg_err, write_atomic, write_svg, xy_svg};
+use plotters::prelude::*;
 use serde_json::json;
 use std::fmt::Write as _;
 use std::path::Path;
@@ -153,6 +154,45 @@ pub fn summary_md(d: &Diagnosis) -> String {
             r.model_indentation_mm
         );
     }
+    if d.rows.iter().any(|r| r.lab_reading.is_some()) {
+        s.push_str("\n## The records, read as a lab engineer reads them\n\nEach record's pre-load (its first force), its seating (the travel from its start to where its ramp meets the pre-load: a plateau at the held force, or a gradual closure with the force by which 63 % of it has closed), its ramp (Huber's fit of force on displacement over 30-70 % of the rise above the pre-load, ± its standard error) and its displacement at peak from its zero and from its ramp's foot. The model's curve (first noise seed) is read at the record's pre-load and over the same forces. `records.svg` draws the fitted pieces over each record.\n\n| specimen | pre-load (kN) | seating (mm) | kind, closed by (kN) | ramp (kN/mm) | ramp forces (kN) | model ramp (kN/mm) | model seating (mm) | peak (kN) | u at peak from zero / from ramp foot (mm) | model, from ramp foot (mm) |\n|---|---|---|---|---|---|---|---|---|---|---|\n");
+        for r in &d.rows {
+            let Some(l) = &r.lab_reading else { continue };
+            let m = r.model_reading.as_ref();
+            let _ = writeln!(
+                s,
+                "| {} | {:.3} | {:.3} | {:?}, {:.3} | {:.2} ± {:.2} | {:.2}-{:.2} | {} | {} | {:.3} | {:.3} / {:.3} | {} |",
+                r.id,
+                l.preload_kn,
+                l.seating_mm,
+                l.seating,
+                l.closing_kn,
+                l.ramp.stiffness_kn_mm,
+                l.ramp.se_kn_mm,
+                l.ramp.force_kn[0],
+                l.ramp.force_kn[1],
+                opt(m.map(|m| m.ramp.stiffness_kn_mm), 2),
+                opt(m.map(|m| m.seating_mm), 3),
+                l.peak_kn,
+                l.peak_mm,
+                l.ramp_peak_mm,
+                opt(m.map(|m| m.ramp_peak_mm), 3),
+            );
+        }
+    }
+    if !d.left_out.is_empty() {
+        s.push_str("\nLeft out of the causes that need them:\n\n");
+        for l in &d.left_out {
+            let _ = writeln!(s, "- {l}");
+        }
+    }
+    if !d.per_specimen.is_empty() {
+        s.push_str("\nThe extension per specimen (each carrier's own, read off its record):\n\n");
+        for (id, p) in &d.per_specimen {
+            let terms: Vec<String> = p.iter().map(|(k, v)| format!("`{k}` = {v:.4}")).collect();
+            let _ = writeln!(s, "- {id}: {}", terms.join(", "));
+        }
+    }
     let _ = write!(
         s,
         "\n## Causes tested (supported when ΔAIC < {})\n\n| cause | status | ΔAIC | fitted | what the data showed |\n|---|---|---|---|---|\n",
@@ -173,6 +213,7 @@ pub fn summary_md(d: &Diagnosis) -> String {
             match c.status {
                 Status::Supported => "supported",
                 Status::Rejected => "rejected",
+                Status::InSampleOnly => "fits in-sample only",
                 Status::Untestable => "untestable",
             },
             opt(c.score, 1),
@@ -245,6 +286,10 @@ pub fn write(dir: &Path, d: &Diagnosis) -> Result<()> {
             }
         }
     }
+    let read: Vec<&super::Row> = d.rows.iter().filter(|r| r.lab_reading.is_some()).collect();
+    if !read.is_empty() {
+        records_svg(&dir.join("records.svg"), &d.dataset, &read)?;
+    }
     if !curves.is_empty() {
         xy_svg(
             &dir.join("curves.svg"),
@@ -258,4 +303,71 @@ pub fn write(dir: &Path, d: &Diagnosis) -> Result<()> {
         )?;
     }
     Ok(())
+}
+
+/// `records.svg`: each record (grey points) with the pieces its reading fitted (red: the
+/// pre-load held or closing to the ramp's foot, then the ramp to the peak force), and the base
+/// model's curve (blue, first noise seed) read the same way, its ramp's foot on the record's.
+fn records_svg(path: &Path, dataset: &str, rows: &[&super::Row]) -> Result<()> {
+    let cols = rows.len().clamp(1, 4);
+    let lines = rows.len().div_ceil(cols);
+    write_svg(path, (300 * cols as u32, 40 + 260 * lines as u32), |root| {
+        let (top, body) = root.split_vertically(40);
+        top.titled(
+            &format!("{dataset}: records (grey), fitted pieces (red), model read alike (blue)"),
+            ("sans-serif", 18),
+        )
+        .map_err(|e| svg_err(path, e))?;
+        for (area, r) in body.split_evenly((lines, cols)).iter().zip(rows) {
+            let (Some(l), Some(c)) = (&r.lab_reading, &r.lab_curve) else {
+                continue;
+            };
+            let foot = |x: &crate::record::Reading| x.ramp.displacement_at(x.preload_kn);
+            let model: Vec<(f64, f64)> = match &r.model_reading {
+                Some(m) => {
+                    let shift = foot(l) - foot(m);
+                    let u0 = crate::diagnose::displacement_at(&r.model_curve, l.preload_kn)
+                        .unwrap_or(0.0);
+                    r.model_curve
+                        .iter()
+                        .filter(|p| p.1 >= l.preload_kn)
+                        .map(|&(u, f)| (u - u0 + shift, f))
+                        .collect()
+                }
+                None => vec![],
+            };
+            let pts = c.iter().chain(&model);
+            let (x0, x1, y1) = pts.fold((f64::INFINITY, f64::NEG_INFINITY, 0.0f64), |a, p| {
+                (a.0.min(p.0), a.1.max(p.0), a.2.max(p.1))
+            });
+            let mut chart = ChartBuilder::on(area)
+                .caption(&r.id, ("sans-serif", 14))
+                .margin(8)
+                .x_label_area_size(30)
+                .y_label_area_size(40)
+                .build_cartesian_2d(x0..x1.max(x0 + 1e-6), 0.0..1.05 * y1.max(1e-6))
+                .map_err(|e| svg_err(path, e))?;
+            chart
+                .configure_mesh()
+                .x_desc("mm")
+                .y_desc("kN")
+                .x_labels(4)
+                .y_labels(4)
+                .draw()
+                .map_err(|e| svg_err(path, e))?;
+            chart
+                .draw_series(
+                    c.iter()
+                        .map(|&p| Circle::new(p, 1, RGBColor(120, 120, 120).filled())),
+                )
+                .map_err(|e| svg_err(path, e))?;
+            chart
+                .draw_series(LineSeries::new(model, BLUE.stroke_width(1)))
+                .map_err(|e| svg_err(path, e))?;
+            chart
+                .draw_series(LineSeries::new(l.pieces(), RED.stroke_width(2)))
+                .map_err(|e| svg_err(path, e))?;
+        }
+        Ok(())
+    })
 }

@@ -91,13 +91,17 @@ pub fn parse_hidden(name: &str) -> Option<Option<Cause>> {
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Machine {
     /// The record starts at this fraction of the peak force (a pre-load), its displacement
-    /// zeroed there; 0: from the first contact.
+    /// zeroed there; 0: from the first contact. A record with a plateau starts at its held
+    /// pre-load instead.
     pub preload: f64,
-    /// Points per curve, drawn uniformly in this range and placed at random samples of the
-    /// run (the peak kept); `None`: every sample, thinned to about 60.
+    /// Points per curve, drawn uniformly in this range and placed at random displacements
+    /// of the stroke (the peak kept); `None`: every sample, thinned to about 60.
     pub points: Option<(usize, usize)>,
     /// Force noise sd as a fraction of the peak force, beside the 0.5 % of each reading.
     pub noise: f64,
+    /// Small drops before the peak: this many dips of 2-5 % of the force, each on one or two
+    /// points between 75 % and 98 % of the peak.
+    pub drops: usize,
 }
 
 impl Machine {
@@ -106,15 +110,124 @@ impl Machine {
         preload: 0.0,
         points: None,
         noise: 0.0,
+        drops: 0,
     };
-    /// A record like a load-stroke machine's: a pre-load of 15 % of the peak, 30-130 points
-    /// at irregular displacements, and force noise of 0.5 % of the peak (±0.2 kN at two sd on
-    /// a 20 kN peak).
+    /// A record like a load-stroke machine's: a pre-load of 15 % of the peak, 80-250 points
+    /// at irregular displacements, force noise of 0.5 % of the peak (±0.2 kN at two sd on a
+    /// 20 kN peak), and two small drops before the peak.
     pub const REAL_LIKE: Machine = Machine {
         preload: 0.15,
-        points: Some((30, 130)),
+        points: Some((80, 250)),
         noise: 0.005,
+        drops: 2,
     };
+}
+
+/// A plateau's held pre-load, as a fraction of the record's peak, and its travel [mm]: each
+/// record that carries one draws both uniformly in these ranges.
+pub const PLATEAU_PRELOAD: [f64; 2] = [0.10, 0.25];
+/// The plateau's travel range [mm].
+pub const PLATEAU_MM: [f64; 2] = [0.3, 1.2];
+
+/// What a machine record hides besides the dataset's effect: per specimen (0-based), a
+/// plateau, and a zero set late.
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct Records {
+    /// The specimens whose records travel at a held pre-load before their ramp (a seating).
+    pub plateaus: Vec<usize>,
+    /// The specimen whose record is zeroed so late that its displacement at peak reads
+    /// 0.02-0.05 mm.
+    pub late_zero: Option<usize>,
+    /// Stroke only, as a lab without gauges gives it: no `[material]` (no E, ν or UCS), one
+    /// diameter and one loading rate.
+    pub stroke_only: bool,
+}
+
+/// The record a machine makes of a model curve `curve` (displacement mm, force kN, to a
+/// little past its peak at `peak`), with a plateau of `plateau` (travel mm, held force kN) in
+/// front of its ramp and its zero set late where `late`.
+pub fn record(
+    curve: &[(f64, f64)],
+    peak: usize,
+    mc: &Machine,
+    plateau: Option<(f64, f64)>,
+    late: bool,
+    rng: &mut Rng,
+) -> Vec<(f64, f64)> {
+    let peak_kn = curve[peak].1;
+    let f0 = plateau.map_or(mc.preload * peak_kn, |p| p.1);
+    // The record starts at its pre-load: its first sample at or above it, zeroed there, with
+    // the plateau's travel at the held force before the ramp.
+    let first = curve[..=peak].iter().position(|s| s.1 >= f0).unwrap_or(0);
+    let zero = if f0 > 0.0 { curve[first].0 } else { 0.0 };
+    let held = plateau.map_or(0.0, |p| p.0);
+    let stroke: Vec<(f64, f64)> = plateau
+        .map(|_| (0.0, f0))
+        .into_iter()
+        .chain(curve[first..].iter().map(|&(u, f)| (u - zero + held, f)))
+        .collect();
+    let top = stroke[peak - first + usize::from(plateau.is_some())];
+    let at = |u: f64| -> f64 {
+        let k = stroke
+            .partition_point(|p| p.0 <= u)
+            .clamp(1, stroke.len() - 1);
+        let ((ua, fa), (ub, fb)) = (stroke[k - 1], stroke[k]);
+        if ub > ua {
+            fa + (u - ua) / (ub - ua) * (fb - fa)
+        } else {
+            fb
+        }
+    };
+    let end = stroke[stroke.len() - 1].0;
+    let mut pts: Vec<(f64, f64)> = match mc.points {
+        None => {
+            let step = (stroke.len() / 60).max(1);
+            stroke.iter().copied().step_by(step).chain([top]).collect()
+        }
+        Some((lo, hi)) => {
+            let k = lo + (rng.next_u64() % (hi - lo + 1) as u64) as usize;
+            (0..k)
+                .map(|_| rng.uniform() * end)
+                .map(|u| (u, at(u)))
+                .chain([stroke[0], top])
+                .collect()
+        }
+    };
+    pts.sort_by(|a, b| a.0.total_cmp(&b.0));
+    pts.dedup_by(|a, b| a.0 == b.0);
+    let mut out: Vec<(f64, f64)> = pts
+        .into_iter()
+        .map(|(u, f)| {
+            let mut f = f * (1.0 + 0.005 * rng.normal());
+            // Drawn only when asked for, so a clean record keeps its noise stream.
+            if mc.noise > 0.0 {
+                f += mc.noise * peak_kn * rng.normal();
+            }
+            (u + 0.002 * rng.normal(), f)
+        })
+        .collect();
+    let before: Vec<usize> = (0..out.len())
+        .filter(|&k| out[k].0 < top.0 && (0.75..0.98).contains(&(out[k].1 / peak_kn)))
+        .collect();
+    for _ in 0..mc.drops.min(before.len()) {
+        let k = before[(rng.next_u64() % before.len() as u64) as usize];
+        let dip = 1.0 - (0.02 + 0.03 * rng.uniform());
+        let wide = 1 + (rng.next_u64() % 2) as usize;
+        for p in out.iter_mut().skip(k).take(wide) {
+            p.1 *= dip;
+        }
+    }
+    if late {
+        let u_peak = out
+            .iter()
+            .max_by(|a, b| a.1.total_cmp(&b.1))
+            .map_or(0.0, |p| p.0);
+        let shift = u_peak - (0.02 + 0.03 * rng.uniform());
+        for p in &mut out {
+            p.0 -= shift;
+        }
+    }
+    out
 }
 
 /// How to build a dataset.
@@ -132,6 +245,8 @@ pub struct Plan {
     pub machine: Machine,
     /// The specimens (0-based) the effect is hidden in; `None`: every one.
     pub carriers: Option<Vec<usize>>,
+    /// What the records hide besides.
+    pub records: Records,
 }
 
 const RATES: [f64; 3] = [0.002, 0.02, 0.2];
@@ -150,6 +265,8 @@ pub fn write(plan: &Plan, dir: &Path) -> Result<Dataset> {
         .carriers
         .iter()
         .flatten()
+        .chain(&plan.records.plateaus)
+        .chain(&plan.records.late_zero)
         .find(|&&k| k >= plan.specimens)
     {
         return Err(Error::invalid(
@@ -167,10 +284,15 @@ pub fn write(plan: &Plan, dir: &Path) -> Result<Dataset> {
     let configs: Vec<Config> = (0..n)
         .map(|i| {
             let mut c = plan.base.clone();
-            let d = d0 * (0.7 + 0.6 * i as f64 / (n - 1) as f64);
+            let one = plan.records.stroke_only;
+            let d = if one {
+                d0
+            } else {
+                d0 * (0.7 + 0.6 * i as f64 / (n - 1) as f64)
+            };
             c.specimen.diameter_mm = d;
             c.specimen.thickness_mm = 0.5 * d;
-            c.loading.lab_rate_kn_s = Some(RATES[RATE_ORDER[i % 6]]);
+            c.loading.lab_rate_kn_s = Some(RATES[if one { 1 } else { RATE_ORDER[i % 6] }]);
             c.seed = 1000 + 100 * plan.seed + i as u64;
             let effect = match &plan.carriers {
                 Some(k) if !k.contains(&i) => Effect::None,
@@ -205,7 +327,12 @@ pub fn write(plan: &Plan, dir: &Path) -> Result<Dataset> {
     let runs = brazil::run_configs(&refs, &|| {});
     let mut cylinder = plan.base.clone();
     cylinder.seed = 500 + plan.seed;
-    let (u, _) = ucs::run(&Model::from_config(&cylinder)?, |_| {})?;
+    // A stroke-only lab gives no compression values: no cylinder to run.
+    let compression = if plan.records.stroke_only {
+        None
+    } else {
+        Some(ucs::run(&Model::from_config(&cylinder)?, |_| {})?.0)
+    };
     let ucs_factor = match plan.effect {
         Effect::UcsBts(f) => f,
         _ => 1.0,
@@ -214,48 +341,34 @@ pub fn write(plan: &Plan, dir: &Path) -> Result<Dataset> {
     let mut rows = String::from(
         "id,diameter_mm,thickness_mm,curve,loading_rate_kn_s,tensile_strength_mpa,peak_displacement_mm,failure_mode\n",
     );
+    // The plateaus' draws, a stream of their own: the records without them stay as they were.
+    let mut draws = Rng::new(plan.seed ^ 0x91a7_ea05);
+    let mut hidden = String::from("id,plateau_mm,plateau_kn,late_zero\n");
     for (i, (c, r)) in configs.iter().zip(runs).enumerate() {
         let m = r?;
         let stop = (m.peak_index + m.peak_index / 10 + 1).min(m.curve.len());
-        let mc = plan.machine;
-        let peak_kn = m.curve[m.peak_index].force() / 1e3;
-        // The record starts at the pre-load: its first sample at or above it, zeroed there.
-        let first = m.curve[..=m.peak_index]
+        let curve: Vec<(f64, f64)> = m.curve[..stop]
             .iter()
-            .position(|s| s.force() / 1e3 >= mc.preload * peak_kn)
-            .unwrap_or(0);
-        let zero = if mc.preload > 0.0 {
-            m.curve[first].displacement / MM
-        } else {
-            0.0
-        };
-        let samples: Vec<usize> = match mc.points {
-            None => (first..stop)
-                .step_by(((stop - first) / 60).max(1))
-                .collect(),
-            Some((lo, hi)) => {
-                let k = (lo + (rng.next_u64() % (hi - lo + 1) as u64) as usize).min(stop - first);
-                let mut at: Vec<usize> = (0..k)
-                    .map(|_| first + (rng.next_u64() % (stop - first) as u64) as usize)
-                    .chain([first, m.peak_index])
-                    .collect();
-                at.sort_unstable();
-                at.dedup();
-                at
-            }
-        };
-        let mut curve = String::from("displacement_mm,force_kn\n");
-        for s in samples.iter().map(|&k| &m.curve[k]) {
-            let u = s.displacement / MM - zero + 0.002 * rng.normal();
-            let mut f = s.force() / 1e3 * (1.0 + 0.005 * rng.normal());
-            // Drawn only when asked for, so a clean record keeps its noise stream.
-            if mc.noise > 0.0 {
-                f += mc.noise * peak_kn * rng.normal();
-            }
-            let _ = writeln!(curve, "{u:.6},{f:.6}");
+            .map(|s| (s.displacement / MM, s.force() / 1e3))
+            .collect();
+        let peak_kn = curve[m.peak_index].1;
+        let plateau = plan.records.plateaus.contains(&i).then(|| {
+            let lerp = |r: [f64; 2], u: f64| r[0] + u * (r[1] - r[0]);
+            let travel = lerp(PLATEAU_MM, draws.uniform());
+            (travel, lerp(PLATEAU_PRELOAD, draws.uniform()) * peak_kn)
+        });
+        let late = plan.records.late_zero == Some(i);
+        let rec = record(&curve, m.peak_index, &plan.machine, plateau, late, &mut rng);
+        let mut text = String::from("displacement_mm,force_kn\n");
+        for (u, f) in &rec {
+            let _ = writeln!(text, "{u:.6},{f:.6}");
         }
         let name = format!("curves/s{}.csv", i + 1);
-        write_atomic(&dir.join(&name), curve.as_bytes())?;
+        write_atomic(&dir.join(&name), text.as_bytes())?;
+        let u_peak = rec
+            .iter()
+            .max_by(|a, b| a.1.total_cmp(&b.1))
+            .map_or(0.0, |p| p.0);
         let _ = writeln!(
             rows,
             "s{},{:.3},{:.3},{},{},{:.4},{:.4},{}",
@@ -265,24 +378,34 @@ pub fn write(plan: &Plan, dir: &Path) -> Result<Dataset> {
             name,
             c.loading.lab_rate_kn_s.unwrap_or(RATES[1]),
             m.tensile_strength_mpa() * (1.0 + 0.01 * rng.normal()),
-            m.peak_displacement_mm() - zero + 0.002 * rng.normal(),
+            u_peak.max(1e-4),
             m.failure.mode.label()
         );
+        let (pu, pf) = plateau.map_or((0.0, 0.0), |p| p);
+        let _ = writeln!(hidden, "s{},{pu:.6},{pf:.6},{late}", i + 1);
     }
+    write_atomic(&dir.join("hidden.csv"), hidden.as_bytes())?;
     write_atomic(&dir.join("specimens.csv"), rows.as_bytes())?;
     let carried = plan.carriers.as_ref().map_or(String::new(), |k| {
         let ids: Vec<String> = k.iter().map(|i| format!("s{}", i + 1)).collect();
         format!(" in {} only", ids.join(", "))
     });
+    let material = match compression {
+        None => String::new(),
+        Some(u) => format!(
+            "\n[material]\nyoungs_modulus_gpa = {:.4}\npoisson_ratio = {:.4}\nucs_mpa = {:.4}\n",
+            u.youngs_modulus_tangent / GPA,
+            u.poisson_ratio,
+            u.ucs / MPA * ucs_factor
+        ),
+    };
     let toml = format!(
-        "# Synthetic: {} specimens of the simulator, hidden effect {:?}{carried} (seed {}).\nversion = 1\nname = \"synthetic-{}\"\n\n[material]\nyoungs_modulus_gpa = {:.4}\npoisson_ratio = {:.4}\nucs_mpa = {:.4}\n",
+        "# Synthetic: {} specimens of the simulator, hidden effect {:?}{carried}, records {:?} (seed {}); hidden.csv has each record's plateau and late zero.\nversion = 1\nname = \"synthetic-{}\"\n{material}",
         n,
         plan.effect,
+        plan.records,
         plan.seed,
         plan.effect.cause().map_or("none", Cause::name),
-        u.youngs_modulus_tangent / GPA,
-        u.poisson_ratio,
-        u.ucs / MPA * ucs_factor
     );
     write_atomic(&dir.join("dataset.toml"), toml.as_bytes())?;
     Dataset::load(dir)

@@ -294,6 +294,13 @@ pub struct TestSystemConfig {
     /// Machine and platen compliance 1 / k_m, a series spring [mm/kN].
     #[serde(default)]
     pub compliance_mm_per_kn: f64,
+    /// Seating as a plateau: travel at a pre-load the machine holds, read before the ramp
+    /// [mm].
+    #[serde(default)]
+    pub plateau_mm: f64,
+    /// The pre-load the plateau is held at [kN].
+    #[serde(default)]
+    pub plateau_kn: f64,
 }
 
 /// Explicit time stepping.

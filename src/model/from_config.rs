@@ -362,6 +362,18 @@ impl Model {
             "> 0 kN when closure_mm > 0",
         )?;
         check(
+            ts.plateau_mm >= 0.0 && ts.plateau_mm <= 10.0,
+            "test_system.plateau_mm",
+            ts.plateau_mm,
+            "in [0, 10] mm",
+        )?;
+        check(
+            ts.plateau_mm == 0.0 || ts.plateau_kn > 0.0,
+            "test_system.plateau_kn",
+            ts.plateau_kn,
+            "> 0 kN when plateau_mm > 0",
+        )?;
+        check(
             (0.0..=1.0).contains(&ts.compliance_mm_per_kn),
             "test_system.compliance_mm_per_kn",
             ts.compliance_mm_per_kn,
@@ -438,6 +450,8 @@ impl Model {
             test_system: TestSystem {
                 closure: ts.closure_mm * MM,
                 closure_force: ts.closure_kn * KN,
+                plateau: ts.plateau_mm * MM,
+                plateau_force: ts.plateau_kn * KN,
                 compliance: ts.compliance_mm_per_kn * MM / KN,
             },
             dt_safety: n.dt_safety,

@@ -115,6 +115,10 @@ pub struct TestSystem {
     pub closure_force: Real,
     /// Series compliance 1 / k_m [m/N].
     pub compliance: Real,
+    /// Plateau travel [m]: the stroke travels this far at a held pre-load before the ramp.
+    pub plateau: Real,
+    /// The pre-load it is held at [N].
+    pub plateau_force: Real,
 }
 
 impl TestSystem {
@@ -126,7 +130,35 @@ impl TestSystem {
         } else {
             0.0
         };
-        travel + seat + self.compliance * f
+        let held = if self.plateau > 0.0 && f >= self.plateau_force {
+            self.plateau
+        } else {
+            0.0
+        };
+        travel + seat + held + self.compliance * f
+    }
+
+    /// A rising curve (displacement mm, force kN) as the lab reads it: every point through
+    /// [`reading`](Self::reading), with the plateau drawn where the curve crosses its pre-load
+    /// (the travel at the held force, both ends of it).
+    pub fn read_curve(&self, curve: &[(Real, Real)]) -> Vec<(Real, Real)> {
+        let unheld = TestSystem {
+            plateau: 0.0,
+            ..*self
+        };
+        let read = |ts: &TestSystem, u: Real, f: Real| ts.reading(u * MM, f * KN) / MM;
+        let f0 = self.plateau_force / KN;
+        let mut out = Vec::with_capacity(curve.len() + 2);
+        for (k, &(u, f)) in curve.iter().enumerate() {
+            if self.plateau > 0.0 && k > 0 && curve[k - 1].1 < f0 && f >= f0 {
+                let (ua, fa) = curve[k - 1];
+                let at = ua + (f0 - fa) / (f - fa) * (u - ua);
+                out.push((read(&unheld, at, f0), f0));
+                out.push((read(self, at, f0), f0));
+            }
+            out.push((read(self, u, f), f));
+        }
+        out
     }
 }
 

@@ -1,10 +1,11 @@
 //! Compliance: a series spring in the lab's machine. Its signature is a common excess of the
-//! lab's slopes over the model's (or of the peak displacements, in proportion to the force);
-//! a lab-side term, ≥ 0, testable only where E pins the bond modulus.
+//! lab's ramp compliance 1/k over the model's, read over the same forces (or of the peak
+//! displacements, in proportion to the force); a lab-side term, ≥ 0, testable only where E
+//! pins the bond modulus.
 
 use super::{param, Gauge, Law};
 use crate::diagnose::evidence::Evidence;
-use crate::diagnose::fit::{self, Fit};
+use crate::diagnose::fit::{self, Fit, Model, Shape};
 use crate::io::config::Config;
 
 /// The series compliance [mm/kN].
@@ -25,9 +26,14 @@ impl Law for Compliance {
                 m.model_gpa.1, m.lab_gpa
             )),
             Some(_) if slopes.len() >= 3 => {
-                let f = fit::level(slopes, COMPLIANCE, 1);
+                let f = fit::compare(
+                    slopes,
+                    Model::scattered(Shape::Zero),
+                    Model::scattered(Shape::Level { signed: false }),
+                    &[COMPLIANCE],
+                );
                 let note = format!(
-                    "slope of the line on {} curves, E matched: RMS excess {:.2e} mm/kN beside an RMS seed noise of {:.2e}",
+                    "ramp compliance 1/k on {} records against the model's over the same forces, E matched: RMS excess {:.2e} mm/kN beside an RMS noise of {:.2e}",
                     slopes.len(),
                     f.rms_before,
                     (slopes.iter().map(|p| p.var).sum::<f64>() / slopes.len() as f64).sqrt()
@@ -35,7 +41,12 @@ impl Law for Compliance {
                 Ok((f, note))
             }
             Some(_) => Ok((
-                fit::compliance(peaks, COMPLIANCE),
+                fit::compare(
+                    peaks,
+                    Model::scattered(Shape::Zero),
+                    Model::scattered(Shape::Proportional { signed: false }),
+                    &[COMPLIANCE],
+                ),
                 format!(
                     "peak displacement residual against peak force on {} specimens, E matched",
                     peaks.len()

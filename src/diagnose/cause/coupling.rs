@@ -1,22 +1,23 @@
 //! Coupling: the model's own platen coupling off the lab's. Its signature is a common level of
-//! the lab's slopes against the model's (or of the peak displacements, in proportion to the
-//! force), of either sign: a lab stiffer than the model (level < 0) takes a stiffer SFP, one
+//! the lab's ramp compliance 1/k against the model's, read over the same forces (or of the
+//! peak displacements, in proportion to the force), of either sign: a lab stiffer than the model (level < 0) takes a stiffer SFP, one
 //! softer a softer SFP. A softer lab fits a lab-side compliance alike; where E is matched the
 //! tie goes to the compliance (`Cause::ALL`'s order), and the coupling's SFP is the reading
 //! beside it.
 
 use super::{param, Law};
-use crate::diagnose::evidence::{peak_force, Evidence, Sims};
+use crate::diagnose::evidence::{peak_force, Evidence, Readings, Sims};
 use crate::diagnose::fit::{self, Fit, Residual};
 use crate::io::config::Config;
 use crate::math::mean_sd;
+use crate::record::Reading;
 
 /// LS-DYNA's SFP of the platen coupling.
 pub(super) const SFP: &str = "platen.sfp";
 
 pub(super) struct Coupling;
 
-/// The residuals the coupling is judged on: the curves' slopes when 3 or more, else the peak
+/// The residuals the coupling is judged on: the records' ramp compliances when 3 or more, else the peak
 /// displacements (`true`: per force) when 3 or more.
 fn data<'e>(ev: &'e Evidence) -> Option<(&'e [Residual], bool)> {
     if ev.curves.slopes.len() >= 3 {
@@ -43,22 +44,39 @@ fn compliance(sims: &[Sims]) -> f64 {
     mean_sd(&v).0
 }
 
+/// The geometric mean of the ramp stiffnesses [kN/mm] that `pick` takes from each record's
+/// readings, and how many.
+fn ramps(ev: &Evidence, pick: impl Fn(&Readings) -> &Reading) -> (f64, usize) {
+    let v: Vec<f64> = ev
+        .curves
+        .readings
+        .iter()
+        .flatten()
+        .map(|r| pick(r).ramp.stiffness_kn_mm.ln())
+        .collect();
+    (mean_sd(&v).0.exp(), v.len())
+}
+
 impl Law for Coupling {
     fn test(&self, ev: &Evidence) -> Result<(Fit, String), String> {
         let (d, per_force) =
             data(ev).ok_or("needs 3 curves or 3 specimens with peak displacements")?;
         let c_p = compliance(ev.sims);
+        let stiffer = fit::signed_level(d, per_force) < 0.0;
+        let (f, bound) = fit::coupling(d, c_p, ev.sfp, per_force, SFP);
         let e_note = match ev.ctx.modulus {
-            Some(m) if m.matched => "E matched",
-            _ => "E not matched or not given: a bond modulus too soft would show the same",
+            Some(m) if m.matched => "E matched".to_string(),
+            _ => format!(
+                "no E matched: a bond modulus (PBN) {} would look the same; this cause moves SFP, not PBN",
+                if stiffer { "too soft" } else { "too stiff" }
+            ),
         };
-        let f = fit::coupling(d, c_p, ev.sfp, per_force, SFP);
-        let side = if fit::signed_level(d, per_force) < 0.0 {
-            "the lab is the stiffer"
+        let side = if stiffer {
+            "the lab is the stiffer: SFP up"
         } else {
-            "the lab is the softer (a lab compliance fits it alike)"
+            "the lab is the softer (a lab compliance fits it alike): SFP down"
         };
-        let note = if per_force {
+        let mut note = if per_force {
             format!(
                 "peak displacement residual against peak force on {} specimens, coupling {:.2e} mm/kN; {side}; {e_note}",
                 d.len(),
@@ -66,11 +84,21 @@ impl Law for Coupling {
             )
         } else {
             format!(
-                "slope of the line on {} curves against the model's, whose coupling gives {:.2e} mm/kN of it; {side}; {e_note}",
+                "lab ramp {:.1} kN/mm against the model's {:.1} over the same forces (geometric means, {} records), the model's coupling giving {:.2e} mm/kN of its compliance; {side}; {e_note}",
+                ramps(ev, |r| &r.lab).0,
+                ramps(ev, |r| &r.model[0]).0,
                 d.len(),
                 c_p
             )
         };
+        if bound {
+            note += &format!(
+                "; SFP stopped at its bound ({:.3}, {} the model's {:.3}): the rest would have to come from the bond modulus PBN or the lab's machine",
+                f.params[0].1,
+                if stiffer { "10 times" } else { "a tenth of" },
+                ev.sfp
+            );
+        }
         Ok((f, note))
     }
 

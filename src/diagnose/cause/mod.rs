@@ -81,17 +81,30 @@ impl Cause {
     /// The cause tested on `ev`.
     pub(crate) fn test(self, ev: &Evidence) -> Finding {
         match self.law().test(ev) {
-            Ok((fit, note)) => Finding {
-                cause: self,
-                score: Some(fit.delta_aic),
-                status: if fit.delta_aic < SUPPORT {
-                    Status::Supported
-                } else {
-                    Status::Rejected
-                },
-                fit: Some(fit),
-                note,
-            },
+            Ok((fit, mut note)) => {
+                let status = match (fit.delta_aic < SUPPORT, fit.holds_out()) {
+                    (true, true) => Status::Supported,
+                    (true, false) => Status::InSampleOnly,
+                    _ => Status::Rejected,
+                };
+                match &fit.held_out {
+                    Some(h) => note += &format!(
+                        "; held out (leave-one-out over {}): deviance gain {:+.2} ± {:.2} a specimen, RMS {:.4} → {:.4}",
+                        h.n, h.gain, h.se, h.rms_before, h.rms_after
+                    ),
+                    None => note += "; too few values to hold any out",
+                }
+                if status == Status::InSampleOnly {
+                    note += ": fits in-sample only, not named";
+                }
+                Finding {
+                    cause: self,
+                    score: Some(fit.delta_aic),
+                    status,
+                    fit: Some(fit),
+                    note,
+                }
+            }
             Err(why) => Finding {
                 cause: self,
                 score: None,
@@ -113,10 +126,14 @@ impl Serialize for Cause {
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize)]
 #[serde(rename_all = "kebab-case")]
 pub enum Status {
-    /// Its extension beats the noise floor and pays for its parameters (ΔAIC < `fit::SUPPORT`, −5).
+    /// Its extension beats the noise floor and the lab's scatter, pays for its parameters
+    /// (ΔAIC < `fit::SUPPORT`, −5), and predicts held-out specimens better.
     Supported,
     /// Tested; the extension does not pay.
     Rejected,
+    /// Its extension pays in-sample but does not predict held-out specimens better: never
+    /// named.
+    InSampleOnly,
     /// The dataset cannot show it.
     Untestable,
 }
@@ -175,6 +192,12 @@ pub(crate) trait Law: Sync {
         _seeds: &[u64],
     ) -> Result<Vec<(String, f64)>> {
         Ok(fit.params.clone())
+    }
+
+    /// The extension's parameters per disc, where each carrier has its own (a seating read
+    /// per record); empty: `extension` for every disc, or for the carriers.
+    fn per_disc(&self, _fit: &Fit, _ev: &Evidence) -> Vec<(usize, Vec<(String, f64)>)> {
+        Vec::new()
     }
 
     /// Writes the extension's `params` into `c`.

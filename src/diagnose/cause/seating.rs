@@ -1,74 +1,164 @@
-//! Seating: the platens close a gap before the specimen takes the load (a toe). Its signature
-//! is what a closure u_c (1 − e^(−F/F_c)) does to each curve's line, lab minus model: most of
-//! it in the intercept, the rest in the slope where F_c reaches into the line, common to the
-//! specimens or carried by some of them (a mixture). The closure is a lab-side term, ≥ 0.
+//! Seating: the stroke travels before the specimen takes the load, at a pre-load the machine
+//! holds (a plateau) or while the contact closes (a gradual toe). Its signature is the travel
+//! from the record's start to where its ramp meets the pre-load, lab minus the model's curve
+//! read the same way: common to the specimens, or carried by some of them (a mixture). A
+//! lab-side term, ≥ 0, read per specimen: each carrier's own travel, at its own pre-load for a
+//! plateau or over its own closing force for a toe.
 
 use super::{param, Gauge, Law};
-use crate::diagnose::evidence::{line_of, Evidence, LINE};
-use crate::diagnose::fit::{self, Fit};
+use crate::diagnose::evidence::Evidence;
+use crate::diagnose::fit::{self, Fit, Model, Shape};
 use crate::io::config::Config;
+use crate::math::mean_sd;
+use crate::record::Seating as Kind;
 
-/// The closure [mm].
+/// The closure of a gradual seating [mm].
 pub(super) const CLOSURE: &str = "test_system.closure_mm";
 /// The force over which it closes [kN].
 pub(super) const CLOSING_FORCE: &str = "test_system.closure_kn";
+/// The travel of a plateau [mm].
+pub(super) const PLATEAU: &str = "test_system.plateau_mm";
+/// The pre-load it is held at [kN].
+pub(super) const PLATEAU_FORCE: &str = "test_system.plateau_kn";
+/// The seating travel of the fit, before it is told a plateau or a closure [mm].
+const TRAVEL: &str = "seating_travel_mm";
 
 pub(super) struct Seating;
 
-/// The line read off 1 − e^(−F/F_c) at the levels of reference force `f_ref`.
-fn shape(fc: f64, f_ref: f64) -> (f64, f64) {
-    line_of(|f| 1.0 - (-f / fc).exp(), f_ref)
+fn median(mut v: Vec<f64>) -> f64 {
+    v.sort_by(f64::total_cmp);
+    v.get(v.len() / 2).copied().unwrap_or(0.0)
+}
+
+/// The test-system terms of a seating of `travel` mm read off a record with pre-load `f0`
+/// and closing force `fc` [kN], of `kind`. A closure u_c (1 − e^(−F/F_c)) has closed
+/// e^(−F0/F_c) of itself by the record's pre-load: u_c is its travel over what is left.
+fn terms(kind: Kind, travel: f64, f0: f64, fc: f64) -> Vec<(String, f64)> {
+    match kind {
+        Kind::Gradual => {
+            let fc = (fc - f0).max(1e-3);
+            vec![
+                (CLOSURE.into(), (travel * (f0 / fc).exp()).min(10.0)),
+                (CLOSING_FORCE.into(), fc),
+            ]
+        }
+        _ => vec![
+            (PLATEAU.into(), travel.min(10.0)),
+            (PLATEAU_FORCE.into(), f0),
+        ],
+    }
 }
 
 impl Law for Seating {
     fn test(&self, ev: &Evidence) -> Result<(Fit, String), String> {
         let c = &ev.curves;
-        if c.intercepts.is_empty() {
-            return Err("no measured curves: a toe lives in the start of a curve".into());
+        if c.seating.is_empty() {
+            return Err(
+                "no record whose start can be read: a seating lives in a record's start".into(),
+            );
         }
-        let n = c.intercepts.len();
-        // The intercepts' noise: its RMS sd, and the SE of their mean.
-        let var: f64 = c.intercepts.iter().map(|p| p.var).sum();
-        let (noise, se) = ((var / n as f64).sqrt(), var.sqrt() / n as f64);
-        let keys = [CLOSURE, CLOSING_FORCE];
-        let common = fit::seating(&c.intercepts, &c.slopes, &shape, keys, false);
+        let n = c.seating.len();
+        let zero = Model::scattered(Shape::Zero);
+        let common = fit::compare(
+            &c.seating,
+            zero,
+            Model::scattered(Shape::Level { signed: false }),
+            &[TRAVEL],
+        );
         // Some specimens seated and the rest not: the mixture, charged its share besides.
         let mixed = (n >= 3)
-            .then(|| fit::seating(&c.intercepts, &c.slopes, &shape, keys, true))
+            .then(|| {
+                fit::compare(
+                    &c.seating,
+                    zero,
+                    Model::scattered(Shape::Mixture),
+                    &[TRAVEL],
+                )
+            })
             .filter(|m| {
-                m.delta_aic < common.delta_aic && m.carriers.as_ref().is_some_and(|k| k.len() < n)
+                m.delta_aic < common.delta_aic
+                    && m.carriers
+                        .as_ref()
+                        .is_some_and(|k| !k.is_empty() && k.len() < n)
             });
-        let f = match mixed {
+        let mut f = match mixed {
             Some(mut m) => {
-                m.carriers = m.carriers.map(|k| k.iter().map(|&i| c.discs[i]).collect());
+                m.carriers = m
+                    .carriers
+                    .map(|k| k.iter().map(|&i| c.seating_discs[i]).collect());
                 m
             }
             None => common,
         };
+        // The force of the carriers' seating: their pre-load for a plateau, their closing force
+        // for a toe; the kind most of them show.
+        let carriers: Vec<usize> = f.carriers.clone().unwrap_or(c.seating_discs.clone());
+        let labs: Vec<_> = carriers
+            .iter()
+            .filter_map(|&i| c.readings[i].as_ref().map(|r| &r.lab))
+            .collect();
+        let plateaus = labs.iter().filter(|r| r.seating == Kind::Plateau).count();
+        let gradual = labs.iter().filter(|r| r.seating == Kind::Gradual).count();
+        let kind = if gradual > plateaus {
+            Kind::Gradual
+        } else {
+            Kind::Plateau
+        };
+        let f0 = median(labs.iter().map(|r| r.preload_kn).collect());
+        let fc = median(labs.iter().map(|r| r.closing_kn).collect());
+        let travel = f.params[0].1;
+        f.params = std::iter::once((TRAVEL.to_string(), travel))
+            .chain(terms(kind, travel, f0, fc))
+            .collect();
+        let (noise, _) = mean_sd(&c.seating.iter().map(|p| p.var.sqrt()).collect::<Vec<_>>());
         let mut note = format!(
-            "intercept and slope of the {:.0}-{:.0} % line on {n} curves, intercept RMS {:.4} mm beside an RMS seed noise of {:.4} mm",
-            100.0 * LINE[0],
-            100.0 * LINE[LINE.len() - 1],
-            f.rms_before,
-            noise
+            "travel from each record's start to where its ramp meets its pre-load, lab minus model, on {n} records: RMS {:.3} mm beside a noise of {noise:.3} mm and a lab scatter of {:.3} mm",
+            f.rms_before, f.scatter.0
         );
-        match &f.carriers {
-            Some(k) => note += &format!("; carried by {} of the {n} curves", k.len()),
-            None => {
-                let a = fit::signed_level(&c.intercepts, false);
-                if a < -2.0 * se {
-                    note += &format!("; the model's own toe is the longer, by {:.4} mm on average: a closure ≥ 0 cannot take that up (see coupling), and a seating would hide behind it", -a);
-                }
-            }
+        if let Some(k) = &f.carriers {
+            note += &format!(
+                "; carried by {} of the {n} ({plateaus} plateaus, {gradual} gradual)",
+                k.len()
+            );
         }
         Ok((f, note))
     }
 
-    /// Fitted to the residual on top of the base's own test system, so the closure adds to it
-    /// (a closure on top of a closure keeps the fitted closing force).
+    /// Each carrier's own seating: its residual travel, read as the plateau or the closure its
+    /// record shows, at its own force. Without carriers, every record with the common travel.
+    fn per_disc(&self, fit: &Fit, ev: &Evidence) -> Vec<(usize, Vec<(String, f64)>)> {
+        let c = &ev.curves;
+        let common = param(&fit.params, TRAVEL).unwrap_or(0.0);
+        c.seating_discs
+            .iter()
+            .enumerate()
+            .filter_map(|(j, &i)| {
+                let own = match &fit.carriers {
+                    Some(k) if !k.contains(&i) => return None,
+                    Some(_) => *fit.effects.get(j)?,
+                    None => common,
+                };
+                let lab = &c.readings[i].as_ref()?.lab;
+                let kind = match lab.seating {
+                    Kind::None => Kind::Plateau,
+                    k => k,
+                };
+                Some((i, terms(kind, own.max(0.0), lab.preload_kn, lab.closing_kn)))
+            })
+            .collect()
+    }
+
+    /// Fitted to the residual on top of the base's own test system, so the travel adds to it.
     fn extend(&self, c: &mut Config, params: &[(String, f64)]) {
-        c.test_system.closure_mm += param(params, CLOSURE).unwrap_or(0.0);
-        c.test_system.closure_kn = param(params, CLOSING_FORCE).unwrap_or(1.0);
+        let ts = &mut c.test_system;
+        if let Some(u) = param(params, CLOSURE) {
+            ts.closure_mm += u;
+            ts.closure_kn = param(params, CLOSING_FORCE).unwrap_or(1.0);
+        }
+        if let Some(u) = param(params, PLATEAU) {
+            ts.plateau_mm += u;
+            ts.plateau_kn = param(params, PLATEAU_FORCE).unwrap_or(0.0);
+        }
     }
 
     fn gauge(&self) -> Gauge {

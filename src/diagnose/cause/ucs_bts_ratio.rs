@@ -25,11 +25,11 @@ impl Law for UcsBtsRatio {
             .flat_map(|s| s.strength.iter().map(|x| x.ln()))
             .collect();
         let bts_var = mean_sd(&bts_logs).1.powi(2) / bts_logs.len() as f64;
-        let d = Residual {
-            x: 0.0,
-            r: (lab / c.model_ratio).ln(),
-            var: ev.ctx.ucs_spread + bts_var + ev.ctx.ds.material.tolerance().powi(2),
-        };
+        let d = Residual::known(
+            0.0,
+            (lab / c.model_ratio).ln(),
+            ev.ctx.ucs_spread + bts_var + ev.ctx.ds.material.tolerance().powi(2),
+        );
         let note = format!(
             "UCS/BTS {:.2} in the lab, {:.2} in the model; no compact extension of the parallel-bond model is implemented (flat joints or clumps would be), so the gain is the fit's",
             lab, c.model_ratio

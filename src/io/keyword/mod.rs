@@ -294,10 +294,10 @@ fn readings(c: &Config) -> Vec<String> {
         v.push("speed: bpmcal ran the elastic branch faster (loading.elastic_velocity_m_s); the deck runs at velocity_m_s throughout".into());
     }
     let t = &c.test_system;
-    if t.closure_mm != 0.0 || t.compliance_mm_per_kn != 0.0 {
+    if t.closure_mm != 0.0 || t.compliance_mm_per_kn != 0.0 || t.plateau_mm != 0.0 {
         v.push(format!(
-            "test system: seating {} mm over {} kN and compliance {} mm/kN are added to the platen travel in post-processing; no card carries them",
-            t.closure_mm, t.closure_kn, t.compliance_mm_per_kn
+            "test system: seating {} mm over {} kN, a plateau of {} mm at {} kN and compliance {} mm/kN are added to the platen travel in post-processing; no card carries them",
+            t.closure_mm, t.closure_kn, t.plateau_mm, t.plateau_kn, t.compliance_mm_per_kn
         ));
     }
     v.push("the run: bpmcal stops at the loading.stop_fraction drop after the peak; the deck runs to the travel cap".into());
