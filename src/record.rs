@@ -233,6 +233,7 @@ fn read_from(rising: &[(f64, f64)], f0: f64, window: [f64; 2]) -> Result<Reading
     let closing_kn = match seating {
         Seating::Gradual => rising
             .iter()
+            .filter(|p| p.1 > f0)
             .find(|p| ramp.displacement_at(p.1) - p.0 <= seating_mm / std::f64::consts::E)
             .map_or(window[0], |p| p.1),
         _ => f0,
@@ -264,13 +265,14 @@ fn read_from(rising: &[(f64, f64)], f0: f64, window: [f64; 2]) -> Result<Reading
 }
 
 /// Reads a lab record (displacement mm, force kN, in record order): its pre-load is the
-/// median force of its first three points, its ramp fitted over `RAMP` of the rise above it.
+/// force of its first point, where its travel is counted from, its ramp fitted over `RAMP` of
+/// the rise above it.
 pub fn read(curve: &[(f64, f64)]) -> Result<Reading, String> {
     if curve.len() < RAMP_POINTS + 2 {
         return Err(format!("{} points: too few to read", curve.len()));
     }
     let rising = &curve[..=peak(curve)];
-    let f0 = median(rising.iter().take(3).map(|p| p.1).collect()).max(0.0);
+    let f0 = rising[0].1.max(0.0);
     let f_peak = rising[rising.len() - 1].1;
     if !(f_peak > f0 * 1.05 && f_peak > 0.0) {
         return Err(format!(

@@ -41,6 +41,8 @@ struct Case<'a> {
     machine: Machine,
     /// The specimens the effect is hidden in (`None`: all).
     carriers: Option<Vec<usize>>,
+    /// What the records hide besides.
+    records: synthetic::Records,
 }
 
 impl<'a> Case<'a> {
@@ -55,11 +57,18 @@ impl<'a> Case<'a> {
             seed,
             machine: Machine::CLEAN,
             carriers: None,
+            records: synthetic::Records::default(),
         }
     }
 
     /// Builds the dataset and diagnoses it.
     fn diagnose(self) -> Diagnosis {
+        self.diagnose_with_truth().0
+    }
+
+    /// Builds the dataset, diagnoses it, and gives what its records hide per specimen
+    /// (`hidden.csv`: id, plateau travel mm, its held force kN).
+    fn diagnose_with_truth(self) -> (Diagnosis, Vec<(String, f64, f64)>) {
         let (campaign, template) = Campaign::load(Path::new(self.campaign)).unwrap();
         let hidden = synthetic::parse_hidden(self.cause).expect("a cause or none");
         let effect = synthetic::Effect::at(hidden, self.u, self.peak.0, self.peak.1);
@@ -71,6 +80,7 @@ impl<'a> Case<'a> {
             seed: self.seed,
             machine: self.machine,
             carriers: self.carriers,
+            records: self.records,
         };
         let ds = synthetic::write(&plan, &dir).unwrap();
         let d = diagnose::diagnose(
@@ -83,8 +93,21 @@ impl<'a> Case<'a> {
             Arc::new(|_| {}),
         )
         .unwrap();
+        let hidden = std::fs::read_to_string(dir.join("hidden.csv")).unwrap();
+        let truth = hidden
+            .lines()
+            .skip(1)
+            .map(|l| {
+                let v: Vec<&str> = l.split(',').collect();
+                (
+                    v[0].to_string(),
+                    v[1].parse().unwrap(),
+                    v[2].parse().unwrap(),
+                )
+            })
+            .collect();
         let _ = std::fs::remove_dir_all(&dir);
-        d
+        (d, truth)
     }
 }
 
@@ -147,7 +170,13 @@ macro_rules! named {
 }
 
 /// The fast tier's real-physics diagnoses run on the 21 mm tiny disc, at drawn magnitudes.
+/// This one, on clean records, is in the physics tier: the real-like records of the next
+/// tests cover what it shows.
 #[test]
+#[cfg_attr(
+    not(feature = "physics"),
+    ignore = "physics tier: cargo test --release --features physics"
+)]
 fn a_hidden_series_spring_on_the_tiny_disc_is_named_compliance() {
     let u = magnitude(3);
     let d = Case::tiny("compliance", u, 3).diagnose();
@@ -194,64 +223,247 @@ fn a_series_spring_in_real_like_records_on_the_tiny_disc_is_named_compliance() {
     );
 }
 
-/// Real-like records in which 3 of 6 specimens seat and the rest do not: named seating, as a
-/// mixture that names the three. The records start at a seating load of 2 % of the peak: a
-/// toe that closes below the pre-load is gone from the record, for any reader.
-#[test]
-fn seating_on_some_real_like_records_is_named_with_the_specimens_that_carry_it() {
-    let u = magnitude(13);
-    let d = Case {
-        specimens: 6,
-        machine: Machine {
-            preload: 0.02,
-            ..Machine::REAL_LIKE
-        },
-        carriers: Some(vec![0, 2, 3]),
-        ..Case::tiny("seating", u, 13)
+/// The seating a diagnosis read on each carrier, against what the records hid: the same
+/// specimens; the travel within 20 % in the median over them and each carrier's within 0.1 mm
+/// (what a pre-peak event in a tiny disc's own ramp moves its foot by); each held force
+/// within 20 %.
+fn seating_matches(d: &Diagnosis, truth: &[(String, f64, f64)]) {
+    let hidden: Vec<&str> = truth
+        .iter()
+        .filter(|t| t.1 > 0.0)
+        .map(|t| t.0.as_str())
+        .collect();
+    let s = d.named().iter().position(|c| *c == Cause::Seating);
+    assert!(s.is_some(), "seating not named: {}", summary(d));
+    assert_eq!(d.carriers, hidden, "{}", summary(d));
+    let mut ratios = Vec::new();
+    for (id, p) in &d.per_specimen {
+        let t = truth.iter().find(|t| &t.0 == id).unwrap();
+        let get = |k: &str| p.iter().find(|q| q.0 == k).map(|q| q.1).unwrap();
+        let (travel, force) = (get("test_system.plateau_mm"), get("test_system.plateau_kn"));
+        assert!(
+            (travel - t.1).abs() <= 0.1,
+            "{id}: travel {travel:.3} against the hidden {:.3}",
+            t.1
+        );
+        ratios.push(travel / t.1);
+        assert!(
+            (force / t.2 - 1.0).abs() <= 0.2,
+            "{id}: force {force:.3} against the hidden {:.3}",
+            t.2
+        );
     }
-    .diagnose();
-    assert_eq!(
-        d.cause,
-        Some(Cause::Seating),
-        "magnitude {u:.2}: {}",
-        summary(&d)
+    ratios.sort_by(f64::total_cmp);
+    let median = ratios[ratios.len() / 2];
+    assert!(
+        (median - 1.0).abs() <= 0.2,
+        "median travel ratio {median:.3}"
     );
-    assert_eq!(d.carriers, ["s1", "s3", "s4"], "{}", summary(&d));
     let g = d.gain.as_ref().expect("a named cause has a measured gain");
     assert!(g.error_after < g.error_before, "gain {g:?}");
+    assert!(g.held_out.unwrap().gain > 0.0, "held out {g:?}");
 }
 
-/// A lab whose platen coupling is stiffer than the model's (real-like records made at a higher
-/// SFP than the template's 1): the model is the softer one, and the cause names its coupling,
-/// with the SFP fitted within 20 % of the hidden one and the gain measured on the rerun.
+/// Real-like records of 10 specimens of which 7 travel at a held pre-load (10-25 % of the
+/// peak, 0.3-1.2 mm, drawn per record) before their ramp: named seating on exactly those 7,
+/// each one's travel and force read within 20 %, with a gain on held-out specimens.
 #[test]
-fn a_stiffer_lab_coupling_is_named_coupling_with_its_sfp() {
-    let u = magnitude(8);
+fn plateaus_on_seven_of_ten_records_are_named_seating_on_exactly_those_with_their_travel() {
+    let (d, truth) = Case {
+        specimens: 10,
+        machine: Machine::REAL_LIKE,
+        records: synthetic::Records {
+            plateaus: vec![0, 1, 3, 4, 6, 7, 9],
+            ..Default::default()
+        },
+        ..Case::tiny("none", 0.0, 13)
+    }
+    .diagnose_with_truth();
+    assert_eq!(d.cause, Some(Cause::Seating), "{}", summary(&d));
+    seating_matches(&d, &truth);
+}
+
+/// The same records made at 2.9 times the model's SFP, a lab ramp about twice as stiff, behind
+/// the plateaus: seating named on those 7, and the coupling with it, SFP up, within 20 %.
+#[test]
+fn a_stiffer_lab_ramp_behind_plateaus_is_named_seating_and_coupling_with_sfp_up() {
+    let u = 0.3;
     let synthetic::Effect::Coupling(k) = synthetic::Effect::at(Some(Cause::Coupling), u, 3.3, 0.9)
     else {
         unreachable!()
     };
+    let (d, truth) = Case {
+        specimens: 10,
+        machine: Machine::REAL_LIKE,
+        records: synthetic::Records {
+            plateaus: vec![0, 1, 3, 4, 6, 7, 9],
+            ..Default::default()
+        },
+        ..Case::tiny("coupling", u, 14)
+    }
+    .diagnose_with_truth();
+    assert_eq!(
+        d.named(),
+        [Cause::Seating, Cause::Coupling],
+        "{}",
+        summary(&d)
+    );
+    seating_matches(&d, &truth);
+    let c = &d.also[0];
+    let sfp = c.extension_params[0].1;
+    assert!(
+        (sfp / k - 1.0).abs() <= 0.2,
+        "SFP {sfp:.2} against {k:.2}: {}",
+        summary(&d)
+    );
+    let g = c.gain.as_ref().unwrap();
+    assert!(
+        g.error_after < g.error_before && g.held_out.unwrap().gain > 0.0,
+        "{g:?}"
+    );
+}
+
+/// A record zeroed late (its displacement at peak reads 0.02-0.05 mm) among clean real-like
+/// records: named in the report and left out of what needs its zero, the rest `none`.
+#[test]
+fn a_record_zeroed_late_is_named_and_left_out_and_clean_records_stay_none() {
+    let d = Case {
+        specimens: 6,
+        machine: Machine::REAL_LIKE,
+        records: synthetic::Records {
+            late_zero: Some(2),
+            ..Default::default()
+        },
+        ..Case::tiny("none", 0.0, 15)
+    }
+    .diagnose();
+    assert!(
+        d.left_out
+            .iter()
+            .any(|l| l.starts_with("s3: its displacement at peak") && l.contains("zeroed late")),
+        "{:?}",
+        d.left_out
+    );
+    assert!(
+        d.causes.iter().all(|c| c.status != Status::Supported),
+        "{}",
+        summary(&d)
+    );
+}
+
+/// Stroke-only records (no E, ν or UCS, one diameter, one rate) of a lab ramp stiffer than
+/// the model's: the coupling's reading has the right sign (SFP up) and says that a bond
+/// modulus would look the same; the compliance, the size and the rate cannot be tested, and
+/// say why.
+#[test]
+fn stroke_only_records_of_a_stiffer_lab_read_sfp_up_and_say_pbn_looks_alike() {
+    let d = Case {
+        specimens: 6,
+        machine: Machine::REAL_LIKE,
+        records: synthetic::Records {
+            stroke_only: true,
+            ..Default::default()
+        },
+        ..Case::tiny("coupling", 0.3, 16)
+    }
+    .diagnose();
+    let coupling = d
+        .causes
+        .iter()
+        .find(|c| c.cause == Cause::Coupling)
+        .unwrap();
+    let sfp = coupling.fit.as_ref().unwrap().params[0].1;
+    assert!(sfp > 1.0, "SFP up: {}", coupling.note);
+    assert!(
+        coupling.note.contains("PBN") && coupling.note.contains("SFP up"),
+        "{}",
+        coupling.note
+    );
+    for c in [Cause::Compliance, Cause::Size, Cause::Rate] {
+        let f = d.causes.iter().find(|f| f.cause == c).unwrap();
+        assert_eq!(f.status, Status::Untestable, "{}", summary(&d));
+        assert!(
+            f.note.starts_with("no E") || f.note.starts_with("needs"),
+            "{}",
+            f.note
+        );
+    }
+}
+
+/// A record the model itself made, sampled and noised as a lab's (real-like machine, drops
+/// included), read as the model's own curve is: its ramp stiffness within three of its
+/// standard errors, its seating within the noise of a foot, its ramp-based displacement at
+/// peak within 0.02 mm.
+#[test]
+fn a_record_made_by_the_model_itself_reads_as_its_curve_within_its_noise() {
+    use bpmcal::record;
+    let c = bpmcal::Config::load(Path::new("tests/data/tiny_disc.toml")).unwrap();
+    let m = bpmcal::Model::from_config(&c).unwrap();
+    let (r, _) = bpmcal::protocols::brazil::run(&m, |_| {}).unwrap();
+    let curve: Vec<(f64, f64)> = r.curve[..=r.peak_index]
+        .iter()
+        .map(|s| (s.displacement * 1e3, s.force() / 1e3))
+        .collect();
+    let mut misses = 0;
+    for seed in 0..20 {
+        let mut rng = Rng::new(seed);
+        let rec = synthetic::record(
+            &curve,
+            r.peak_index,
+            &Machine::REAL_LIKE,
+            None,
+            false,
+            &mut rng,
+        );
+        let lab = record::read(&rec).unwrap();
+        let model = record::read_as(&curve, &lab).unwrap();
+        let dk = lab.ramp.stiffness_kn_mm - model.ramp.stiffness_kn_mm;
+        if dk.abs() > 3.0 * lab.ramp.se_kn_mm {
+            misses += 1;
+        }
+        assert!(
+            (lab.seating_mm - model.seating_mm).abs() < 0.02,
+            "seed {seed}: {lab:?} {model:?}"
+        );
+        assert!(
+            (lab.ramp_peak_mm - model.ramp_peak_mm).abs() < 0.02,
+            "seed {seed}: {lab:?} {model:?}"
+        );
+    }
+    assert!(misses <= 1, "{misses} of 20 stiffnesses beyond 3 SE");
+}
+
+/// A lab whose platen coupling is stiffer than the model's (real-like records made at a drawn
+/// 2-5 times the template's SFP): the model is the softer one, and the cause names its
+/// coupling with SFP up, measured on the rerun, which brings the model's ramp to the lab's
+/// within the noise. Its SFP is not asserted to 20 %: above about 3 times the template's, the
+/// tiny disc's ramp no longer moves with SFP beyond its noise (docs/diagnose.md).
+#[test]
+fn a_stiffer_lab_coupling_is_named_coupling_with_sfp_up() {
+    let u = magnitude(8);
     let d = Case {
         specimens: 6,
         machine: Machine::REAL_LIKE,
         ..Case::tiny("coupling", u, 8)
     }
     .diagnose();
-    assert_eq!(
-        d.cause,
-        Some(Cause::Coupling),
-        "SFP x {k:.2}: {}",
-        summary(&d)
-    );
-    let sfp = d.extension_params[0].1;
-    assert!(
-        (sfp / k - 1.0).abs() <= 0.2,
-        "SFP {sfp:.2} against the hidden {k:.2}: {}",
-        summary(&d)
-    );
+    assert_eq!(d.cause, Some(Cause::Coupling), "{}", summary(&d));
+    assert!(d.extension_params[0].1 > 1.5, "SFP up: {}", summary(&d));
     let g = d.gain.as_ref().expect("a named cause has a measured gain");
     assert_eq!(g.measured_by, "rerun");
     assert!(g.error_after < g.error_before, "gain {g:?}");
+    assert!(g.held_out.unwrap().gain > 0.0, "held out {g:?}");
+    let after = d
+        .causes_after
+        .iter()
+        .find(|c| c.cause == Cause::Coupling)
+        .unwrap();
+    assert_ne!(
+        after.status,
+        Status::Supported,
+        "the rerun's ramp still off: {}",
+        after.note
+    );
 }
 
 named!(clean_data_comes_back_none, "none", 1);

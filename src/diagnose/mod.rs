@@ -141,6 +141,142 @@ pub struct Gain {
     pub units: &'static str,
 }
 
+/// A cause named after the first, fitted on the runs with the extensions before it.
+#[derive(Clone, Debug, Serialize)]
+pub struct Also {
+    /// The cause.
+    pub cause: Cause,
+    /// Its extension's parameters (they are in `config`).
+    pub extension_params: Vec<(String, f64)>,
+    /// The specimens that carry it, when only some do (empty: all).
+    pub carriers: Vec<String>,
+    /// Each specimen's own extension where they differ.
+    pub per_specimen: Vec<(String, Vec<(String, f64)>)>,
+    /// Its gain.
+    pub gain: Option<Gain>,
+}
+
+/// At most this many causes are named, each on the runs with the ones before: one per side
+/// of the test (a lab's seating, a model's coupling) is what the residuals can tell apart.
+const MAX_NAMED: usize = 2;
+
+/// Reruns at most of a model-side extension: its first, then the law's further steps.
+const STEPS: usize = 3;
+
+/// A cause whose extension is applied, on the discs by index.
+struct Named {
+    cause: Cause,
+    params: Vec<(String, f64)>,
+    per_disc: Vec<(usize, Vec<(String, f64)>)>,
+    carriers: Vec<usize>,
+    gain: Option<Gain>,
+}
+
+/// One cause's extension applied to `config`: the config with it, what it names, and (where
+/// the runs can show it) the runs with it and every cause tested again on them.
+struct Step {
+    config: Config,
+    named: Named,
+    after: Option<(Vec<Sims>, Vec<Finding>)>,
+}
+
+/// Applies supported finding `w`, fitted on `ev` (the runs `sims` of `config`): read through
+/// for a lab-side term (each carrier by its own where they differ), rerun for a model-side
+/// one (with the law's second step), or the fit's own gain where the model has no extension.
+fn apply(
+    w: &Finding,
+    ev: &Evidence,
+    config: &Config,
+    sims: &[Sims],
+    (simulator, discs, seeds): (&Simulator, &[evidence::Disc], &[u64]),
+) -> Result<Step> {
+    let law = w.cause.law();
+    let fit = w.fit.clone().expect("a supported cause was fitted");
+    let mut params = law.extension(&fit, ev, config, seeds)?;
+    let mut next = config.clone();
+    law.extend(&mut next, &params);
+    let gauge = law.gauge();
+    let mut per_disc = Vec::new();
+    let mut after = match gauge {
+        Gauge::Fit => None,
+        // The runs already read through the config's test system: only the fitted terms
+        // are added, and only to the discs that carry them.
+        Gauge::ReadThrough => {
+            per_disc = law.per_disc(&fit, ev);
+            let ts_of = |p: &[(String, f64)]| -> Result<crate::model::TestSystem> {
+                let mut delta = config.clone();
+                delta.test_system = Default::default();
+                law.extend(&mut delta, p);
+                Ok(Model::from_config(&delta)?.test_system)
+            };
+            let common = ts_of(&params)?;
+            let carries = |i: usize| fit.carriers.as_ref().is_none_or(|k| k.contains(&i));
+            let mut read = Vec::with_capacity(sims.len());
+            for (i, s) in sims.iter().enumerate() {
+                read.push(match per_disc.iter().find(|(d, _)| *d == i) {
+                    Some((_, p)) => s.read_through(&ts_of(p)?),
+                    None if per_disc.is_empty() && carries(i) => s.read_through(&common),
+                    None => s.clone(),
+                });
+            }
+            Some(read)
+        }
+        Gauge::Rerun => Some(simulate(simulator, &next, discs, seeds)?),
+    };
+    // Further steps where the law takes them (a secant through the last two reruns), up to
+    // `STEPS` reruns in all.
+    let mut last = (config.clone(), None::<Vec<Sims>>);
+    for _ in 1..STEPS {
+        let Some(latest) = &after else { break };
+        let previous = last.1.as_deref().unwrap_or(sims);
+        let before = Evidence::new(ev.ctx, previous, last.0.platen.sfp);
+        let now = Evidence::new(ev.ctx, latest, next.platen.sfp);
+        let Some(p) = law.second((&last.0, &before), (&next, &now)) else {
+            break;
+        };
+        drop((before, now));
+        last = (next.clone(), after.take());
+        params = p;
+        next = config.clone();
+        law.extend(&mut next, &params);
+        after = Some(simulate(simulator, &next, discs, seeds)?);
+    }
+    let (after, error_after, units) = match after {
+        None => (None, Some(fit.rms_after), law.units(ev)),
+        Some(runs) => {
+            // The runs' residuals against the model alone, as before: what is left.
+            let again = Evidence::new(ev.ctx, &runs, next.platen.sfp);
+            let found: Vec<Finding> = Cause::ALL.iter().map(|c| c.test(&again)).collect();
+            let left = found
+                .iter()
+                .find(|c| c.cause == w.cause)
+                .and_then(|c| c.fit.as_ref())
+                .map(|r| r.rms_before);
+            let units = law.units(&again);
+            drop(again);
+            (Some((runs, found)), left, units)
+        }
+    };
+    Ok(Step {
+        config: next,
+        named: Named {
+            cause: w.cause,
+            params,
+            per_disc,
+            carriers: fit.carriers.clone().unwrap_or_default(),
+            gain: error_after.map(|error_after| Gain {
+                error_before: fit.rms_before,
+                error_after,
+                criterion_delta: fit.delta_aic,
+                measured_by: gauge.label(),
+                held_out: fit.held_out,
+                units,
+            }),
+        },
+        after,
+    })
+}
+
 /// A diagnosis.
 #[derive(Clone, Debug, Serialize)]
 pub struct Diagnosis {
@@ -175,6 +311,8 @@ pub struct Diagnosis {
     pub per_specimen: Vec<(String, Vec<(String, f64)>)>,
     /// Records, or parts of them, left out of the causes that need them, and why.
     pub left_out: Vec<String>,
+    /// The causes named after the first, each on the runs with the ones before it.
+    pub also: Vec<Also>,
     /// Its gain.
     pub gain: Option<Gain>,
     /// What remains unexplained.
@@ -190,6 +328,14 @@ impl Diagnosis {
     /// The winning cause's name, or `none`.
     pub fn cause_name(&self) -> &'static str {
         self.cause.map_or("none", Cause::name)
+    }
+
+    /// Every named cause, the first first.
+    pub fn named(&self) -> Vec<Cause> {
+        self.cause
+            .into_iter()
+            .chain(self.also.iter().map(|a| a.cause))
+            .collect()
     }
 }
 
@@ -365,127 +511,99 @@ pub fn diagnose(
     };
     let ev = Evidence::new(ctx, &sims, base.platen.sfp);
     let causes: Vec<Finding> = Cause::ALL.iter().map(|c| c.test(&ev)).collect();
-    // A tie goes to the cause first in `Cause::ALL`: a softer lab fits a lab-side compliance
-    // and a softer model coupling alike, and is read as the lab's.
-    let winner = causes
-        .iter()
-        .filter(|c| c.status == Status::Supported)
-        .min_by(|a, b| a.score.unwrap_or(0.0).total_cmp(&b.score.unwrap_or(0.0)));
-    // 5. The winner's extension, rerun.
+    // 5. The winner's extension, rerun or read through; then, while another cause stays
+    // supported on those runs (a lab-side seating beside a model-side coupling, say), its
+    // extension on top, up to `MAX_NAMED` causes.
     let mut config = base.clone();
-    let (mut extension_params, mut gain) = (Vec::new(), None);
-    let mut extended: Option<Vec<Sims>> = None;
+    let mut named: Vec<Named> = Vec::new();
     let mut unexplained = Vec::new();
-    let mut causes_after: Vec<Finding> = Vec::new();
-    let mut per_disc = Vec::new();
-    if let Some(w) = winner {
-        let law = w.cause.law();
-        let fit = w.fit.clone().expect("a supported cause was fitted");
-        extension_params = law.extension(&fit, &ev, &base, seeds)?;
-        law.extend(&mut config, &extension_params);
-        let gauge = law.gauge();
-        let mut after = match gauge {
-            Gauge::Fit => None,
-            // The base runs already read through the base's test system: only the fitted
-            // terms are added.
-            // Only the discs that carry it are read through it.
-            Gauge::ReadThrough => {
-                let own = law.per_disc(&fit, &ev);
-                let ts_of = |params: &[(String, f64)]| -> Result<crate::model::TestSystem> {
-                    let mut delta = base.clone();
-                    delta.test_system = Default::default();
-                    law.extend(&mut delta, params);
-                    Ok(Model::from_config(&delta)?.test_system)
-                };
-                let common = ts_of(&extension_params)?;
-                let carries = |i: usize| fit.carriers.as_ref().is_none_or(|k| k.contains(&i));
-                let mut read = Vec::with_capacity(sims.len());
-                for (i, s) in sims.iter().enumerate() {
-                    read.push(match own.iter().find(|(d, _)| *d == i) {
-                        Some((_, p)) => s.read_through(&ts_of(p)?),
-                        None if own.is_empty() && carries(i) => s.read_through(&common),
-                        None => s.clone(),
-                    });
-                }
-                per_disc = own;
-                Some(read)
-            }
-            Gauge::Rerun => Some(simulate(&simulator, &config, &discs, seeds)?),
+    let mut current: (Vec<Sims>, Vec<Finding>) = (sims.clone(), causes.clone());
+    let mut extended: Option<Vec<Sims>> = None;
+    while named.len() < MAX_NAMED {
+        let runs_ev = Evidence::new(ctx, &current.0, config.platen.sfp);
+        // A tie goes to the cause first in `Cause::ALL`: a softer lab fits a lab-side
+        // compliance and a softer model coupling alike, and is read as the lab's.
+        let Some(w) = current
+            .1
+            .iter()
+            .filter(|c| c.status == Status::Supported)
+            .filter(|c| named.iter().all(|n| n.cause != c.cause))
+            .min_by(|a, b| a.score.unwrap_or(0.0).total_cmp(&b.score.unwrap_or(0.0)))
+            .cloned()
+        else {
+            break;
         };
-        if let Some(first) = &after {
-            let second = law.second(
-                (&base, &ev),
-                (&config, &Evidence::new(ctx, first, config.platen.sfp)),
-            );
-            if let Some(p) = second {
-                extension_params = p;
-                law.extend(&mut config, &extension_params);
-                after = Some(simulate(&simulator, &config, &discs, seeds)?);
-            }
+        let step = apply(
+            &w,
+            &runs_ev,
+            &config,
+            &current.0,
+            (&simulator, &discs, seeds),
+        )?;
+        let Some(after) = step.after else {
+            // No rerun to measure on (the fit's gain): it is named, and nothing more is.
+            named.push(step.named);
+            break;
+        };
+        if let Some(g) = step
+            .named
+            .gain
+            .as_ref()
+            .filter(|g| g.error_after >= g.error_before)
+        {
+            // An extension that does not lower the error it was fitted to on its own runs
+            // explains nothing it can show: the cause is not named.
+            unexplained.push(format!(
+                "{} fitted, but its extension took the error from {:.4} to {:.4} {} ({}): not named",
+                w.cause.name(),
+                g.error_before,
+                g.error_after,
+                g.units,
+                g.measured_by
+            ));
+            break;
         }
-        let (error_after, units) = match &after {
-            None => (Some(fit.rms_after), law.units(&ev)),
-            Some(a) => {
-                // The rerun's residuals against the model alone, as before: what is left.
-                let again = Evidence::new(ctx, a, config.platen.sfp);
-                causes_after = Cause::ALL.iter().map(|c| c.test(&again)).collect();
-                let refit = causes_after
-                    .iter()
-                    .find(|c| c.cause == w.cause)
-                    .expect("every cause is tested");
-                if let Some(d) = refit.score.filter(|&d| d < SUPPORT) {
-                    unexplained.push(format!("{}: still supported after the rerun (ΔAIC {d:.1}); the extension explains part of it", w.cause.name()));
-                }
-                (refit.fit.as_ref().map(|r| r.rms_before), law.units(&again))
-            }
-        };
-        gain = error_after.map(|error_after| Gain {
-            error_before: fit.rms_before,
-            error_after,
-            criterion_delta: fit.delta_aic,
-            measured_by: gauge.label(),
-            held_out: fit.held_out,
-            units,
-        });
-        extended = after;
+        if let Some(d) = after
+            .1
+            .iter()
+            .find(|c| c.cause == w.cause)
+            .and_then(|c| c.score)
+            .filter(|&d| d < SUPPORT)
+        {
+            unexplained.push(format!("{}: still supported after its extension (ΔAIC {d:.1}); the extension explains part of it", w.cause.name()));
+        }
+        config = step.config;
+        named.push(step.named);
+        extended = Some(after.0.clone());
+        current = after;
     }
-    // An extension that does not lower the error it was fitted to on its own runs explains
-    // nothing it can show: the cause is not named.
-    let mut winner = winner;
-    if let Some(g) = gain.as_ref().filter(|g| g.error_after >= g.error_before) {
-        unexplained.push(format!(
-            "{} fitted, but its extension took the error from {:.4} to {:.4} {} ({}): not named",
-            winner.map_or("none", |w| w.cause.name()),
-            g.error_before,
-            g.error_after,
-            g.units,
-            g.measured_by
-        ));
-        winner = None;
-        config = base.clone();
-        extension_params.clear();
-        per_disc.clear();
-    }
-    // The other causes, before the extension and on the extended model's runs: one the
-    // extension explains, one that stays (a second cause), and one the base model hid (a soft
+    let causes_after = if named.is_empty() {
+        Vec::new()
+    } else {
+        current.1.clone()
+    };
+    // The other causes, before the extensions and on the extended model's runs: one the
+    // extensions explain, one that stays (not fitted), and one the base model hid (a soft
     // coupling's toe can hide a lab's seating).
+    let names: Vec<&str> = named.iter().map(|n| n.cause.name()).collect();
+    let with = names.join(" and ");
     for (c, a) in causes
         .iter()
         .zip(causes_after.iter().map(Some).chain(std::iter::repeat(None)))
     {
-        let Some(w) = winner.filter(|w| w.cause != c.cause) else {
+        if named.is_empty() || names.contains(&c.cause.name()) {
             continue;
-        };
+        }
         let score = |f: &Finding| f.score.unwrap_or(0.0);
         let after = a.filter(|a| a.status != Status::Untestable);
         match (c.status == Status::Supported, after) {
             (true, Some(a)) if a.status == Status::Supported => unexplained.push(format!(
-                "{} is supported too (ΔAIC {:.1}) and still on the runs with the {} extension (ΔAIC {:.1}): a second cause, not fitted",
-                c.cause.name(), score(c), w.cause.name(), score(a)
+                "{} is supported too (ΔAIC {:.1}) and still on the runs with the {with} extension (ΔAIC {:.1}): not fitted",
+                c.cause.name(), score(c), score(a)
             )),
             (true, Some(a)) => unexplained.push(format!(
-                "{} was supported too (ΔAIC {:.1}); the {} extension explains it (ΔAIC {:.1} on its runs)",
-                c.cause.name(), score(c), w.cause.name(), score(a)
+                "{} was supported too (ΔAIC {:.1}); the {with} extension explains it (ΔAIC {:.1} on its runs)",
+                c.cause.name(), score(c), score(a)
             )),
             (true, None) => unexplained.push(format!(
                 "{} is supported too (ΔAIC {:.1}), not fitted",
@@ -493,8 +611,8 @@ pub fn diagnose(
                 score(c)
             )),
             (false, Some(a)) if a.status == Status::Supported => unexplained.push(format!(
-                "{} is supported on the runs with the {} extension (ΔAIC {:.1}; {:.1} before): the base model hid it, not fitted",
-                c.cause.name(), w.cause.name(), score(a), score(c)
+                "{} is supported on the runs with the {with} extension (ΔAIC {:.1}; {:.1} before): the base model hid it, not fitted",
+                c.cause.name(), score(a), score(c)
             )),
             _ => {}
         }
@@ -518,6 +636,12 @@ pub fn diagnose(
         .map(|(i, what, why)| format!("{}: {what} is left out: {why}", discs[*i].id))
         .collect();
     drop(ev);
+    let ids = |k: &[usize]| k.iter().map(|&i| discs[i].id.clone()).collect::<Vec<_>>();
+    let per_specimen = |p: &[(usize, Vec<(String, f64)>)]| {
+        p.iter()
+            .map(|(i, p)| (discs[*i].id.clone(), p.clone()))
+            .collect::<Vec<_>>()
+    };
     Ok(Diagnosis {
         dataset: ds.name.clone(),
         modulus,
@@ -554,20 +678,28 @@ pub fn diagnose(
                     .and_then(|e| e.curves.first().cloned()),
             })
             .collect(),
-        cause: winner.map(|w| w.cause),
-        carriers: winner
-            .and_then(|w| w.fit.as_ref()?.carriers.as_ref())
-            .map(|k| k.iter().map(|&i| discs[i].id.clone()).collect())
+        cause: named.first().map(|n| n.cause),
+        carriers: named.first().map(|n| ids(&n.carriers)).unwrap_or_default(),
+        per_specimen: named
+            .first()
+            .map(|n| per_specimen(&n.per_disc))
             .unwrap_or_default(),
-        per_specimen: per_disc
-            .into_iter()
-            .map(|(i, p)| (discs[i].id.clone(), p))
+        also: named
+            .iter()
+            .skip(1)
+            .map(|n| Also {
+                cause: n.cause,
+                extension_params: n.params.clone(),
+                carriers: ids(&n.carriers),
+                per_specimen: per_specimen(&n.per_disc),
+                gain: n.gain.clone(),
+            })
             .collect(),
         left_out,
         causes,
         causes_after,
-        extension_params,
-        gain,
+        extension_params: named.first().map(|n| n.params.clone()).unwrap_or_default(),
+        gain: named.first().and_then(|n| n.gain.clone()),
         unexplained,
         config,
         wall_s: t0.elapsed().as_secs_f64(),

@@ -40,6 +40,9 @@ pub fn json(d: &Diagnosis) -> serde_json::Value {
         "causes_after_extension": findings(&d.causes_after),
         "extension_params": params,
         "carriers": d.carriers,
+        "per_specimen": d.per_specimen,
+        "also": d.also,
+        "left_out": d.left_out,
         "gain": d.gain.as_ref().map(|g| json!({
             "error_before": g.error_before,
             "error_after": g.error_after,
@@ -70,16 +73,28 @@ fn opt(x: Option<f64>, digits: usize) -> String {
 /// `summary.md`.
 pub fn summary_md(d: &Diagnosis) -> String {
     let mut s = format!("# Diagnosis of {}\n\n", d.dataset);
+    let gain = |g: &super::Gain| {
+        let held = g.held_out.map_or(
+            "too few values to hold any out".to_string(),
+            |h| {
+                format!(
+                    "held out one specimen at a time: deviance gain {:+.2} ± {:.2} a specimen, RMS {:.4} → {:.4}",
+                    h.gain, h.se, h.rms_before, h.rms_after
+                )
+            },
+        );
+        format!(
+            "Its extension takes the error from {:.4} to {:.4} ({}, {}); ΔAIC {:.1}; {held}.",
+            g.error_before, g.error_after, g.units, g.measured_by, g.criterion_delta
+        )
+    };
     let _ = writeln!(
         s,
         "**Cause: {}.** {}\n",
         d.cause_name(),
         match &d.gain {
-            Some(g) => format!(
-                "Its extension takes the error from {:.4} to {:.4} ({}, {}); ΔAIC {:.1}.",
-                g.error_before, g.error_after, g.units, g.measured_by, g.criterion_delta
-            ),
-            None => "No cause beats the model's own seed noise.".into(),
+            Some(g) => gain(g),
+            None => "No cause beats both the model's seed noise and the specimens' own scatter, in-sample and held out.".into(),
         }
     );
     if !d.extension_params.is_empty() {
@@ -93,6 +108,21 @@ pub fn summary_md(d: &Diagnosis) -> String {
                 "- carried by specimens {} only (the config holds it for all: apply it to these)",
                 d.carriers.join(", ")
             );
+        }
+        s.push('\n');
+    }
+    for a in &d.also {
+        let _ = writeln!(
+            s,
+            "**And: {}**, fitted on the runs with the extension before it. {}\n",
+            a.cause.name(),
+            a.gain.as_ref().map_or(String::new(), gain)
+        );
+        for (k, v) in &a.extension_params {
+            let _ = writeln!(s, "- `{k}` = {v:.5}");
+        }
+        if !a.carriers.is_empty() {
+            let _ = writeln!(s, "- carried by specimens {} only", a.carriers.join(", "));
         }
         s.push('\n');
     }

@@ -50,10 +50,11 @@ pub fn read_curve(path: &Path) -> Result<Vec<(f64, f64)>> {
         lines.push(line);
     }
     // Up to the peak force the platen advances; a reading may fall back by at most 10 % of the
-    // displacement at the peak (jitter, or the spring-back of a compliant machine at a load
-    // drop before the peak); after the peak it may spring back as the load falls.
+    // travel to the peak (jitter, or the spring-back of a compliant machine at a load drop
+    // before the peak), counted from the record's first reading, since a record zeroed late
+    // reads negative before its zero; after the peak it may spring back as the load falls.
     let peak = (0..out.len()).fold(0, |b, i| if out[i].1 > out[b].1 { i } else { b });
-    let fall_back = 0.1 * out.get(peak).map_or(0.0, |p| p.0.abs());
+    let fall_back = 0.1 * out.get(peak).map_or(0.0, |p| (p.0 - out[0].0).abs());
     let mut reached = f64::NEG_INFINITY;
     for i in 0..out.len().min(peak + 1) {
         if out[i].0 < reached - fall_back {
@@ -61,7 +62,7 @@ pub fn read_curve(path: &Path) -> Result<Vec<(f64, f64)>> {
                 path: path.to_path_buf(),
                 line: lines[i],
                 message: format!(
-                    "`displacement_mm` must not decrease before the peak force by more than 10 % of its value at the peak: {} after {}",
+                    "`displacement_mm` must not decrease before the peak force by more than 10 % of its travel to the peak: {} after {}",
                     out[i].0, reached
                 ),
             });

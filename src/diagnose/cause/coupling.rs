@@ -113,9 +113,9 @@ impl Law for Coupling {
         }
     }
 
-    /// The first SFP rests on the compliance read at the peak, a secant where the slope is a
-    /// tangent. One secant step in ln SFP, through the level before and after the first rerun,
-    /// to a level of zero, on the first step's side of the base's SFP and within 10 times it.
+    /// The first SFP rests on the compliance read at the peak, a secant where the ramp is a
+    /// tangent. A secant step in ln SFP, through the levels of the last two runs, to a level of
+    /// zero, on the last step's side and within 10 times the SFP before it.
     fn second(
         &self,
         before: (&Config, &Evidence),

@@ -31,17 +31,17 @@ fn median(mut v: Vec<f64>) -> f64 {
 }
 
 /// The test-system terms of a seating of `travel` mm read off a record with pre-load `f0`
-/// and closing force `fc` [kN], of `kind`. A closure u_c (1 − e^(−F/F_c)) has closed
-/// e^(−F0/F_c) of itself by the record's pre-load: u_c is its travel over what is left.
+/// and closing force `fc` [kN], of `kind`. A closure u_c (1 − e^(−F/F_c)) has closed all but
+/// e^(−F0/F_c) of itself by the record's pre-load, so u_c is its travel over what is left;
+/// where that is more than twice the travel (a toe that closes fast above a high pre-load),
+/// it is read as a plateau at the pre-load instead.
 fn terms(kind: Kind, travel: f64, f0: f64, fc: f64) -> Vec<(String, f64)> {
+    let fc = fc - f0;
     match kind {
-        Kind::Gradual => {
-            let fc = (fc - f0).max(1e-3);
-            vec![
-                (CLOSURE.into(), (travel * (f0 / fc).exp()).min(10.0)),
-                (CLOSING_FORCE.into(), fc),
-            ]
-        }
+        Kind::Gradual if fc > 0.0 && f0 / fc < std::f64::consts::LN_2 => vec![
+            (CLOSURE.into(), (travel * (f0 / fc).exp()).min(10.0)),
+            (CLOSING_FORCE.into(), fc),
+        ],
         _ => vec![
             (PLATEAU.into(), travel.min(10.0)),
             (PLATEAU_FORCE.into(), f0),
@@ -146,6 +146,22 @@ impl Law for Seating {
                 Some((i, terms(kind, own.max(0.0), lab.preload_kn, lab.closing_kn)))
             })
             .collect()
+    }
+
+    /// The test-system terms, without the travel they were read from.
+    fn extension(
+        &self,
+        fit: &Fit,
+        _: &Evidence,
+        _: &Config,
+        _: &[u64],
+    ) -> crate::error::Result<Vec<(String, f64)>> {
+        Ok(fit
+            .params
+            .iter()
+            .filter(|p| p.0 != TRAVEL)
+            .cloned()
+            .collect())
     }
 
     /// Fitted to the residual on top of the base's own test system, so the travel adds to it.
