@@ -3,8 +3,9 @@
 //! calibration of those parameters against lab data.
 //!
 //! Data flows one way, and the folders show the layers:
-//! `readings` (the open readings of LS-DYNA's fields) and `measure` (the names of what the
-//! tests measure, and the failure modes), the bottom layer →
+//! `readings` (the open readings of LS-DYNA's fields), `measure` (the names of what the
+//! tests measure, and the failure modes) and `record` (a force-displacement record read as a
+//! lab engineer reads it: pre-load, seating, ramp, peak), the bottom layer →
 //! `io::config` (TOML) → `model` (validated, SI) → `engine` (specimen: `packing`, `bonds`;
 //! time stepping: `world` with `laws`, `contacts`, `platens`, `integrate`, `stability`) →
 //! `protocols` (lab tests on the engine through one `loading` driver: `brazil` with its
@@ -19,8 +20,9 @@
 //! `calibration::ledger`) → `calibration::report` (best config, history, summary, plots,
 //! `io::keyword` cards); `calibration::job` is one dataset end to end, `calibration::batch`
 //! many in shards with a merge and a baseline → `diagnose` (every run through the
-//! calibration's `Simulator`; the base model's residuals beside its seed noise, seven named causes (`diagnose::cause`) scored by AIC,
-//! the winner's extension rerun; `diagnose::synthetic` builds datasets with a hidden effect to test it).
+//! calibration's `Simulator`; every record and model curve read by `record`, the residuals
+//! beside the seed noise and the specimens' own scatter, seven named causes (`diagnose::cause`)
+//! scored by AIC and by their gain on held-out specimens, the winners' extensions rerun; `diagnose::synthetic` builds datasets with a hidden effect to test it).
 #![warn(missing_docs)]
 #![forbid(unsafe_code)]
 

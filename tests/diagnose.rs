@@ -5,6 +5,7 @@
 use bpmcal::calibration::{self, ledger::Ledger, Campaign};
 use bpmcal::diagnose::synthetic::Machine;
 use bpmcal::diagnose::{self, synthetic, Cause, Diagnosis, Options, Status};
+use bpmcal::record::Seating;
 use bpmcal::rng::Rng;
 use std::path::{Path, PathBuf};
 use std::sync::Arc;
@@ -112,19 +113,27 @@ impl<'a> Case<'a> {
 }
 
 fn summary(d: &Diagnosis) -> String {
-    d.causes
-        .iter()
-        .map(|c| {
-            format!(
-                "{} {:?} {:?} [{}]",
-                c.cause.name(),
-                c.status,
-                c.score.map(|s| (s * 10.0).round() / 10.0),
-                c.note
-            )
-        })
-        .collect::<Vec<_>>()
-        .join("; ")
+    let findings = |fs: &[bpmcal::diagnose::Finding]| {
+        fs.iter()
+            .map(|c| {
+                format!(
+                    "{} {:?} {:?} [{}]",
+                    c.cause.name(),
+                    c.status,
+                    c.score.map(|s| (s * 10.0).round() / 10.0),
+                    c.note
+                )
+            })
+            .collect::<Vec<_>>()
+            .join("; ")
+    };
+    format!(
+        "{}\n after the first extension: {}\n gain {:?}\n unexplained: {:?}",
+        findings(&d.causes),
+        findings(&d.causes_after),
+        d.gain,
+        d.unexplained
+    )
 }
 
 /// The magnitude of a case: drawn in [0, 1] from the test's seeded generator.
@@ -233,19 +242,29 @@ fn seating_matches(d: &Diagnosis, truth: &[(String, f64, f64)]) {
         .filter(|t| t.1 > 0.0)
         .map(|t| t.0.as_str())
         .collect();
-    let s = d.named().iter().position(|c| *c == Cause::Seating);
-    assert!(s.is_some(), "seating not named: {}", summary(d));
-    assert_eq!(d.carriers, hidden, "{}", summary(d));
+    let Some(e) = d.extension(Cause::Seating) else {
+        panic!("seating not named: {}", summary(d));
+    };
+    assert_eq!(e.carriers, hidden, "{}", summary(d));
     let mut ratios = Vec::new();
-    for (id, p) in &d.per_specimen {
+    let mut plateaus = 0;
+    for (id, p) in &e.per_specimen {
         let t = truth.iter().find(|t| &t.0 == id).unwrap();
         let get = |k: &str| p.iter().find(|q| q.0 == k).map(|q| q.1).unwrap();
         let (travel, force) = (get("test_system.plateau_mm"), get("test_system.plateau_kn"));
-        assert!(
-            (travel - t.1).abs() <= 0.1,
-            "{id}: travel {travel:.3} against the hidden {:.3}",
-            t.1
-        );
+        // A record read as a plateau gives its travel within 0.1 mm. One read as gradual
+        // closes its own toe too (the packing's first slips, which the model's seeds do
+        // not share); it counts in the median only.
+        let row = d.rows.iter().find(|r| &r.id == id).unwrap();
+        let kind = row.lab_reading.as_ref().map(|r| r.seating);
+        if kind == Some(Seating::Plateau) {
+            plateaus += 1;
+            assert!(
+                (travel - t.1).abs() <= 0.1,
+                "{id}: travel {travel:.3} against the hidden {:.3}",
+                t.1
+            );
+        }
         ratios.push(travel / t.1);
         assert!(
             (force / t.2 - 1.0).abs() <= 0.2,
@@ -253,13 +272,18 @@ fn seating_matches(d: &Diagnosis, truth: &[(String, f64, f64)]) {
             t.2
         );
     }
+    assert!(
+        2 * plateaus > hidden.len(),
+        "{plateaus} of {} read as plateaus",
+        hidden.len()
+    );
     ratios.sort_by(f64::total_cmp);
     let median = ratios[ratios.len() / 2];
     assert!(
         (median - 1.0).abs() <= 0.2,
         "median travel ratio {median:.3}"
     );
-    let g = d.gain.as_ref().expect("a named cause has a measured gain");
+    let g = e.gain.as_ref().expect("a named cause has a measured gain");
     assert!(g.error_after < g.error_before, "gain {g:?}");
     assert!(g.held_out.unwrap().gain > 0.0, "held out {g:?}");
 }
@@ -302,14 +326,12 @@ fn a_stiffer_lab_ramp_behind_plateaus_is_named_seating_and_coupling_with_sfp_up(
         ..Case::tiny("coupling", u, 14)
     }
     .diagnose_with_truth();
-    assert_eq!(
-        d.named(),
-        [Cause::Seating, Cause::Coupling],
-        "{}",
-        summary(&d)
-    );
+    // Either may come first: each is fitted on the runs with the other's extension.
+    let mut named = d.named();
+    named.sort_by_key(|c| c.name());
+    assert_eq!(named, [Cause::Coupling, Cause::Seating], "{}", summary(&d));
     seating_matches(&d, &truth);
-    let c = &d.also[0];
+    let c = d.extension(Cause::Coupling).unwrap();
     let sfp = c.extension_params[0].1;
     assert!(
         (sfp / k - 1.0).abs() <= 0.2,
@@ -677,6 +699,22 @@ fn diagnose_on_a_stand_in_names_each_test_system_cause_and_its_size() {
         summary(&stiff)
     );
     assert_eq!(stiff.gain.as_ref().unwrap().measured_by, "rerun");
+
+    // Ramps that scatter from specimen to specimen (±30 % of the stand-in's compliance), with
+    // no common level: nothing named, and the reason said.
+    let (scattered, dir) = standin_dataset("scatter", 1.0, |i, f| {
+        0.03 * f * [1.0, -1.0, 0.5, -0.5, 0.0][i]
+    });
+    let _ = std::fs::remove_dir_all(dir);
+    assert_eq!(scattered.cause, None, "{}", summary(&scattered));
+    assert!(
+        scattered
+            .unexplained
+            .iter()
+            .any(|u| u.starts_with("compliance: the records scatter")),
+        "{:?}",
+        scattered.unexplained
+    );
 
     let (seated, dir) = standin_dataset("seating", 1.0, |i, f| {
         if [1, 3].contains(&i) {

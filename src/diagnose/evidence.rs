@@ -222,10 +222,14 @@ pub(crate) struct CurveFeatures {
     pub seating_discs: Vec<usize>,
     /// Ramp compliance residuals [mm/kN], x the ramp's middle force [kN].
     pub slopes: Vec<Residual>,
+    /// The same as log ratios ln(C_lab / C_model), x the share of the model's ramp
+    /// compliance that its platen contacts take (indentation over force at the peak, over
+    /// the ramp's compliance).
+    pub ratios: Vec<Residual>,
     /// Every disc's readings (`None`: no record, or none that can be read).
     pub readings: Vec<Option<Readings>>,
     /// The records, or the parts of them, left out, and why: (disc, what is left out, why).
-    pub left_out: Vec<(usize, &'static str, String)>,
+    pub left_out: Vec<LeftOut>,
 }
 
 /// The rising part of a lab curve, up to its largest force.
@@ -243,11 +247,11 @@ fn size(d: &Disc) -> f64 {
     d.d * d.d * d.t
 }
 
+/// A part of disc `.0`'s record (`.1`) left out, and why (`.2`).
+pub(crate) type LeftOut = (usize, &'static str, String);
+
 /// Every disc's lab record and model curves read, or why not.
-fn read_all(
-    discs: &[Disc],
-    sims: &[Sims],
-) -> (Vec<Option<Readings>>, Vec<(usize, &'static str, String)>) {
+fn read_all(discs: &[Disc], sims: &[Sims]) -> (Vec<Option<Readings>>, Vec<LeftOut>) {
     let mut left_out = Vec::new();
     let readings = discs
         .iter()
@@ -281,7 +285,7 @@ pub(crate) fn curve_features(discs: &[Disc], sims: &[Sims]) -> CurveFeatures {
     let k = sims.first().map_or(1, |s| s.curves.len()) as f64;
     // Per disc: (lab − model mean, the model's seed variance, the lab reading's variance, D² t).
     type Row = (usize, f64, f64, f64, f64, f64);
-    let (mut seat, mut slope): (Vec<Row>, Vec<Row>) = (vec![], vec![]);
+    let (mut seat, mut slope, mut ratio): (Vec<Row>, Vec<Row>, Vec<Row>) = (vec![], vec![], vec![]);
     for (i, r) in readings.iter().enumerate() {
         let Some(r) = r else { continue };
         let lab = &r.lab;
@@ -294,6 +298,27 @@ pub(crate) fn curve_features(discs: &[Disc], sims: &[Sims]) -> CurveFeatures {
         );
         let mid = 0.5 * (lab.ramp.force_kn[0] + lab.ramp.force_kn[1]);
         slope.push((i, c - cm, cs * cs, c_se * c_se, mid, size(&discs[i])));
+        let logs: Vec<f64> = r.model.iter().map(|m| m.ramp.compliance().0.ln()).collect();
+        let (lm, ls) = mean_sd(&logs);
+        let s = &sims[i];
+        let share = mean_sd(
+            &s.indentation
+                .iter()
+                .zip(&s.curves)
+                .zip(&r.model)
+                .map(|((u, c), m)| u / peak_force(c).max(1e-9) / m.ramp.compliance().0)
+                .collect::<Vec<_>>(),
+        )
+        .0;
+        let floor = (DISPLACEMENT_FLOOR_MM / (0.8 * mid) / c).powi(2);
+        ratio.push((
+            i,
+            c.ln() - lm,
+            ls * ls,
+            (c_se / c).powi(2) + floor,
+            share,
+            size(&discs[i]),
+        ));
         match &lab.start_note {
             Some(why) => left_out.push((i, "its seating", why.clone())),
             None => {
@@ -334,6 +359,7 @@ pub(crate) fn curve_features(discs: &[Disc], sims: &[Sims]) -> CurveFeatures {
         seating_discs: seat.iter().map(|r| r.0).collect(),
         // The LVDT floor on a compliance read over 0.4 of the rise.
         slopes: residuals(&slope, &|r| (DISPLACEMENT_FLOOR_MM / (0.8 * r.4)).powi(2)),
+        ratios: residuals(&ratio, &|_| 0.0),
         readings,
         left_out,
     }

@@ -409,6 +409,12 @@ pub fn compare(d: &[Residual], null: Model, alt: Model, keys: &[&str]) -> Fit {
     }
 }
 
+/// The most degrees of freedom a mixture's carriers' part predicts with: a carrier's effect
+/// (a record's own seating travel, set by its ends and its machine's pre-load, not by the
+/// rock) is told by the others in its scale, not in its value, so the prediction keeps a
+/// heavy tail however many carriers there are.
+const CARRIER_DF: f64 = 2.0;
+
 /// `model` fitted to `rest` to predict a residual it has not seen: Student's t with as many
 /// degrees of freedom as values informed each part, less its mean's parameters (the
 /// predictive of a Gaussian whose variance is estimated; a mixture's carriers are the values
@@ -424,7 +430,10 @@ fn predictive(rest: &[Residual], model: Model) -> Fitted {
     let tau = if model.scatter { 1.0 } else { 0.0 };
     let carriers = f.resp.iter().sum::<f64>();
     f.df_cap = if model.scatter || model.shape == Shape::Mixture {
-        ((n - own - tau).max(1.0), (carriers - 1.0).max(1.0))
+        (
+            (n - own - tau).max(1.0),
+            (carriers - 1.0).clamp(1.0, CARRIER_DF),
+        )
     } else {
         (f64::INFINITY, f64::INFINITY)
     };
@@ -497,6 +506,34 @@ pub fn coupling(d: &[Residual], c_p: f64, sfp: f64, per_force: bool, key: &str) 
         (sfp, false)
     } else if left > 0.1 * c_p {
         let s = sfp * c_p / left;
+        (s.max(0.1 * sfp), s < 0.1 * sfp)
+    } else {
+        (10.0 * sfp, true)
+    };
+    f.params[0].1 = sfp_new;
+    (f, bound)
+}
+
+/// The model's own platen coupling off the lab's, read in the ramps: the residuals
+/// r = ln(C_lab / C_model) of the ramp compliances share a level a of either sign, which the
+/// coupling takes up. Where the coupling carries a share φ of the model's compliance and its
+/// compliance scales as 1 / SFP, SFP' = SFP φ / (φ + e^a − 1): stiffer for a lab stiffer than
+/// the model (a < 0), softer for one softer, within a tenth and ten times SFP (1 param). The
+/// second value says whether SFP' stopped at a bound.
+pub fn coupling_ratio(d: &[Residual], phi: f64, sfp: f64, key: &str) -> (Fit, bool) {
+    let level = Shape::Level { signed: true };
+    let mut f = compare(
+        d,
+        Model::scattered(Shape::Zero),
+        Model::scattered(level),
+        &[key],
+    );
+    let a = f.params[0].1;
+    let left = phi + a.exp() - 1.0;
+    let (sfp_new, bound) = if a == 0.0 || phi <= 0.0 {
+        (sfp, false)
+    } else if left > 0.1 * phi {
+        let s = sfp * phi / left;
         (s.max(0.1 * sfp), s < 0.1 * sfp)
     } else {
         (10.0 * sfp, true)

@@ -13,11 +13,15 @@
 //!    runs in all, 2 to 3 each): the model's seed scatter, pooled over the specimens, is the
 //!    noise floor beside every residual. A common strength offset of the specimens beyond
 //!    twice the seed noise of its mean scales the free bond strengths, and they are rerun.
-//! 4. Each cause in `causes` is fitted to the residuals its signature lives in, or reported
-//!    `untestable` when the data cannot show it.
-//! 5. The winning cause's extension is written into the config (for the specimens that carry
-//!    it, where only some do), the specimens rerun with it or read through it, and the gain
-//!    measured on those runs.
+//! 4. Every lab record is read as a lab engineer reads it, and the model's curves the same way
+//!    at its pre-load and over its ramp's forces (`crate::record`); a record that cannot be
+//!    read is left out of what it cannot show, and named.
+//! 5. Each cause in `causes` is fitted to the residuals its signature lives in, with the lab's
+//!    specimen scatter in the likelihood, and scored by ΔAIC and by its gain on held-out
+//!    specimens (`fit`), or reported `untestable` when the data cannot show it.
+//! 6. The winning cause's extension is written into the config (each carrier's own, where only
+//!    some carry it), the specimens rerun with it or read through it, and the gain measured on
+//!    those runs; a second cause still supported there is applied on top.
 
 pub mod cause;
 mod evidence;
@@ -141,7 +145,8 @@ pub struct Gain {
     pub units: &'static str,
 }
 
-/// A cause named after the first, fitted on the runs with the extensions before it.
+/// A named cause and its extension (`Diagnosis::also`: those after the first, each fitted on
+/// the runs with the extensions before it).
 #[derive(Clone, Debug, Serialize)]
 pub struct Also {
     /// The cause.
@@ -160,7 +165,8 @@ pub struct Also {
 /// of the test (a lab's seating, a model's coupling) is what the residuals can tell apart.
 const MAX_NAMED: usize = 2;
 
-/// Reruns at most of a model-side extension: its first, then the law's further steps.
+/// Reruns at most of a model-side extension: its first, then the law's further steps (and one
+/// more where a stiffness extension's last run leaves the strength scale off).
 const STEPS: usize = 3;
 
 /// A cause whose extension is applied, on the discs by index.
@@ -170,6 +176,22 @@ struct Named {
     per_disc: Vec<(usize, Vec<(String, f64)>)>,
     carriers: Vec<usize>,
     gain: Option<Gain>,
+}
+
+/// The extension parameter that records the factor on PBN_S and PBS_S re-set with a
+/// stiffness extension.
+pub const STRENGTH_SCALE: &str = "PBN_S, PBS_S factor";
+
+/// The specimens' common log strength offset, lab over model, where it exceeds twice what the
+/// model's seed noise gives its mean; `None` within it or with fewer than 2 specimens.
+fn strength_offset(discs: &[evidence::Disc], sims: &[Sims]) -> Option<f64> {
+    let offset = evidence::strength_residuals(discs, sims, |_| Some(0.0));
+    if offset.len() < 2 {
+        return None;
+    }
+    let m = mean_sd(&offset.iter().map(|p| p.r).collect::<Vec<_>>()).0;
+    let se = (offset.iter().map(|p| p.var).sum::<f64>()).sqrt() / offset.len() as f64;
+    (m.abs() > 2.0 * se).then_some(m)
 }
 
 /// One cause's extension applied to `config`: the config with it, what it names, and (where
@@ -189,6 +211,7 @@ fn apply(
     config: &Config,
     sims: &[Sims],
     (simulator, discs, seeds): (&Simulator, &[evidence::Disc], &[u64]),
+    strengths_free: bool,
 ) -> Result<Step> {
     let law = w.cause.law();
     let fit = w.fit.clone().expect("a supported cause was fitted");
@@ -224,22 +247,37 @@ fn apply(
         Gauge::Rerun => Some(simulate(simulator, &next, discs, seeds)?),
     };
     // Further steps where the law takes them (a secant through the last two reruns), up to
-    // `STEPS` reruns in all.
+    // `STEPS` reruns in all. An extension that moves the model's stiffness moves its strength
+    // too: the base calibration's strength scale is re-set with each step, and once more
+    // after the last where that run's strengths are off.
     let mut last = (config.clone(), None::<Vec<Sims>>);
-    for _ in 1..STEPS {
+    let mut scale = 1.0;
+    for step in 1..=STEPS {
         let Some(latest) = &after else { break };
         let previous = last.1.as_deref().unwrap_or(sims);
         let before = Evidence::new(ev.ctx, previous, last.0.platen.sfp);
         let now = Evidence::new(ev.ctx, latest, next.platen.sfp);
-        let Some(p) = law.second((&last.0, &before), (&next, &now)) else {
-            break;
-        };
+        let p = (step < STEPS)
+            .then(|| law.second((&last.0, &before), (&next, &now)))
+            .flatten();
         drop((before, now));
+        let offset = (strengths_free && law.moves_strength())
+            .then(|| strength_offset(discs, latest))
+            .flatten();
+        if p.is_none() && offset.is_none() {
+            break;
+        }
         last = (next.clone(), after.take());
-        params = p;
+        params = p.unwrap_or(params);
+        scale *= offset.map_or(1.0, f64::exp);
         next = config.clone();
         law.extend(&mut next, &params);
+        next.bond.pbn_s *= scale;
+        next.bond.pbs_s *= scale;
         after = Some(simulate(simulator, &next, discs, seeds)?);
+    }
+    if scale != 1.0 {
+        params.push((STRENGTH_SCALE.to_string(), scale));
     }
     let (after, error_after, units) = match after {
         None => (None, Some(fit.rms_after), law.units(ev)),
@@ -336,6 +374,20 @@ impl Diagnosis {
             .into_iter()
             .chain(self.also.iter().map(|a| a.cause))
             .collect()
+    }
+
+    /// Named cause `cause` with its extension, first or after, if it is named.
+    pub fn extension(&self, cause: Cause) -> Option<Also> {
+        if self.cause == Some(cause) {
+            return Some(Also {
+                cause,
+                extension_params: self.extension_params.clone(),
+                carriers: self.carriers.clone(),
+                per_specimen: self.per_specimen.clone(),
+                gain: self.gain.clone(),
+            });
+        }
+        self.also.iter().find(|a| a.cause == cause).cloned()
     }
 }
 
@@ -453,17 +505,12 @@ pub fn diagnose(
         .free
         .iter()
         .any(|f| calibration::campaign::STRENGTHS.contains(&f.key));
-    let offset = evidence::strength_residuals(&discs, &sims, |_| Some(0.0));
     let mut strength_scale = None;
-    if strengths_free && offset.len() >= 2 {
-        let m = mean_sd(&offset.iter().map(|p| p.r).collect::<Vec<_>>()).0;
-        let se = (offset.iter().map(|p| p.var).sum::<f64>()).sqrt() / offset.len() as f64;
-        if m.abs() > 2.0 * se {
-            base.bond.pbn_s *= m.exp();
-            base.bond.pbs_s *= m.exp();
-            sims = simulate(&simulator, &base, &discs, seeds)?;
-            strength_scale = Some(m.exp());
-        }
+    if let Some(m) = strengths_free.then(|| strength_offset(&discs, &sims)).flatten() {
+        base.bond.pbn_s *= m.exp();
+        base.bond.pbs_s *= m.exp();
+        sims = simulate(&simulator, &base, &discs, seeds)?;
+        strength_scale = Some(m.exp());
     }
     let bts = mean_sd(
         &sims
@@ -519,6 +566,7 @@ pub fn diagnose(
     let mut unexplained = Vec::new();
     let mut current: (Vec<Sims>, Vec<Finding>) = (sims.clone(), causes.clone());
     let mut extended: Option<Vec<Sims>> = None;
+    let mut failed: Vec<Cause> = Vec::new();
     while named.len() < MAX_NAMED {
         let runs_ev = Evidence::new(ctx, &current.0, config.platen.sfp);
         // A tie goes to the cause first in `Cause::ALL`: a softer lab fits a lab-side
@@ -527,7 +575,7 @@ pub fn diagnose(
             .1
             .iter()
             .filter(|c| c.status == Status::Supported)
-            .filter(|c| named.iter().all(|n| n.cause != c.cause))
+            .filter(|c| named.iter().all(|n| n.cause != c.cause) && !failed.contains(&c.cause))
             .min_by(|a, b| a.score.unwrap_or(0.0).total_cmp(&b.score.unwrap_or(0.0)))
             .cloned()
         else {
@@ -539,6 +587,7 @@ pub fn diagnose(
             &config,
             &current.0,
             (&simulator, &discs, seeds),
+            strengths_free,
         )?;
         let Some(after) = step.after else {
             // No rerun to measure on (the fit's gain): it is named, and nothing more is.
@@ -561,7 +610,9 @@ pub fn diagnose(
                 g.units,
                 g.measured_by
             ));
-            break;
+            // The next supported cause is tried on the same runs.
+            failed.push(w.cause);
+            continue;
         }
         if let Some(d) = after
             .1
@@ -615,6 +666,22 @@ pub fn diagnose(
                 c.cause.name(), score(a), score(c)
             )),
             _ => {}
+        }
+    }
+    // Records that scatter from specimen to specimen beyond the noise, with no common level
+    // or trend that an extension could take up: said, since no cause names it.
+    for c in causes.iter().filter(|c| c.status != Status::Supported) {
+        let Some(f) = c.fit.as_ref() else { continue };
+        // τ of 0.9 of the RMS residual: the scatter is at least twice the noise.
+        let scattered = f.rms_before > 0.0 && f.scatter.0 >= 0.9 * f.rms_before;
+        if matches!(c.cause, Cause::Seating | Cause::Compliance) && scattered {
+            unexplained.push(format!(
+                "{}: the records scatter from specimen to specimen by τ = {:.4} {} (RMS {:.4}), beyond the model's seed noise, with no common level an extension could take up",
+                c.cause.name(),
+                f.scatter.0,
+                c.cause.law().units(&ev),
+                f.rms_before
+            ));
         }
     }
     for c in causes.iter().filter(|c| c.status == Status::Untestable) {

@@ -285,3 +285,27 @@ impl Model {
         2.0 * self.disc_radius
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_plateau_adds_its_travel_from_its_held_force_on_and_is_drawn_flat() {
+        let ts = TestSystem {
+            compliance: 0.01 * MM / KN,
+            plateau: 0.5 * MM,
+            plateau_force: 2.0 * KN,
+            ..Default::default()
+        };
+        // Below the held force: the travel and the spring; at and above: the plateau too.
+        assert!((ts.reading(0.1 * MM, 1.0 * KN) / MM - 0.11).abs() < 1e-12);
+        assert!((ts.reading(0.2 * MM, 3.0 * KN) / MM - 0.73).abs() < 1e-12);
+        let c = ts.read_curve(&[(0.0, 0.0), (0.1, 1.0), (0.3, 3.0)]);
+        // The crossing of 2 kN at 0.2 mm travel, drawn at both ends of the plateau.
+        assert_eq!(c.len(), 5);
+        assert!((c[2].0 - 0.22).abs() < 1e-12 && c[2].1 == 2.0, "{c:?}");
+        assert!((c[3].0 - 0.72).abs() < 1e-12 && c[3].1 == 2.0, "{c:?}");
+        assert!((c[4].0 - 0.83).abs() < 1e-12, "{c:?}");
+    }
+}

@@ -17,11 +17,13 @@ pub(super) const SFP: &str = "platen.sfp";
 
 pub(super) struct Coupling;
 
-/// The residuals the coupling is judged on: the records' ramp compliances when 3 or more, else the peak
+/// The residuals the coupling is judged on: the records' ramp compliances as log ratios when 3
+/// or more (the coupling's share of a disc's compliance does not change with its size, its
+/// compliance does), else the peak
 /// displacements (`true`: per force) when 3 or more.
 fn data<'e>(ev: &'e Evidence) -> Option<(&'e [Residual], bool)> {
-    if ev.curves.slopes.len() >= 3 {
-        Some((&ev.curves.slopes, false))
+    if ev.curves.ratios.len() >= 3 {
+        Some((&ev.curves.ratios, false))
     } else if ev.peaks.len() >= 3 {
         Some((&ev.peaks, true))
     } else {
@@ -63,7 +65,12 @@ impl Law for Coupling {
             data(ev).ok_or("needs 3 curves or 3 specimens with peak displacements")?;
         let c_p = compliance(ev.sims);
         let stiffer = fit::signed_level(d, per_force) < 0.0;
-        let (f, bound) = fit::coupling(d, c_p, ev.sfp, per_force, SFP);
+        let (f, bound) = if per_force {
+            fit::coupling(d, c_p, ev.sfp, true, SFP)
+        } else {
+            let phi = mean_sd(&d.iter().map(|p| p.x).collect::<Vec<_>>()).0;
+            fit::coupling_ratio(d, phi, ev.sfp, SFP)
+        };
         let e_note = match ev.ctx.modulus {
             Some(m) if m.matched => "E matched".to_string(),
             _ => format!(
@@ -84,11 +91,11 @@ impl Law for Coupling {
             )
         } else {
             format!(
-                "lab ramp {:.1} kN/mm against the model's {:.1} over the same forces (geometric means, {} records), the model's coupling giving {:.2e} mm/kN of its compliance; {side}; {e_note}",
+                "lab ramp {:.1} kN/mm against the model's {:.1} over the same forces (geometric means, {} records), the model's platen contacts taking {:.0} % of its ramp compliance; {side}; {e_note}",
                 ramps(ev, |r| &r.lab).0,
                 ramps(ev, |r| &r.model[0]).0,
                 d.len(),
-                c_p
+                100.0 * mean_sd(&d.iter().map(|p| p.x).collect::<Vec<_>>()).0
             )
         };
         if bound {
@@ -106,16 +113,21 @@ impl Law for Coupling {
         c.platen.sfp = param(params, SFP).unwrap_or(c.platen.sfp);
     }
 
+    fn moves_strength(&self) -> bool {
+        true
+    }
+
     fn units(&self, ev: &Evidence) -> &'static str {
         match data(ev) {
-            Some((_, false)) => "mm/kN",
+            Some((_, false)) => "ln(lab / model ramp compliance)",
             _ => "mm",
         }
     }
 
     /// The first SFP rests on the compliance read at the peak, a secant where the ramp is a
-    /// tangent. A secant step in ln SFP, through the levels of the last two runs, to a level of
-    /// zero, on the last step's side and within 10 times the SFP before it.
+    /// tangent. A secant step in ln SFP through the levels of the last two runs to a level of
+    /// zero: between their SFPs where the levels take opposite signs (the first step went
+    /// past), else on past the last within a factor of 10.
     fn second(
         &self,
         before: (&Config, &Evidence),
@@ -126,10 +138,10 @@ impl Law for Coupling {
         let (a0, a1) = (level(before.1), level(after.1));
         (s1 != s0 && a1 != a0).then(|| {
             let t = a0 / (a0 - a1);
-            let (lo, hi) = if s1 > s0 {
-                (s0, 10.0 * s0)
+            let (lo, hi) = if a0 * a1 < 0.0 {
+                (s0.min(s1), s0.max(s1))
             } else {
-                (0.1 * s0, s0)
+                (s1 / 10.0, s1 * 10.0)
             };
             let s2 = (s0.ln() + t * (s1 / s0).ln()).exp().clamp(lo, hi);
             vec![(SFP.to_string(), s2)]

@@ -203,6 +203,12 @@ pub(crate) trait Law: Sync {
     /// Writes the extension's `params` into `c`.
     fn extend(&self, c: &mut Config, params: &[(String, f64)]);
 
+    /// The extension moves the model's stiffness and with it the strength that the base
+    /// calibration set: its reruns re-set the free bond strengths to the specimens'.
+    fn moves_strength(&self) -> bool {
+        false
+    }
+
     /// How the gain is measured.
     fn gauge(&self) -> Gauge {
         Gauge::Rerun
