@@ -86,6 +86,11 @@ pub enum Measure {
     /// Platen displacement at the Brazilian peak [mm].
     #[serde(rename = "peak_displacement_mm")]
     PeakDisplacement,
+    /// The Brazilian record's ramp stiffness per unit thickness, k / t [kN/mm per mm = GPa]:
+    /// the slope over 45-75 % of its peak force (`record::peak_ramp`), which a disc's
+    /// thickness scales and its diameter, to first order, does not.
+    #[serde(rename = "ramp_modulus_gpa")]
+    RampModulus,
     /// Tangent Young's modulus at 50 % of the compressive peak [GPa].
     #[serde(rename = "youngs_modulus_gpa")]
     YoungsModulus,
@@ -99,9 +104,10 @@ pub enum Measure {
 
 impl Measure {
     /// Every measure, Brazilian first.
-    pub const ALL: [Measure; 5] = [
+    pub const ALL: [Measure; 6] = [
         Measure::TensileStrength,
         Measure::PeakDisplacement,
+        Measure::RampModulus,
         Measure::YoungsModulus,
         Measure::PoissonRatio,
         Measure::Ucs,
@@ -112,6 +118,7 @@ impl Measure {
         match self {
             Measure::TensileStrength => "tensile_strength_mpa",
             Measure::PeakDisplacement => "peak_displacement_mm",
+            Measure::RampModulus => "ramp_modulus_gpa",
             Measure::YoungsModulus => "youngs_modulus_gpa",
             Measure::PoissonRatio => "poisson_ratio",
             Measure::Ucs => "ucs_mpa",
@@ -128,6 +135,7 @@ impl Measure {
         match self {
             Measure::TensileStrength => "tensile strength",
             Measure::PeakDisplacement => "displacement at peak",
+            Measure::RampModulus => "ramp stiffness / thickness",
             Measure::YoungsModulus => "Young's modulus",
             Measure::PoissonRatio => "Poisson's ratio",
             Measure::Ucs => "UCS",
@@ -139,7 +147,7 @@ impl Measure {
         match self {
             Measure::TensileStrength | Measure::Ucs => "MPa",
             Measure::PeakDisplacement => "mm",
-            Measure::YoungsModulus => "GPa",
+            Measure::YoungsModulus | Measure::RampModulus => "GPa",
             Measure::PoissonRatio => "",
         }
     }
@@ -155,7 +163,9 @@ impl Measure {
     /// The test that measures it.
     pub fn test(self) -> Test {
         match self {
-            Measure::TensileStrength | Measure::PeakDisplacement => Test::Brazil,
+            Measure::TensileStrength | Measure::PeakDisplacement | Measure::RampModulus => {
+                Test::Brazil
+            }
             _ => Test::Ucs,
         }
     }

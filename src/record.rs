@@ -283,6 +283,36 @@ pub fn read(curve: &[(f64, f64)]) -> Result<Reading, String> {
     read_from(rising, f0, [at(RAMP[0]), at(RAMP[1])])
 }
 
+/// The shares of its own peak force over which [`peak_ramp`] fits a ramp: above a pre-load of
+/// up to a quarter of the peak and the toe after it, below the cracking before the peak.
+pub const PEAK_SHARE: [f64; 2] = [0.45, 0.75];
+
+/// The ramp of a record, or of a model curve, over the same shares of its own peak force
+/// (`PEAK_SHARE`): a stiffness that does not depend on where the record starts, so a record
+/// and a model curve compare as they are.
+pub fn peak_ramp(curve: &[(f64, f64)]) -> Result<Ramp, String> {
+    if curve.is_empty() {
+        return Err("an empty record".into());
+    }
+    let rising = &curve[..=peak(curve)];
+    let f_peak = rising[rising.len() - 1].1;
+    let window = [PEAK_SHARE[0] * f_peak, PEAK_SHARE[1] * f_peak];
+    if rising[0].1 >= 0.9 * window[0] {
+        return Err(format!(
+            "its pre-load, {:.3} kN, is within {:.0} % of the {:.0} % of its peak where its ramp is read",
+            rising[0].1,
+            10.0,
+            100.0 * PEAK_SHARE[0]
+        ));
+    }
+    let on: Vec<(f64, f64)> = rising
+        .iter()
+        .copied()
+        .filter(|p| p.1 >= window[0] && p.1 <= window[1])
+        .collect();
+    huber(&on, window)
+}
+
 /// Reads a model curve (from first contact, rising) as the lab record `lab` was read: from
 /// where it first reaches the lab's pre-load, its ramp over the lab ramp's forces, capped at
 /// `RAMP`'s top share of its own rise where its peak is the lower.
@@ -354,6 +384,32 @@ mod tests {
         assert!((r.ramp_peak_mm - 10.0 / 30.0).abs() < 1e-3, "{r:?}");
         assert!((r.ramp.force_kn[0] - 5.0).abs() < 1e-9 && (r.ramp.force_kn[1] - 9.0).abs() < 1e-9);
         assert!(r.zero_note.is_none() && r.start_note.is_none());
+    }
+
+    #[test]
+    fn the_peak_ramp_of_a_toe_is_the_same_with_and_without_a_held_preload() {
+        // 5 kN/mm to 4 kN, then 20 kN/mm to a 10 kN peak; the same behind 1.5 kN held 0.6 mm.
+        let curve: Vec<(f64, f64)> = (0..=400)
+            .map(|i| {
+                let f = 10.0 * i as f64 / 400.0;
+                let u = if f <= 4.0 { f / 5.0 } else { 0.8 + (f - 4.0) / 20.0 };
+                (u, f)
+            })
+            .collect();
+        let u15 = 1.5 / 5.0;
+        let held: Vec<(f64, f64)> = [(0.0, 1.5)]
+            .into_iter()
+            .chain(curve.iter().filter(|p| p.1 >= 1.5).map(|&(u, f)| (u - u15 + 0.6, f)))
+            .collect();
+        for c in [&curve, &held] {
+            let r = peak_ramp(c).unwrap();
+            assert!((r.stiffness_kn_mm - 20.0).abs() < 1e-6, "{r:?}");
+            assert!((r.force_kn[0] - 4.5).abs() < 1e-9 && (r.force_kn[1] - 7.5).abs() < 1e-9);
+        }
+        // The standard reading of the curve from zero spans the toe: softer.
+        assert!(read(&curve).unwrap().ramp.stiffness_kn_mm < 19.0);
+        // A pre-load at 45 % of the peak leaves no ramp to read below it.
+        assert!(peak_ramp(&[(0.0, 4.4), (0.1, 6.0), (0.2, 10.0)]).is_err());
     }
 
     #[test]

@@ -1166,3 +1166,42 @@ fn a_held_out_interval_that_straddles_an_edge_gets_the_next_held_out_seeds() {
     let all: Vec<f64> = v.runs.iter().map(|r| r.strength()).collect();
     assert_eq!(v.meets_targets, met::verdict(t, &all) == Verdict::Met);
 }
+
+/// Records give a ramp target, and the simulator reads its own curve as a record is read: 5
+/// real-like records (a pre-load of 15 % of the peak, noise, drops) of a rock at twice the
+/// template's SFP give each the ramp stiffness / thickness that the simulator reports for the
+/// same packing, within 3 %, and the records' range is the target.
+#[test]
+fn records_give_a_ramp_target_that_the_simulator_reads_alike() {
+    use bpmcal::diagnose::synthetic;
+    let mut truth = Config::load(Path::new("tests/data/tiny_disc.toml")).unwrap();
+    truth.platen.sfp *= 2.0;
+    let dir = scratch("ramp-target");
+    let plan = synthetic::Plan {
+        base: truth.clone(),
+        effect: synthetic::Effect::None,
+        specimens: 5,
+        seed: 5,
+        machine: synthetic::Machine::REAL_LIKE,
+        carriers: None,
+        records: synthetic::Records {
+            stroke_only: true,
+            ..Default::default()
+        },
+    };
+    let ds = synthetic::write(&plan, &dir).unwrap();
+    let lab: Vec<f64> = ds.specimens.iter().map(|s| s.ramp_modulus_gpa.unwrap()).collect();
+    let range = ds.targets.get(Measure::RampModulus).unwrap().range;
+    let lo = lab.iter().cloned().fold(f64::INFINITY, f64::min);
+    let hi = lab.iter().cloned().fold(0.0, f64::max);
+    assert_eq!(range, [lo, hi]);
+    for (i, k) in lab.iter().enumerate() {
+        // The packing seed `synthetic::write` gives specimen i.
+        let mut c = truth.clone();
+        c.seed = 1000 + 100 * plan.seed + i as u64;
+        let model = calibration::simulator()(&c, &[Test::Brazil]);
+        let m = model.get(Measure::RampModulus).unwrap();
+        assert!((m / k - 1.0).abs() < 0.03, "s{}: model {m:.4} GPa, record {k:.4}", i + 1);
+    }
+    let _ = std::fs::remove_dir_all(&dir);
+}

@@ -258,6 +258,9 @@ pub struct Weights {
     /// Displacement at peak range (default: 0.5; it depends on contact modelling, ../shared/reference/model.md 3.7).
     #[serde(default = "w_half", alias = "peak_displacement")]
     pub peak_displacement_mm: f64,
+    /// Ramp stiffness / thickness range, when a target (default: 1).
+    #[serde(default = "w_one")]
+    pub ramp_modulus_gpa: f64,
     /// Young's modulus range, when a target (default: 1).
     #[serde(default = "w_one")]
     pub youngs_modulus_gpa: f64,
@@ -291,6 +294,7 @@ impl Weights {
         match m {
             Measure::TensileStrength => self.tensile_strength_mpa,
             Measure::PeakDisplacement => self.peak_displacement_mm,
+            Measure::RampModulus => self.ramp_modulus_gpa,
             Measure::YoungsModulus => self.youngs_modulus_gpa,
             Measure::PoissonRatio => self.poisson_ratio,
             Measure::Ucs => self.ucs_mpa,
@@ -303,6 +307,7 @@ impl Default for Weights {
         Weights {
             tensile_strength_mpa: 1.0,
             peak_displacement_mm: 0.5,
+            ramp_modulus_gpa: 1.0,
             youngs_modulus_gpa: 1.0,
             poisson_ratio: 1.0,
             ucs_mpa: 1.0,

@@ -106,6 +106,7 @@ pub fn lab_scatter(d: &Dataset) -> Vec<Scatter> {
                 .filter_map(|s| match m {
                     Measure::TensileStrength => s.tensile_strength_mpa,
                     Measure::PeakDisplacement => s.peak_displacement_mm,
+                    Measure::RampModulus => s.ramp_modulus_gpa,
                     _ => None,
                 })
                 .collect();

@@ -15,13 +15,31 @@ use std::collections::BTreeMap;
 use std::fmt::Write as _;
 use std::path::Path;
 
-/// The measures a calibration's runs report: those of every test its targets need.
+/// The measures a calibration's runs report: those of every test its targets need, the
+/// ramp's only where it is a target (a dataset of records).
 fn measured(o: &Outcome) -> Vec<Measure> {
     let tests = o.targets.tests();
     Measure::ALL
         .into_iter()
         .filter(|m| tests.contains(&m.test()))
+        .filter(|&m| m != Measure::RampModulus || o.targets.get(m).is_some())
         .collect()
+}
+
+/// Which free parameter carries the records' ramp, where it is a target and no E is: PBN (the
+/// rock's bonds) or SFP (the platen contacts in series), both stiffening it alike.
+fn ramp_carrier(o: &Outcome) -> Option<String> {
+    o.targets.get(Measure::RampModulus)?;
+    if o.targets.get(Measure::YoungsModulus).is_some() || o.tie.is_some() {
+        return None;
+    }
+    let free = |k: Key| o.free.iter().any(|f| f.key == k);
+    Some(match (free(Key::Pbn), free(Key::Sfp)) {
+        (true, true) => "The records' ramp is carried by PBN and SFP together: without an E, a stiffer bond network and stiffer platen contacts steepen it alike, and these data cannot tell them apart.".into(),
+        (true, false) => "The records' ramp is carried by PBN (SFP held at the template's): without an E, a stiffer platen contact (SFP) would steepen it alike.".into(),
+        (false, true) => "The records' ramp is carried by SFP (PBN held at the template's): without an E, a stiffer bond network (PBN) would steepen it alike.".into(),
+        (false, false) => "The records' ramp is a target, but neither PBN nor SFP is free: nothing in this campaign can move it.".into(),
+    })
 }
 
 /// A range bound at 4 significant digits, as a lab writes it (8.71, 0.95, 16.07), without the
@@ -190,6 +208,9 @@ pub fn summary_md(o: &Outcome) -> String {
                 "the rock's bonds"
             }
         );
+    }
+    if let Some(w) = ramp_carrier(o) {
+        let _ = writeln!(s, "\n{w}");
     }
     if let Some(t) = &o.tie {
         let _ = writeln!(s, "\nPBN is held to the lab's E {:.2} GPa (not searched): each candidate's PBN is scaled until its bond network's affine modulus, times {:.3} (the template's compression test on seed {}, {:.2} GPa, over its affine modulus {:.2} GPa), is the lab's E; the best set's PBN is {:.3} GPa.",

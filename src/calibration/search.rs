@@ -325,7 +325,10 @@ const BRANCH_SLOPE: f64 = -0.5;
 /// that carries it; `None` when nothing moves by 3 % or more.
 /// - Ratio updates (MatDEM style): at fixed geometry the disc strength is proportional to the
 ///   bond strengths (PBN_S, PBS_S), and E to the bond stiffness PBN; each group is scaled by
-///   the target's centre over the measured mean.
+///   the target's centre over the measured mean. Without an E target, a records' ramp
+///   stiffness is the one PBN (or, with PBN held and no displacement target, SFP) is scaled
+///   to: the other compliance in series makes the ramp grow less than either, so the step
+///   falls short, never past.
 /// - The loading branch by the platen coupling, when `slope` is given: at a given strength
 ///   the displacement at peak is set by the stiffness in series, rock and platen contacts, so
 ///   ln(displacement / strength) is stepped to the targets' ratio along ln SFP with `slope`,
@@ -356,10 +359,16 @@ fn step(obj: &Objective, e: &Evaluation, u: &[f64], slope: Option<f64>) -> Optio
             }
         }
     };
-    for (m, keys) in [
-        (Measure::TensileStrength, STRENGTHS),
-        (Measure::YoungsModulus, &[Key::Pbn][..]),
-    ] {
+    // A records' ramp without E: PBN where it is free, else SFP where no displacement
+    // target steps it already.
+    let stiffness = if obj.targets.get(Measure::YoungsModulus).is_some() {
+        (Measure::YoungsModulus, &[Key::Pbn][..])
+    } else if free(&[Key::Pbn]) || branch_target(obj).is_some() {
+        (Measure::RampModulus, &[Key::Pbn][..])
+    } else {
+        (Measure::RampModulus, &[Key::Sfp][..])
+    };
+    for (m, keys) in [(Measure::TensileStrength, STRENGTHS), stiffness] {
         let x = e.stat(m).0;
         let target = centre(m).filter(|_| free(keys));
         if let Some(c) = target.filter(|c| usable(x) && (c / x - 1.0).abs() >= 0.03) {

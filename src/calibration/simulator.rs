@@ -8,6 +8,7 @@ use crate::measure::{Measure, Test};
 use crate::model::Model;
 use crate::protocols::failure::FailureMode;
 use crate::protocols::{brazil, ucs};
+use crate::record;
 use serde::{Deserialize, Serialize};
 use std::collections::BTreeMap;
 use std::sync::atomic::{AtomicU64, Ordering};
@@ -120,6 +121,13 @@ pub fn watched(watch: Watch) -> Simulator {
                             .map(|p| (p.displacement / MM, p.force() / 1e3))
                             .collect();
                         s.detail.indentation_mm = r.platen_indentation_at_peak / MM;
+                        // Its ramp over the same shares of its peak as a record's.
+                        if let Ok(ramp) = record::peak_ramp(&s.detail.curve) {
+                            s.values.insert(
+                                Measure::RampModulus,
+                                ramp.stiffness_kn_mm / (m.thickness / MM),
+                            );
+                        }
                     }
                     Test::Ucs => {
                         let (r, _) = ucs::run(&m, |p| seen(p.displacement))?;

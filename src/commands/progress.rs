@@ -2,6 +2,7 @@
 //! calibration's live line and candidate log.
 
 use super::*;
+use bpmcal::measure::Measure;
 use indicatif::{ProgressBar, ProgressStyle};
 
 pub fn bar(len: u64, what: &str) -> ProgressBar {
@@ -49,7 +50,15 @@ pub fn run_all<'a>(
 }
 /// One line per candidate for the log: its targeted measures, mode and cost.
 pub fn candidate_line(e: &bpmcal::calibration::Evaluation) -> String {
-    let values: Vec<String> = e.stats.iter().map(|(m, (x, _))| m.show(*x)).collect();
+    let values: Vec<String> = e
+        .stats
+        .iter()
+        .map(|(m, (x, _))| match m {
+            // A modulus that is not E: named.
+            Measure::RampModulus => format!("ramp k/t {}", m.show(*x)),
+            _ => m.show(*x),
+        })
+        .collect();
     format!(
         "candidate {:>3}: {}, {:<16} cost {:.3} ({} seeds{})",
         e.index,

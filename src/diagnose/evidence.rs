@@ -100,6 +100,10 @@ fn with_disc(c: &Config, disc: &Disc, seed: u64) -> Config {
     c
 }
 
+/// Seeds of disc i are the noise seeds plus i times this: every disc its own packings, so
+/// discs of one size and rate are as many independent runs as the seed noise pools.
+const DISC_SEED_STRIDE: u64 = 10_000;
+
 /// Runs every disc on every seed through `sim`, in parallel.
 pub(crate) fn simulate(
     sim: &Simulator,
@@ -109,7 +113,11 @@ pub(crate) fn simulate(
 ) -> Result<Vec<Sims>> {
     let configs: Vec<Config> = discs
         .iter()
-        .flat_map(|d| seeds.iter().map(move |&s| with_disc(c, d, s)))
+        .enumerate()
+        .flat_map(|(i, d)| {
+            let offset = DISC_SEED_STRIDE * i as u64;
+            seeds.iter().map(move |&s| with_disc(c, d, s + offset))
+        })
         .collect();
     let runs: Vec<RunSummary> = configs
         .par_iter()

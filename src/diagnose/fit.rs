@@ -585,9 +585,18 @@ const STRENGTH_NULL: Model = Model {
 
 /// Strength log-residuals with a trend in the covariate and a lab scatter, r = a + b x with
 /// τ², against `STRENGTH_NULL` (2 params; `key` names b, negated for a size exponent by the
-/// caller).
+/// caller), so that it compares with heterogeneity's scatter. A trend must also explain more
+/// than that scatter: where it does not beat it by `SUPPORT`, its ΔAIC is the one beside the
+/// scatter; and it is held out against the scatter.
 pub fn trend(d: &[Residual], key: &str) -> Fit {
-    compare(d, STRENGTH_NULL, Model::scattered(Shape::Trend), &[key])
+    let alt = Model::scattered(Shape::Trend);
+    let mut f = compare(d, STRENGTH_NULL, alt, &[key]);
+    let beside = compare(d, Model::scattered(STRENGTH_NULL.shape), alt, &[key]);
+    if beside.delta_aic >= SUPPORT {
+        f.delta_aic = beside.delta_aic;
+    }
+    f.held_out = beside.held_out;
+    f
 }
 
 /// Strength log-residuals scattered beyond their noise: r ~ N(a, σ² + τ²) against

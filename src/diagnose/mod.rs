@@ -475,13 +475,14 @@ pub fn diagnose(
             "has no parameter left to calibrate once E sets PBN and the curves the test system",
         ));
     }
-    // 2. The base calibration, on the Brazilian targets: E has set PBN in step 1, and the
-    // compression values are the residuals step 4 tests, not ranges to fit away.
+    // 2. The base calibration, on the Brazilian strength and displacement: E has set PBN in
+    // step 1, and the compression values and the records' ramps are the residuals step 5
+    // tests, not ranges to fit away.
     let mut brazilian = ds.clone();
     brazilian
         .targets
         .ranges
-        .retain(|t| t.measure.test() == Test::Brazil);
+        .retain(|t| t.measure.test() == Test::Brazil && t.measure != Measure::RampModulus);
     let outcome = calibration::calibrate(
         &brazilian,
         &campaign,

@@ -16,6 +16,7 @@
 use super::curve::{csv_err, read_curve};
 use crate::error::{Error, Result};
 use crate::measure::{FailureMode, Measure, Test};
+use crate::record;
 use serde::{Deserialize, Serialize};
 use std::f64::consts::PI;
 use std::path::{Path, PathBuf};
@@ -76,7 +77,7 @@ impl Material {
             Measure::YoungsModulus => self.youngs_modulus_gpa,
             Measure::PoissonRatio => self.poisson_ratio,
             Measure::Ucs => self.ucs_mpa,
-            Measure::TensileStrength | Measure::PeakDisplacement => None,
+            Measure::TensileStrength | Measure::PeakDisplacement | Measure::RampModulus => None,
         }
     }
 
@@ -91,6 +92,7 @@ impl Material {
 struct TargetsFile {
     tensile_strength_mpa: Option<Vec<f64>>,
     peak_displacement_mm: Option<Vec<f64>>,
+    ramp_modulus_gpa: Option<Vec<f64>>,
     youngs_modulus_gpa: Option<Vec<f64>>,
     poisson_ratio: Option<Vec<f64>>,
     ucs_mpa: Option<Vec<f64>>,
@@ -102,6 +104,7 @@ impl TargetsFile {
         match m {
             Measure::TensileStrength => self.tensile_strength_mpa.as_deref(),
             Measure::PeakDisplacement => self.peak_displacement_mm.as_deref(),
+            Measure::RampModulus => self.ramp_modulus_gpa.as_deref(),
             Measure::YoungsModulus => self.youngs_modulus_gpa.as_deref(),
             Measure::PoissonRatio => self.poisson_ratio.as_deref(),
             Measure::Ucs => self.ucs_mpa.as_deref(),
@@ -205,6 +208,9 @@ pub struct Specimen {
     pub tensile_strength_mpa: Option<f64>,
     /// Displacement at peak [mm] (given, or from the curve).
     pub peak_displacement_mm: Option<f64>,
+    /// The curve's ramp stiffness (`record::peak_ramp`) over the thickness [GPa], where it
+    /// can be read.
+    pub ramp_modulus_gpa: Option<f64>,
     /// Observed mode.
     pub failure_mode: Option<FailureMode>,
 }
@@ -399,6 +405,10 @@ impl Dataset {
                         Some(s) => Some(mode(s, &sfile, &key("failure_mode"))?),
                         None => None,
                     };
+                let ramp_modulus_gpa = curve
+                    .as_deref()
+                    .and_then(|c| record::peak_ramp(c).ok())
+                    .map(|r| r.stiffness_kn_mm / row.thickness_mm);
                 specimens.push(Specimen {
                     id: row.id,
                     diameter_mm: row.diameter_mm,
@@ -407,6 +417,7 @@ impl Dataset {
                     loading_rate_kn_s: row.loading_rate_kn_s,
                     tensile_strength_mpa: strength,
                     peak_displacement_mm: row.peak_displacement_mm.or(peak.map(|p| p.0)),
+                    ramp_modulus_gpa,
                     failure_mode,
                 });
             }
@@ -508,6 +519,12 @@ fn targets(d: &DatasetFile, specimens: &[Specimen], file: &Path) -> Result<Targe
         } else if let Some(r) = match m {
             Measure::TensileStrength => span(&|s| s.tensile_strength_mpa),
             Measure::PeakDisplacement => span(&|s| s.peak_displacement_mm),
+            // Read off two or more records: one record's ramp is no range.
+            Measure::RampModulus
+                if specimens.iter().filter(|s| s.ramp_modulus_gpa.is_some()).count() >= 2 =>
+            {
+                span(&|s| s.ramp_modulus_gpa)
+            }
             _ => None,
         } {
             ranges.push(target(r, Source::Specimens));
