@@ -288,8 +288,8 @@ pub fn read(curve: &[(f64, f64)]) -> Result<Reading, String> {
 pub const PEAK_SHARE: [f64; 2] = [0.45, 0.75];
 
 /// The ramp of a record, or of a model curve, over the same shares of its own peak force
-/// (`PEAK_SHARE`): a stiffness that does not depend on where the record starts, so a record
-/// and a model curve compare as they are.
+/// (`PEAK_SHARE`), up to where it first reaches the top share: a stiffness that does not
+/// depend on where the record starts, so a record and a model curve compare as they are.
 pub fn peak_ramp(curve: &[(f64, f64)]) -> Result<Ramp, String> {
     if curve.is_empty() {
         return Err("an empty record".into());
@@ -305,10 +305,16 @@ pub fn peak_ramp(curve: &[(f64, f64)]) -> Result<Ramp, String> {
             100.0 * PEAK_SHARE[0]
         ));
     }
-    let on: Vec<(f64, f64)> = rising
+    // Up to where the force first reaches the window's top: a crack that holds the force
+    // there before the peak is not the ramp.
+    let top = rising
+        .iter()
+        .position(|p| p.1 >= window[1])
+        .unwrap_or(rising.len());
+    let on: Vec<(f64, f64)> = rising[..top]
         .iter()
         .copied()
-        .filter(|p| p.1 >= window[0] && p.1 <= window[1])
+        .filter(|p| p.1 >= window[0])
         .collect();
     huber(&on, window)
 }
@@ -408,6 +414,17 @@ mod tests {
         }
         // The standard reading of the curve from zero spans the toe: softer.
         assert!(read(&curve).unwrap().ramp.stiffness_kn_mm < 19.0);
+        // A crack at 7.8 kN that drops to 7.2 kN and holds it for 0.3 mm before the peak is
+        // not read into the ramp.
+        let cracked: Vec<(f64, f64)> = curve
+            .iter()
+            .filter(|p| p.1 <= 7.8)
+            .copied()
+            .chain((1..=30).map(|i| (0.99 + 0.01 * i as f64, 7.2)))
+            .chain([(1.4, 10.0)])
+            .collect();
+        let r = peak_ramp(&cracked).unwrap();
+        assert!((r.stiffness_kn_mm - 20.0).abs() < 1e-6, "{r:?}");
         // A pre-load at 45 % of the peak leaves no ramp to read below it.
         assert!(peak_ramp(&[(0.0, 4.4), (0.1, 6.0), (0.2, 10.0)]).is_err());
     }

@@ -1205,3 +1205,67 @@ fn records_give_a_ramp_target_that_the_simulator_reads_alike() {
     }
     let _ = std::fs::remove_dir_all(&dir);
 }
+
+/// A rock made on the 30 mm small disc at twice the template's platen coupling SFP and 1.3
+/// times its strengths, given as 10 stroke-only real-like records (no E, one size): calibrated
+/// on its curves, strengths and SFP free, it meets the records' strength and ramp stiffness on
+/// 8 held-out seeds, and the report says that SFP carries the ramp and PBN would look the same.
+#[test]
+#[cfg_attr(
+    not(feature = "physics"),
+    ignore = "physics tier: cargo test --release --features physics"
+)]
+fn records_without_e_calibrate_the_strength_and_the_ramp() {
+    use bpmcal::diagnose::synthetic;
+    let template = Config::load(Path::new("tests/data/small_disc.toml")).unwrap();
+    let mut truth = template.clone();
+    truth.platen.sfp *= 2.0;
+    truth.bond.pbn_s *= 1.3;
+    truth.bond.pbs_s *= 1.3;
+    let dir = scratch("curves-without-e");
+    let plan = synthetic::Plan {
+        base: truth,
+        effect: synthetic::Effect::None,
+        specimens: 10,
+        seed: 5,
+        machine: synthetic::Machine::REAL_LIKE,
+        carriers: None,
+        records: synthetic::Records {
+            stroke_only: true,
+            ..Default::default()
+        },
+    };
+    let mut ds = synthetic::write(&plan, &dir).unwrap();
+    // The records start at their pre-load: their displacement from zero is not the model's,
+    // and the user gives no range for it.
+    ds.targets.ranges.retain(|t| t.measure != Measure::PeakDisplacement);
+    let sfp = template.platen.sfp;
+    let mut campaign = Campaign::default_for(PathBuf::from("tests/data/small_disc.toml"));
+    campaign.free = vec![
+        FreeParam::log(Key::Strengths, 3.0, 60.0),
+        FreeParam::log(Key::Sfp, sfp / 4.0, 8.0 * sfp),
+    ];
+    campaign.seeds = vec![1, 2, 3, 4];
+    campaign.max_seeds = 8;
+    campaign.validation_seeds = (11..19).collect();
+    campaign.max_simulations = 80;
+    campaign.design_points = 0;
+    campaign.stall_evaluations = 4;
+    let o = calibration::calibrate(
+        &ds,
+        &campaign,
+        &template,
+        calibration::simulator(),
+        Ledger::memory(),
+        Arc::new(|_| {}),
+    )
+    .unwrap();
+    let summary = calibration::report::summary_md(&o);
+    let held = calibration::objective::verdicts(&o.validation.runs, &o.targets);
+    for m in [Measure::TensileStrength, Measure::RampModulus] {
+        let v = held.iter().find(|v| v.0 == m).unwrap().1;
+        assert_eq!(v, calibration::met::Verdict::Met, "{m:?}: {summary}");
+    }
+    assert!(summary.contains("carried by SFP"), "{summary}");
+    let _ = std::fs::remove_dir_all(&dir);
+}

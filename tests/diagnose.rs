@@ -345,6 +345,48 @@ fn a_stiffer_lab_ramp_behind_plateaus_is_named_seating_and_coupling_with_sfp_up(
     );
 }
 
+/// The case on the 50 mm granite set (docs/diagnose.md): 10 stroke-only real-like
+/// records made at 4.1 times its SFP (a lab ramp about twice as stiff), one size, no E, a
+/// plateau on 7: the coupling named with SFP up within 20 % and the note that PBN would look
+/// the same, the seating on exactly those 7 with their travels and forces, each with a
+/// held-out gain > 0, and nothing else named.
+#[test]
+#[cfg_attr(
+    not(feature = "physics"),
+    ignore = "physics tier: cargo test --release --features physics"
+)]
+fn fifty_mm_stroke_only_records_name_the_coupling_and_the_plateaus() {
+    let u = 0.7;
+    let synthetic::Effect::Coupling(k) = synthetic::Effect::at(Some(Cause::Coupling), u, 3.3, 0.9)
+    else {
+        unreachable!()
+    };
+    let case = Case {
+        campaign: "calibration/diagnose_granite.toml",
+        specimens: 10,
+        machine: Machine::REAL_LIKE,
+        records: synthetic::Records {
+            plateaus: vec![0, 1, 2, 4, 5, 7, 8],
+            stroke_only: true,
+            ..Default::default()
+        },
+        ..Case::tiny("coupling", u, 21)
+    };
+    let (_, template) = Campaign::load(Path::new(case.campaign)).unwrap();
+    let (d, truth) = case.diagnose_with_truth();
+    let mut named = d.named();
+    named.sort_by_key(|c| c.name());
+    assert_eq!(named, [Cause::Coupling, Cause::Seating], "{}", summary(&d));
+    seating_matches(&d, &truth);
+    let c = d.extension(Cause::Coupling).unwrap();
+    let sfp = c.extension_params.iter().find(|p| p.0 == "platen.sfp").unwrap().1;
+    let hidden = k * template.platen.sfp;
+    assert!((sfp / hidden - 1.0).abs() <= 0.2, "SFP {sfp:.2} against {hidden:.2}");
+    assert!(c.gain.unwrap().held_out.unwrap().gain > 0.0);
+    let note = &d.causes.iter().find(|f| f.cause == Cause::Coupling).unwrap().note;
+    assert!(note.contains("SFP up") && note.contains("PBN"), "{note}");
+}
+
 /// A record zeroed late (its displacement at peak reads 0.02-0.05 mm) among clean real-like
 /// records: named in the report and left out of what needs its zero, the rest `none`.
 #[test]
