@@ -3,6 +3,7 @@
 
 use bpmcal::calibration::ledger::Ledger;
 use bpmcal::calibration::{self, Campaign, FreeParam, Key, RunSummary, Simulator};
+use bpmcal::diagnose::synthetic;
 use bpmcal::io::lab::Dataset;
 use bpmcal::measure::{Measure, Test};
 use bpmcal::protocols::failure::FailureMode;
@@ -1167,20 +1168,13 @@ fn a_held_out_interval_that_straddles_an_edge_gets_the_next_held_out_seeds() {
     assert_eq!(v.meets_targets, met::verdict(t, &all) == Verdict::Met);
 }
 
-/// Records give a ramp target, and the simulator reads its own curve as a record is read: 5
-/// real-like records (a pre-load of 15 % of the peak, noise, drops) of a rock at twice the
-/// template's SFP give each the ramp stiffness / thickness that the simulator reports for the
-/// same packing, within 3 %, and the records' range is the target.
-#[test]
-fn records_give_a_ramp_target_that_the_simulator_reads_alike() {
-    use bpmcal::diagnose::synthetic;
-    let mut truth = Config::load(Path::new("tests/data/tiny_disc.toml")).unwrap();
-    truth.platen.sfp *= 2.0;
-    let dir = scratch("ramp-target");
-    let plan = synthetic::Plan {
-        base: truth.clone(),
+/// `specimens` stroke-only real-like records (a pre-load of 15 % of the peak, noise, drops;
+/// one size, no E) of rock `truth`, one packing seed each, from draw stream 5.
+fn stroke_only(truth: Config, specimens: usize) -> synthetic::Plan {
+    synthetic::Plan {
+        base: truth,
         effect: synthetic::Effect::None,
-        specimens: 5,
+        specimens,
         seed: 5,
         machine: synthetic::Machine::REAL_LIKE,
         carriers: None,
@@ -1188,7 +1182,19 @@ fn records_give_a_ramp_target_that_the_simulator_reads_alike() {
             stroke_only: true,
             ..Default::default()
         },
-    };
+    }
+}
+
+/// Records give a ramp target, and the simulator reads its own curve as a record is read: 5
+/// real-like records (a pre-load of 15 % of the peak, noise, drops) of a rock at twice the
+/// template's SFP give each the ramp stiffness / thickness that the simulator reports for the
+/// same packing, within 3 %, and the records' range is the target.
+#[test]
+fn records_give_a_ramp_target_that_the_simulator_reads_alike() {
+    let mut truth = Config::load(Path::new("tests/data/tiny_disc.toml")).unwrap();
+    truth.platen.sfp *= 2.0;
+    let dir = scratch("ramp-target");
+    let plan = stroke_only(truth.clone(), 5);
     let ds = synthetic::write(&plan, &dir).unwrap();
     let lab: Vec<f64> = ds.specimens.iter().map(|s| s.ramp_modulus_gpa.unwrap()).collect();
     let range = ds.targets.get(Measure::RampModulus).unwrap().range;
@@ -1216,26 +1222,13 @@ fn records_give_a_ramp_target_that_the_simulator_reads_alike() {
     ignore = "physics tier: cargo test --release --features physics"
 )]
 fn records_without_e_calibrate_the_strength_and_the_ramp() {
-    use bpmcal::diagnose::synthetic;
     let template = Config::load(Path::new("tests/data/small_disc.toml")).unwrap();
     let mut truth = template.clone();
     truth.platen.sfp *= 2.0;
     truth.bond.pbn_s *= 1.3;
     truth.bond.pbs_s *= 1.3;
     let dir = scratch("curves-without-e");
-    let plan = synthetic::Plan {
-        base: truth,
-        effect: synthetic::Effect::None,
-        specimens: 10,
-        seed: 5,
-        machine: synthetic::Machine::REAL_LIKE,
-        carriers: None,
-        records: synthetic::Records {
-            stroke_only: true,
-            ..Default::default()
-        },
-    };
-    let mut ds = synthetic::write(&plan, &dir).unwrap();
+    let mut ds = synthetic::write(&stroke_only(truth, 10), &dir).unwrap();
     // The records start at their pre-load: their displacement from zero is not the model's,
     // and the user gives no range for it.
     ds.targets.ranges.retain(|t| t.measure != Measure::PeakDisplacement);
