@@ -299,9 +299,8 @@ pub fn peak_ramp(curve: &[(f64, f64)]) -> Result<Ramp, String> {
     let window = [PEAK_SHARE[0] * f_peak, PEAK_SHARE[1] * f_peak];
     if rising[0].1 >= 0.9 * window[0] {
         return Err(format!(
-            "its pre-load, {:.3} kN, is within {:.0} % of the {:.0} % of its peak where its ramp is read",
+            "its pre-load, {:.3} kN, reaches 90 % of the {:.0} % of its peak where its ramp is read",
             rising[0].1,
-            10.0,
             100.0 * PEAK_SHARE[0]
         ));
     }
@@ -398,14 +397,23 @@ mod tests {
         let curve: Vec<(f64, f64)> = (0..=400)
             .map(|i| {
                 let f = 10.0 * i as f64 / 400.0;
-                let u = if f <= 4.0 { f / 5.0 } else { 0.8 + (f - 4.0) / 20.0 };
+                let u = if f <= 4.0 {
+                    f / 5.0
+                } else {
+                    0.8 + (f - 4.0) / 20.0
+                };
                 (u, f)
             })
             .collect();
         let u15 = 1.5 / 5.0;
         let held: Vec<(f64, f64)> = [(0.0, 1.5)]
             .into_iter()
-            .chain(curve.iter().filter(|p| p.1 >= 1.5).map(|&(u, f)| (u - u15 + 0.6, f)))
+            .chain(
+                curve
+                    .iter()
+                    .filter(|p| p.1 >= 1.5)
+                    .map(|&(u, f)| (u - u15 + 0.6, f)),
+            )
             .collect();
         for c in [&curve, &held] {
             let r = peak_ramp(c).unwrap();

@@ -1196,7 +1196,11 @@ fn records_give_a_ramp_target_that_the_simulator_reads_alike() {
     let dir = scratch("ramp-target");
     let plan = stroke_only(truth.clone(), 5);
     let ds = synthetic::write(&plan, &dir).unwrap();
-    let lab: Vec<f64> = ds.specimens.iter().map(|s| s.ramp_modulus_gpa.unwrap()).collect();
+    let lab: Vec<f64> = ds
+        .specimens
+        .iter()
+        .map(|s| s.ramp_modulus_gpa.unwrap())
+        .collect();
     let range = ds.targets.get(Measure::RampModulus).unwrap().range;
     let lo = lab.iter().cloned().fold(f64::INFINITY, f64::min);
     let hi = lab.iter().cloned().fold(0.0, f64::max);
@@ -1207,7 +1211,11 @@ fn records_give_a_ramp_target_that_the_simulator_reads_alike() {
         c.seed = 1000 + 100 * plan.seed + i as u64;
         let model = calibration::simulator()(&c, &[Test::Brazil]);
         let m = model.get(Measure::RampModulus).unwrap();
-        assert!((m / k - 1.0).abs() < 0.03, "s{}: model {m:.4} GPa, record {k:.4}", i + 1);
+        assert!(
+            (m / k - 1.0).abs() < 0.03,
+            "s{}: model {m:.4} GPa, record {k:.4}",
+            i + 1
+        );
     }
     let _ = std::fs::remove_dir_all(&dir);
 }
@@ -1231,7 +1239,9 @@ fn records_without_e_calibrate_the_strength_and_the_ramp() {
     let mut ds = synthetic::write(&stroke_only(truth, 10), &dir).unwrap();
     // The records start at their pre-load: their displacement from zero is not the model's,
     // and the user gives no range for it.
-    ds.targets.ranges.retain(|t| t.measure != Measure::PeakDisplacement);
+    ds.targets
+        .ranges
+        .retain(|t| t.measure != Measure::PeakDisplacement);
     let sfp = template.platen.sfp;
     let mut campaign = Campaign::default_for(PathBuf::from("tests/data/small_disc.toml"));
     campaign.free = vec![

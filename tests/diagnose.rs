@@ -379,11 +379,24 @@ fn fifty_mm_stroke_only_records_name_the_coupling_and_the_plateaus() {
     assert_eq!(named, [Cause::Coupling, Cause::Seating], "{}", summary(&d));
     seating_matches(&d, &truth);
     let c = d.extension(Cause::Coupling).unwrap();
-    let sfp = c.extension_params.iter().find(|p| p.0 == "platen.sfp").unwrap().1;
+    let sfp = c
+        .extension_params
+        .iter()
+        .find(|p| p.0 == "platen.sfp")
+        .unwrap()
+        .1;
     let hidden = k * template.platen.sfp;
-    assert!((sfp / hidden - 1.0).abs() <= 0.2, "SFP {sfp:.2} against {hidden:.2}");
+    assert!(
+        (sfp / hidden - 1.0).abs() <= 0.2,
+        "SFP {sfp:.2} against {hidden:.2}"
+    );
     assert!(c.gain.unwrap().held_out.unwrap().gain > 0.0);
-    let note = &d.causes.iter().find(|f| f.cause == Cause::Coupling).unwrap().note;
+    let note = &d
+        .causes
+        .iter()
+        .find(|f| f.cause == Cause::Coupling)
+        .unwrap()
+        .note;
     assert!(note.contains("SFP up") && note.contains("PBN"), "{note}");
 }
 

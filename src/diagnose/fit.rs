@@ -501,17 +501,25 @@ pub fn coupling(d: &[Residual], c_p: f64, sfp: f64, per_force: bool, key: &str) 
         &[key],
     );
     let a = f.params[0].1;
-    let left = c_p + a;
-    let (sfp_new, bound) = if a == 0.0 || c_p <= 0.0 {
+    let bound = refit_sfp(&mut f, c_p, a, sfp);
+    (f, bound)
+}
+
+/// Sets `f`'s parameter to the SFP whose coupling, taking `share` of the model's compliance
+/// (and scaling as 1 / SFP), takes up `excess` beside it: SFP' = SFP share / (share + excess),
+/// within a tenth and ten times SFP. Whether SFP' stopped at a bound.
+fn refit_sfp(f: &mut Fit, share: f64, excess: f64, sfp: f64) -> bool {
+    let left = share + excess;
+    let (sfp_new, bound) = if excess == 0.0 || share <= 0.0 {
         (sfp, false)
-    } else if left > 0.1 * c_p {
-        let s = sfp * c_p / left;
+    } else if left > 0.1 * share {
+        let s = sfp * share / left;
         (s.max(0.1 * sfp), s < 0.1 * sfp)
     } else {
         (10.0 * sfp, true)
     };
     f.params[0].1 = sfp_new;
-    (f, bound)
+    bound
 }
 
 /// The model's own platen coupling off the lab's, read in the ramps: the residuals
@@ -529,16 +537,7 @@ pub fn coupling_ratio(d: &[Residual], phi: f64, sfp: f64, key: &str) -> (Fit, bo
         &[key],
     );
     let a = f.params[0].1;
-    let left = phi + a.exp() - 1.0;
-    let (sfp_new, bound) = if a == 0.0 || phi <= 0.0 {
-        (sfp, false)
-    } else if left > 0.1 * phi {
-        let s = sfp * phi / left;
-        (s.max(0.1 * sfp), s < 0.1 * sfp)
-    } else {
-        (10.0 * sfp, true)
-    };
-    f.params[0].1 = sfp_new;
+    let bound = refit_sfp(&mut f, phi, a.exp() - 1.0, sfp);
     (f, bound)
 }
 

@@ -507,7 +507,10 @@ pub fn diagnose(
         .iter()
         .any(|f| calibration::campaign::STRENGTHS.contains(&f.key));
     let mut strength_scale = None;
-    if let Some(m) = strengths_free.then(|| strength_offset(&discs, &sims)).flatten() {
+    if let Some(m) = strengths_free
+        .then(|| strength_offset(&discs, &sims))
+        .flatten()
+    {
         base.bond.pbn_s *= m.exp();
         base.bond.pbs_s *= m.exp();
         sims = simulate(&simulator, &base, &discs, seeds)?;

@@ -521,7 +521,11 @@ fn targets(d: &DatasetFile, specimens: &[Specimen], file: &Path) -> Result<Targe
             Measure::PeakDisplacement => span(&|s| s.peak_displacement_mm),
             // Read off two or more records: one record's ramp is no range.
             Measure::RampModulus
-                if specimens.iter().filter(|s| s.ramp_modulus_gpa.is_some()).count() >= 2 =>
+                if specimens
+                    .iter()
+                    .filter(|s| s.ramp_modulus_gpa.is_some())
+                    .count()
+                    >= 2 =>
             {
                 span(&|s| s.ramp_modulus_gpa)
             }

@@ -65,10 +65,11 @@ impl Law for Coupling {
             data(ev).ok_or("needs 3 curves or 3 specimens with peak displacements")?;
         let c_p = compliance(ev.sims);
         let stiffer = fit::signed_level(d, per_force) < 0.0;
+        // The share of the model's ramp compliance its platen contacts take, where ramps show it.
+        let phi = mean_sd(&d.iter().map(|p| p.x).collect::<Vec<_>>()).0;
         let (f, bound) = if per_force {
             fit::coupling(d, c_p, ev.sfp, true, SFP)
         } else {
-            let phi = mean_sd(&d.iter().map(|p| p.x).collect::<Vec<_>>()).0;
             fit::coupling_ratio(d, phi, ev.sfp, SFP)
         };
         let e_note = match ev.ctx.modulus {
@@ -95,7 +96,7 @@ impl Law for Coupling {
                 ramps(ev, |r| &r.lab).0,
                 ramps(ev, |r| &r.model[0]).0,
                 d.len(),
-                100.0 * mean_sd(&d.iter().map(|p| p.x).collect::<Vec<_>>()).0
+                100.0 * phi
             )
         };
         if bound {
