@@ -2,17 +2,20 @@
 //! LS-DYNA's `*DEFINE_DE_BOND` and `*CONTROL_DISCRETE_ELEMENT` fields mean, and an automatic
 //! calibration of those parameters against lab data.
 //!
-//! Data flows one way, and the folders show the layers:
+//! Data flows one way, and the folders show the layers (`tests/layers.rs` holds each import to
+//! its own layer or one below):
 //! `readings` (the open readings of LS-DYNA's fields), `measure` (the names of what the
-//! tests measure, and the failure modes) and `record` (a force-displacement record read as a
-//! lab engineer reads it: pre-load, seating, ramp, peak), the bottom layer →
-//! `io::config` (TOML) → `model` (validated, SI) → `engine` (specimen: `packing`, `bonds`;
+//! tests measure, and the failure modes), `record` (a force-displacement record read as a
+//! lab engineer reads it: pre-load, seating, ramp, peak) and `io::files` (the atomic writes and
+//! line plots every layer uses), the bottom layer →
+//! `model` (the validated parameters in SI) → `io::config` (TOML, every range checked and
+//! turned into the model) → `engine` (specimen: `packing`, `bonds`;
 //! time stepping: `world` with `laws`, `contacts`, `platens`, `integrate`, `stability`) →
 //! `protocols` (lab tests on the engine through one `loading` driver: `brazil` with its
 //! `failure` mode and elastic `field`, and `ucs`)
-//! → `results` (what a run writes: summaries, curves, crack pictures, VTK; `io::files` holds
-//! the atomic writes and line plots every layer uses); `paper` runs the study's trials and ranks the open
-//! readings of its fields; `checks` and `bench` judge the numerics and time them.
+//! → `results` (what a run writes: summaries, curves, crack pictures, VTK); `paper` runs the
+//! study's trials and ranks the open readings of its fields; `checks` and `bench` judge the
+//! numerics and time them.
 //!
 //! Calibration: `io::lab` (dataset, named targets) + `calibration::campaign` (free
 //! parameters, seeds, budget) → `calibration` (argmin Nelder-Mead over an `Objective` that

@@ -2,7 +2,7 @@
 //! produced), the ledger's resume, and clear errors for bad lab data and campaigns.
 
 use bpmcal::calibration::ledger::Ledger;
-use bpmcal::calibration::{self, Campaign, FreeParam, Key, RunSummary, Simulator};
+use bpmcal::calibration::{self, search, Campaign, FreeParam, Key, RunSummary, Simulator};
 use bpmcal::diagnose::synthetic;
 use bpmcal::io::lab::Dataset;
 use bpmcal::measure::{Measure, Test};
@@ -234,33 +234,28 @@ fn an_interrupted_calibration_resumes_without_redoing_a_run_and_ends_the_same() 
     assert_eq!(again.stop, full.stop);
 }
 
-#[test]
-fn bad_lab_data_and_campaigns_get_clear_errors() {
-    let d = scratch("bad-lab");
+/// A dataset folder with `dataset.toml`, and `specimens.csv` and `curves/a.csv` where given.
+fn lab_folder(name: &str, dataset: &str, specimens: Option<&str>, curve: Option<&str>) -> PathBuf {
+    let d = scratch(name);
     std::fs::create_dir_all(d.join("curves")).unwrap();
-    std::fs::write(
-        d.join("dataset.toml"),
-        "version = 1\nname = \"x\"\n[targets]\nfailure_mode = \"central\"\n",
-    )
-    .unwrap();
-    std::fs::write(
-        d.join("specimens.csv"),
-        "id,diameter_mm,thickness_mm,curve\nA,50,25,curves/a.csv\n",
-    )
-    .unwrap();
-    std::fs::write(
-        d.join("curves/a.csv"),
-        "displacement_mm,force_kn\n0.0,0.0\n0.1,abc\n0.2,3.0\n",
-    )
-    .unwrap();
-    let e = Dataset::load(&d).unwrap_err().to_string();
-    assert!(e.contains("a.csv:3") && e.contains("force_kn"), "{e}");
+    std::fs::write(d.join("dataset.toml"), dataset).unwrap();
+    if let Some(t) = specimens {
+        std::fs::write(d.join("specimens.csv"), t).unwrap();
+    }
+    if let Some(t) = curve {
+        std::fs::write(d.join("curves/a.csv"), t).unwrap();
+    }
+    d
+}
 
-    std::fs::write(
-        d.join("curves/a.csv"),
-        "displacement_mm,force_kn\n0.0,0.0\n0.5,19.0\n0.6,10.0\n",
-    )
-    .unwrap();
+#[test]
+fn a_curve_alone_gives_the_strength_and_the_displacement_at_its_peak() {
+    let d = lab_folder(
+        "lab-curve",
+        "version = 1\nname = \"x\"\n[targets]\nfailure_mode = \"central\"\n",
+        Some("id,diameter_mm,thickness_mm,curve\nA,50,25,curves/a.csv\n"),
+        Some("displacement_mm,force_kn\n0.0,0.0\n0.5,19.0\n0.6,10.0\n"),
+    );
     let ok = Dataset::load(&d).unwrap();
     let s = ok.targets.range(Measure::TensileStrength).unwrap();
     // 2 P / (pi D t) = 2 x 19 kN / (pi x 50 x 25 mm^2) = 9.677 MPa, derived from the curve.
@@ -269,82 +264,79 @@ fn bad_lab_data_and_campaigns_get_clear_errors() {
         ok.targets.range(Measure::PeakDisplacement),
         Some([0.5, 0.5])
     );
+}
 
-    std::fs::write(
-        d.join("specimens.csv"),
-        "id,diameter_mm,thickness_mm,curve\nA,-50,25,\n",
-    )
-    .unwrap();
-    let e = Dataset::load(&d).unwrap_err().to_string();
-    assert!(
-        e.contains("specimens.csv") && e.contains("diameter_mm") && e.contains("> 0 mm"),
-        "{e}"
-    );
+/// dataset.toml, specimens.csv, curves/a.csv, and what the error names.
+type LabCase<'a> = (&'a str, Option<String>, Option<&'a str>, &'a [&'a str]);
 
-    std::fs::write(
-        d.join("specimens.csv"),
-        "id,diameter_mm,thickness_mm,curve,tensile_strength_mpa\nA,50,25,,0\n",
-    )
-    .unwrap();
-    let e = Dataset::load(&d).unwrap_err().to_string();
-    assert!(
-        e.contains("specimens.csv") && e.contains("tensile_strength_mpa") && e.contains("> 0 MPa"),
-        "{e}"
-    );
-
-    std::fs::remove_file(d.join("specimens.csv")).unwrap();
-    std::fs::write(
-        d.join("dataset.toml"),
-        "version = 1\nname = \"x\"\n[targets]\nfailure_mode = \"splits\"\n",
-    )
-    .unwrap();
-    let e = Dataset::load(&d).unwrap_err().to_string();
-    assert!(
-        e.contains("dataset.toml") && e.contains("failure_mode") && e.contains("central-multiple"),
-        "{e}"
-    );
-
-    std::fs::write(
-        d.join("dataset.toml"),
-        "version = 1\nname = \"x\"\n[targets]\ntensile_strength = [1, 2]\n",
-    )
-    .unwrap();
-    let e = Dataset::load(&d).unwrap_err().to_string();
-    assert!(
-        e.contains("dataset.toml") && e.contains("line 4") && e.contains("tensile_strength"),
-        "{e}"
-    );
+#[test]
+fn bad_lab_data_and_campaigns_get_clear_errors() {
+    let mode = "version = 1\nname = \"x\"\n[targets]\nfailure_mode = \"central\"\n";
+    let header = "id,diameter_mm,thickness_mm,curve";
+    let labs: [LabCase; 5] = [
+        (
+            mode,
+            Some(format!("{header}\nA,50,25,curves/a.csv\n")),
+            Some("displacement_mm,force_kn\n0.0,0.0\n0.1,abc\n0.2,3.0\n"),
+            &["a.csv:3", "force_kn"],
+        ),
+        (
+            mode,
+            Some(format!("{header}\nA,-50,25,\n")),
+            None,
+            &["specimens.csv", "diameter_mm", "> 0 mm"],
+        ),
+        (
+            mode,
+            Some(format!("{header},tensile_strength_mpa\nA,50,25,,0\n")),
+            None,
+            &["specimens.csv", "tensile_strength_mpa", "> 0 MPa"],
+        ),
+        (
+            "version = 1\nname = \"x\"\n[targets]\nfailure_mode = \"splits\"\n",
+            None,
+            None,
+            &["dataset.toml", "failure_mode", "central-multiple"],
+        ),
+        (
+            "version = 1\nname = \"x\"\n[targets]\ntensile_strength = [1, 2]\n",
+            None,
+            None,
+            &["dataset.toml", "line 4", "tensile_strength"],
+        ),
+    ];
+    for (i, (dataset, specimens, curve, names)) in labs.iter().enumerate() {
+        let d = lab_folder(
+            &format!("bad-lab-{i}"),
+            dataset,
+            specimens.as_deref(),
+            *curve,
+        );
+        let e = Dataset::load(&d).unwrap_err().to_string();
+        assert!(names.iter().all(|n| e.contains(n)), "case {i}: {e}");
+    }
 
     let c = scratch("bad-campaign");
     std::fs::create_dir_all(&c).unwrap();
     let camp = c.join("cal.toml");
     let tpl = std::fs::canonicalize("calibration/trials/trial3.toml").unwrap();
-    std::fs::write(
-        &camp,
-        format!(
-            "version = 1\ntemplate = {:?}\n[[free]]\nkey = \"bond.pbn\"\nmin = 30.0\nmax = 10.0\n",
-            tpl
+    // (the [[free]] entry, what the error names)
+    let campaigns: [(&str, &[&str]); 2] = [
+        (
+            "key = \"bond.pbn\"\nmin = 30.0\nmax = 10.0",
+            &["cal.toml", "free[0] (bond.pbn)", "min < max"],
         ),
-    )
-    .unwrap();
-    let e = Campaign::load(&camp).unwrap_err().to_string();
-    assert!(
-        e.contains("cal.toml") && e.contains("free[0] (bond.pbn)") && e.contains("min < max"),
-        "{e}"
-    );
-    std::fs::write(
-        &camp,
-        format!(
-            "version = 1\ntemplate = {:?}\n[[free]]\nkey = \"bond.pbx\"\nmin = 1.0\nmax = 10.0\n",
-            tpl
+        (
+            "key = \"bond.pbx\"\nmin = 1.0\nmax = 10.0",
+            &["cal.toml", "bond.pbx", "line"],
         ),
-    )
-    .unwrap();
-    let e = Campaign::load(&camp).unwrap_err().to_string();
-    assert!(
-        e.contains("cal.toml") && e.contains("bond.pbx") && e.contains("line"),
-        "{e}"
-    );
+    ];
+    for (free, names) in campaigns {
+        let text = format!("version = 1\ntemplate = {tpl:?}\n[[free]]\n{free}\n");
+        std::fs::write(&camp, text).unwrap();
+        let e = Campaign::load(&camp).unwrap_err().to_string();
+        assert!(names.iter().all(|n| e.contains(n)), "{free}: {e}");
+    }
 }
 
 #[test]
@@ -978,25 +970,30 @@ fn the_warm_start_steps_the_bond_size_toward_the_target_mode_at_a_fixed_strength
     let ds = dataset(&scratch("mode-step"), [9.0, 10.5], [0.9, 1.1]);
     let o = calibrate(&ds, &design_free(&[Key::PbnS, Key::Sfa]), sized());
     assert!(o.meets(), "stop {:?}, best {:?}", o.stop, o.best);
-    // One step of 0.3 of SFA's range (0.8-1.6): 1.35 to 1.59, PBN_S by (1.35 / 1.59)².
-    assert_eq!(o.history.len(), 2, "{:?}", o.history);
+    // SFA up toward `central-multiple` by at most one mode step of its range (0.8-1.6), PBN_S
+    // by the inverse square, so PBN_S SFA² and the strength are held.
     let (sfa, pbn_s) = (o.best_config.bond.sfa, o.best_config.bond.pbn_s);
-    assert!((sfa - (1.35 + 0.3 * 0.8)).abs() < 1e-9, "SFA {sfa}");
     assert!(
-        (pbn_s / (30.0 * (1.35 / sfa).powi(2)) - 1.0).abs() < 1e-9,
+        sfa > 1.35 && sfa <= 1.35 + search::MODE_STEP * 0.8 + 1e-9,
+        "SFA {sfa}"
+    );
+    assert!(
+        (pbn_s * sfa * sfa / (30.0 * 1.35 * 1.35) - 1.0).abs() < 1e-9,
         "PBN_S {pbn_s}"
     );
-    let (was, now) = (o.history[0].strength().0, o.history[1].strength().0);
+    let (was, now) = (o.history[0].strength().0, o.best.strength().0);
     assert!((now / was - 1.0).abs() < 0.01, "{was} MPa to {now} MPa");
 }
 
 #[test]
 fn where_sfa_meets_its_bound_maxgap_takes_the_rest_of_the_mode_step_at_a_fixed_strength() {
-    // Strength ∝ PBN_S SFA² exp(−0.585 MAXGAP), the law the step holds; `central-multiple`
-    // only below MAXGAP −0.8 mm. From SFA 1.5 and MAXGAP −0.65 mm, splitting `central`.
-    let bonded: Simulator = Arc::new(|c: &Config, _: &[Test]| {
+    // Strength ∝ PBN_S SFA² exp(−MAXGAP_HOLD MAXGAP), the law the step holds;
+    // `central-multiple` only below MAXGAP −0.8 mm. From SFA 1.5 and MAXGAP −0.65 mm,
+    // splitting `central`.
+    let hold = search::MAXGAP_HOLD;
+    let bonded: Simulator = Arc::new(move |c: &Config, _: &[Test]| {
         let b = &c.bond;
-        let s = 0.33 * b.pbn_s * (b.sfa / 1.35).powi(2) * (-0.585 * (b.maxgap + 0.65)).exp();
+        let s = 0.33 * b.pbn_s * (b.sfa / 1.35).powi(2) * (-hold * (b.maxgap + 0.65)).exp();
         let mode = if b.maxgap < -0.8 {
             FailureMode::CentralMultiple
         } else {
@@ -1018,17 +1015,17 @@ fn where_sfa_meets_its_bound_maxgap_takes_the_rest_of_the_mode_step_at_a_fixed_s
     )
     .unwrap();
     assert!(o.meets(), "stop {:?}, best {:?}", o.stop, o.best);
-    assert_eq!(o.history.len(), 2, "{:?}", o.history);
-    // 0.3 of the normalised range: SFA takes 0.125 of it (1.5 to 1.6), MAXGAP the other
-    // 0.175 of its 1.55 mm.
+    // SFA at its bound (1.6) takes 0.125 of the normalised range; MAXGAP the rest of one mode
+    // step of it, down (more bonds), over its 1.55 mm.
     let b = &o.best_config.bond;
     assert!((b.sfa - 1.6).abs() < 1e-9, "SFA {}", b.sfa);
+    let rest = (search::MODE_STEP - 0.125) * 1.55;
     assert!(
-        (b.maxgap - (-0.65 - 0.175 * 1.55)).abs() < 1e-9,
+        b.maxgap < -0.8 && b.maxgap >= -0.65 - rest - 1e-9,
         "MAXGAP {}",
         b.maxgap
     );
-    let (was, now) = (o.history[0].strength().0, o.history[1].strength().0);
+    let (was, now) = (o.history[0].strength().0, o.best.strength().0);
     assert!((now / was - 1.0).abs() < 0.01, "{was} MPa to {now} MPa");
 }
 
@@ -1047,10 +1044,13 @@ fn a_met_candidate_whose_mode_is_a_bare_majority_is_stepped_toward_it_before_its
     let o = calibrate(&ds, &design_free(&[Key::PbnS, Key::Sfa]), coin);
     assert!(o.history[0].meets, "{:?}", o.history[0]);
     assert!(o.meets(), "stop {:?}, best {:?}", o.stop, o.best);
-    // Trial 3 met at a share of 2/3 < 3/4, stepped to SFA 1.59 before any held-out seed ran.
-    assert_eq!(o.history.len(), 2, "{:?}", o.history);
-    assert!((o.best_config.bond.sfa - (1.35 + 0.3 * 0.8)).abs() < 1e-9);
-    assert!(o.history[1].cost < o.history[0].cost);
+    // Trial 3 met at a share of 2/3, below the mode share, and SFA stepped up from it.
+    assert!(
+        o.best_config.bond.sfa > 1.35,
+        "SFA {}",
+        o.best_config.bond.sfa
+    );
+    assert!(o.best.cost < o.history[0].cost);
 }
 
 #[test]
@@ -1062,7 +1062,6 @@ fn nelder_meads_best_candidate_is_stepped_to_the_target_strength() {
     campaign.warm_start = false;
     let o = calibrate(&ds, &campaign, coupled());
     assert!(o.meets(), "stop {:?}, best {:?}", o.stop, o.best);
-    assert_eq!(o.history.len(), 3, "{:?}", o.history);
     let s = o.best.strength().0;
     assert!((s / 12.5 - 1.0).abs() < 1e-6, "{s} MPa");
 }

@@ -291,7 +291,13 @@ fn seating_matches(d: &Diagnosis, truth: &[(String, f64, f64)]) {
 /// Real-like records of 10 specimens of which 7 travel at a held pre-load (10-25 % of the
 /// peak, 0.3-1.2 mm, drawn per record) before their ramp: named seating on exactly those 7,
 /// each one's travel and force read within 20 %, with a gain on held-out specimens.
+/// In the physics tier: tier 1 keeps seating on a stand-in, and the 50 mm records of the
+/// physics tier name their plateaus on exactly their carriers too.
 #[test]
+#[cfg_attr(
+    not(feature = "physics"),
+    ignore = "physics tier: cargo test --release --features physics"
+)]
 fn plateaus_on_seven_of_ten_records_are_named_seating_on_exactly_those_with_their_travel() {
     let (d, truth) = Case {
         specimens: 10,
@@ -309,7 +315,12 @@ fn plateaus_on_seven_of_ten_records_are_named_seating_on_exactly_those_with_thei
 
 /// The same records made at 2.9 times the model's SFP, a lab ramp about twice as stiff, behind
 /// the plateaus: seating named on those 7, and the coupling with it, SFP up, within 20 %.
+/// In the physics tier, beside the plateaus alone.
 #[test]
+#[cfg_attr(
+    not(feature = "physics"),
+    ignore = "physics tier: cargo test --release --features physics"
+)]
 fn a_stiffer_lab_ramp_behind_plateaus_is_named_seating_and_coupling_with_sfp_up() {
     let u = 0.3;
     let synthetic::Effect::Coupling(k) = synthetic::Effect::at(Some(Cause::Coupling), u, 3.3, 0.9)
@@ -515,7 +526,12 @@ fn a_record_made_by_the_model_itself_reads_as_its_curve_within_its_noise() {
 /// coupling with SFP up, measured on the rerun, which brings the model's ramp to the lab's
 /// within the noise. Its SFP is not asserted to 20 %: above about 3 times the template's, the
 /// tiny disc's ramp no longer moves with SFP beyond its noise (docs/diagnose.md).
+/// In the physics tier: tier 1 keeps the stroke-only records of a stiffer lab, SFP up.
 #[test]
+#[cfg_attr(
+    not(feature = "physics"),
+    ignore = "physics tier: cargo test --release --features physics"
+)]
 fn a_stiffer_lab_coupling_is_named_coupling_with_sfp_up() {
     let u = magnitude(8);
     let d = Case {

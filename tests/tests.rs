@@ -6,6 +6,7 @@ mod cli;
 mod diagnose;
 mod extensions;
 mod field;
+mod layers;
 mod lsdyna;
 mod paper;
 mod physics;

@@ -303,7 +303,7 @@ const WARM_STEPS: usize = 4;
 
 /// The mode's step toward the target mode, in normalised coordinates: SFA takes it, MAXGAP
 /// what SFA's bound leaves.
-const MODE_STEP: f64 = 0.3;
+pub const MODE_STEP: f64 = 0.3;
 
 /// The share of seeds in the target mode below which the mode's step acts: at a share of 3/4
 /// the mode is the most frequent on 8 held-out seeds 89 % of the time (binomial, 5 or more of
@@ -311,11 +311,9 @@ const MODE_STEP: f64 = 0.3;
 const MODE_SHARE: f64 = 0.75;
 
 /// The bond strengths times exp(MAXGAP_HOLD ΔMAXGAP) hold the disc strength when MAXGAP
-/// moves by ΔMAXGAP [mm]: d ln(strength) / d MAXGAP = −0.585 per mm, a linear fit over the
-/// recovery study's 849 screening runs that split centrally (the five rocks' draws left out).
-/// On the granite's previous met set, MAXGAP −0.65 to −1.5 mm raised the strength 1.63 times
-/// (0.58 per mm).
-const MAXGAP_HOLD: f64 = 0.585;
+/// moves by ΔMAXGAP [mm]: d ln(strength) / d MAXGAP = −0.585 per mm, the slope of a linear
+/// fit over centrally splitting screening runs (docs/calibration.md, "The recovery study").
+pub const MAXGAP_HOLD: f64 = 0.585;
 
 /// The first guess of the slope of ln(displacement / strength) over ln SFP: half the travel
 /// in the platen contacts.
@@ -338,13 +336,10 @@ const BRANCH_SLOPE: f64 = -0.5;
 ///   seeds split in the target mode `central-multiple` and the others mostly `central` (or the
 ///   reverse), SFA steps up (down) by [`MODE_STEP`] of its range and the strengths by the
 ///   square of its inverse ratio, since the disc strength goes with PBN_S SFA² (a bond's force
-///   at break is its strength times its area). The idea came from the recovery study's rock
-///   1, where SFA 1.0 to 1.5 at PBN_S SFA² held raised `central-multiple` from 3 of 16 seeds
-///   to 4 of 6 at the same strength; rock 2 and the granite are the held-out evidence
-///   (docs/calibration.md). What SFA's bound leaves of the step, MAXGAP takes, down (up) by
-///   the same share of its range, the strengths held by [`MAXGAP_HOLD`]: more bonds at a
-///   fixed strength split `central-multiple` more often (the granite's previous met set, 7 to
-///   14 of 16 seeds at MAXGAP −0.65 to −1.5 mm).
+///   at break is its strength times its area). What SFA's bound leaves of the step, MAXGAP
+///   takes, down (up) by the same share of its range, the strengths held by [`MAXGAP_HOLD`]:
+///   more bonds at a fixed strength split `central-multiple` more often. The evidence for
+///   both steps, and the rocks it was found on, is in docs/calibration.md.
 fn step(obj: &Objective, e: &Evaluation, u: &[f64], slope: Option<f64>) -> Option<Vec<f64>> {
     let free = |keys: &[Key]| obj.free.iter().any(|f| keys.contains(&f.key));
     let centre = |m: Measure| obj.targets.get(m).map(|t| t.centre());

@@ -1,14 +1,8 @@
-//! `Model::from_config`: every value checked against its range and converted to SI, once.
-//!
-//! The engine never sees a config unit; `from_config` is the only place they are converted.
+//! The validated simulation parameters in SI, built once from a checked config by
+//! `io::config` (`Model::from_config`): the engine never sees a config unit.
 
-mod from_config;
-
-use crate::error::{Error, Result};
-use crate::io::config::Config;
-use crate::math::{Real, GPA, G_CM3, KN, MM, MPA};
+use crate::math::{Real, KN, MM};
 use crate::readings::{BondDamping, BondLength, BondRadius, GapRule, Moving, PlatenStiffness};
-use std::f64::consts::PI;
 
 /// Validated simulation parameters, SI units.
 #[derive(Clone, Debug)]

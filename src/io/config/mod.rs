@@ -1,12 +1,15 @@
 //! What a simulation TOML file may say, in the study's units (mm, GPa, MPa, g/cm3, m/s).
 //!
 //! Parameter names are LS-DYNA's field names in lowercase (`*DEFINE_DE_BOND`,
-//! `*CONTROL_DISCRETE_ELEMENT`). Ranges are checked in [`crate::model::Model::from_config`].
+//! `*CONTROL_DISCRETE_ELEMENT`). Ranges are checked, and the model built, in `model` ([`crate::model::Model::from_config`]).
 
 use crate::error::{Error, Result};
 pub use crate::readings::{BondDamping, BondLength, BondRadius, GapRule, Moving, PlatenStiffness};
+
 use serde::{Deserialize, Serialize};
 use std::path::Path;
+
+mod model;
 
 /// A complete simulation: specimen, rock, bonds, contacts, platens, loading and numerics.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
