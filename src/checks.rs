@@ -61,10 +61,10 @@ pub fn cases(base: &Config) -> Vec<Case> {
 }
 
 /// Every (case, seed) job, case-major.
-pub fn jobs(cases: &[Case], seeds: u64) -> Vec<(usize, Config)> {
+pub fn jobs(cases: &[Case], seeds: &[u64]) -> Vec<(usize, Config)> {
     let mut out = Vec::new();
     for (k, c) in cases.iter().enumerate() {
-        for s in 1..=seeds.max(1) {
+        for &s in seeds {
             let mut cfg = c.config.clone();
             cfg.seed = s;
             out.push((k, cfg));
@@ -146,9 +146,8 @@ pub struct Row {
     pub modes: Vec<String>,
 }
 
-/// Tabulates `results` (in the order of [`jobs`]) for `cases` with `seeds` seeds each.
-pub fn rows(cases: &[Case], seeds: u64, results: &[Result<Measurements>]) -> Result<Vec<Row>> {
-    let n = seeds.max(1) as usize;
+/// Tabulates `results` (in the order of [`jobs`]) for `cases` with `n` seeds each.
+pub fn rows(cases: &[Case], n: usize, results: &[Result<Measurements>]) -> Result<Vec<Row>> {
     let mut per: Vec<Vec<&Measurements>> = Vec::new();
     for (k, c) in cases.iter().enumerate() {
         let mut mine = Vec::new();
@@ -210,11 +209,15 @@ pub fn rows(cases: &[Case], seeds: u64, results: &[Result<Measurements>]) -> Res
 }
 
 /// The rows as a markdown table.
-pub fn table(rows: &[Row], seeds: u64) -> String {
+pub fn table(rows: &[Row], seeds: &[u64]) -> String {
+    let named = match seeds {
+        [a, .., b] if seeds.windows(2).all(|w| w[1] == w[0] + 1) => format!("seeds {a}-{b}"),
+        _ => format!("seeds {seeds:?}"),
+    };
     let mut s = format!(
-        "{} seeds per case; values mean ± sd over seeds; changes paired per seed against the \
-         first case, mean ± standard error.\n\n",
-        seeds.max(1)
+        "{} seeds per case ({named}); values mean ± sd over seeds; changes paired per seed \
+         against the first case, mean ± standard error.\n\n",
+        seeds.len()
     );
     s.push_str("| case | speed (m/s) | dt (s) | steps | peak force (kN) | change | disp. at peak (mm) | change | first drop, change | imbalance at peak, mean (max) | KE/strain at peak | modes |\n");
     s.push_str("|---|---|---|---|---|---|---|---|---|---|---|---|\n");

@@ -1263,10 +1263,13 @@ fn records_without_e_calibrate_the_strength_and_the_ramp() {
     )
     .unwrap();
     let summary = calibration::report::summary_md(&o);
-    let held = calibration::objective::verdicts(&o.validation.runs, &o.targets);
     for m in [Measure::TensileStrength, Measure::RampModulus] {
-        let v = held.iter().find(|v| v.0 == m).unwrap().1;
-        assert_eq!(v, calibration::met::Verdict::Met, "{m:?}: {summary}");
+        let j = o.validation.judged.iter().find(|j| j.measure == m).unwrap();
+        assert_eq!(
+            j.verdict,
+            calibration::met::Verdict::Met,
+            "{m:?}: {summary}"
+        );
     }
     assert!(summary.contains("carried by SFP"), "{summary}");
     let _ = std::fs::remove_dir_all(&dir);

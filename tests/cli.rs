@@ -311,11 +311,12 @@ fn check_judges_each_change_against_the_tolerances() {
         "check",
         "tests/data/tiny_disc.toml",
         "--seeds",
-        "2",
+        "301-302",
         "--json",
     ]);
     assert_eq!(code, 0, "{err}");
     let j: serde_json::Value = serde_json::from_str(&out).expect("JSON");
+    assert_eq!(j["seeds"], serde_json::json!([301, 302]), "{j}");
     let cases = j["cases"].as_array().expect("cases");
     assert_eq!(cases.len(), 3, "{j}");
     assert!(cases[0]["verdicts"].is_null(), "{j}");
@@ -340,5 +341,18 @@ fn check_judges_each_change_against_the_tolerances() {
             "unresolved"
         };
         assert_eq!(f, expect, "{j}");
+    }
+}
+
+#[test]
+fn check_refuses_seeds_it_cannot_read() {
+    for bad in ["0", "5-2", "a-b", "1,x"] {
+        let (code, _, err) = bpmcal(&["check", "tests/data/tiny_disc.toml", "--seeds", bad]);
+        assert_eq!(code, 2, "{bad}: {err}");
+        assert!(
+            err.contains("--seeds") && err.contains("N, A-B or a,b,c")
+                || err.contains("names 0 seeds"),
+            "{bad}: {err}"
+        );
     }
 }

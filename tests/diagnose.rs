@@ -200,8 +200,13 @@ fn a_hidden_series_spring_on_the_tiny_disc_is_named_compliance() {
 }
 
 /// Real-like records on the tiny disc (a pre-load of 15 % of the peak, 30-130 points at
-/// irregular displacements, force noise of 0.5 % of the peak): clean data stays `none`.
+/// irregular displacements, force noise of 0.5 % of the peak): clean data stays `none`. In the
+/// physics tier: tier 1 keeps clean records staying `none` beside one zeroed late.
 #[test]
+#[cfg_attr(
+    not(feature = "physics"),
+    ignore = "physics tier: cargo test --release --features physics"
+)]
 fn real_like_clean_records_on_the_tiny_disc_come_back_none() {
     let d = Case {
         machine: Machine::REAL_LIKE,

@@ -118,3 +118,23 @@ fn an_upward_import_is_caught() {
     assert_eq!(violations(&dir), ["model::mod: model -> io::config"]);
     std::fs::remove_dir_all(&dir).unwrap();
 }
+
+/// The report and its JSON read the verdicts `calibration::met` made once, with their
+/// intervals (`Evaluation::judged`, `Validation::judged`): they recompute none.
+#[test]
+fn the_report_reads_the_verdicts_met_made_once() {
+    let src = Path::new(env!("CARGO_MANIFEST_DIR")).join("src/calibration/report.rs");
+    let code: String = std::fs::read_to_string(src)
+        .unwrap()
+        .lines()
+        .map(|l| l.split("//").next().unwrap_or_default())
+        .collect();
+    let calls: Vec<&str> = ["met::verdict", "met::interval", "met::judge", "objective::"]
+        .into_iter()
+        .filter(|c| code.contains(c))
+        .collect();
+    assert!(
+        calls.is_empty(),
+        "calibration/report.rs recomputes through {calls:?}"
+    );
+}

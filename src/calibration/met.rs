@@ -11,9 +11,11 @@
 use crate::io::lab::{Dataset, Source, Target};
 use crate::math::mean_sd;
 use crate::measure::Measure;
+use serde::Serialize;
 
 /// What n seeds say of one range.
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize)]
+#[serde(rename_all = "snake_case")]
 pub enum Verdict {
     /// The interval of the mean lies inside the band.
     Met,
@@ -68,6 +70,30 @@ pub fn verdict(t: &Target, values: &[f64]) -> Verdict {
         Verdict::Missed
     } else {
         Verdict::Open
+    }
+}
+
+/// One target range judged on a set of seeds, once: the 90 % interval of their mean, the
+/// seeds it rests on, and the verdict. The search, the report and the JSON read it.
+#[derive(Clone, Copy, Debug, Serialize)]
+pub struct Judged {
+    /// The measure.
+    pub measure: Measure,
+    /// The 90 % interval of the seed mean (unbounded below two seeds).
+    pub interval: (f64, f64),
+    /// The seeds it rests on.
+    pub seeds: usize,
+    /// The verdict.
+    pub verdict: Verdict,
+}
+
+/// Judges `values`, one per seed, on `t`.
+pub fn judge(t: &Target, values: &[f64]) -> Judged {
+    Judged {
+        measure: t.measure,
+        interval: interval(values),
+        seeds: values.len(),
+        verdict: verdict(t, values),
     }
 }
 

@@ -78,20 +78,16 @@ impl Outcome {
     }
 }
 
-/// Calibrates `template` against `dataset` with `campaign`, `simulator` and `ledger`.
-pub fn calibrate(
+/// PBN held to the lab's E (where the campaign asks it and frees PBN, and E is no target),
+/// from one compression test of the template on the first seed.
+fn modulus_tie(
     dataset: &Dataset,
     campaign: &Campaign,
     template: &Config,
-    simulator: Simulator,
-    ledger: Ledger,
-    on_eval: Arc<dyn Fn(&Evaluation) + Send + Sync>,
-) -> Result<Outcome> {
-    campaign.check()?;
-    let t0 = std::time::Instant::now();
-    // PBN held to the lab's E, from one compression test of the template.
+    simulator: &Simulator,
+) -> Result<Option<ModulusTie>> {
     let lab_e = dataset.material.youngs_modulus_gpa;
-    let tie = match lab_e {
+    Ok(match lab_e {
         Some(lab)
             if campaign.pbn_from_e
                 && dataset.targets.get(Measure::YoungsModulus).is_none()
@@ -116,7 +112,21 @@ pub fn calibrate(
             }
         }
         _ => None,
-    };
+    })
+}
+
+/// Calibrates `template` against `dataset` with `campaign`, `simulator` and `ledger`.
+pub fn calibrate(
+    dataset: &Dataset,
+    campaign: &Campaign,
+    template: &Config,
+    simulator: Simulator,
+    ledger: Ledger,
+    on_eval: Arc<dyn Fn(&Evaluation) + Send + Sync>,
+) -> Result<Outcome> {
+    campaign.check()?;
+    let t0 = std::time::Instant::now();
+    let tie = modulus_tie(dataset, campaign, template, &simulator)?;
     let mut campaign = campaign.clone();
     if tie.is_some() {
         campaign.free.retain(|f| f.key != Key::Pbn);

@@ -16,7 +16,7 @@
 
 use super::campaign::{FreeParam, ModulusTie, Weights};
 use super::ledger::{self, Ledger};
-use super::met::{self, Verdict};
+use super::met::{self, Judged, Verdict};
 use super::simulator::{RunSummary, Simulator};
 use crate::error::{Error, Result};
 use crate::io::config::Config;
@@ -65,6 +65,8 @@ pub struct Evaluation {
     pub cost_noise: f64,
     /// Every target met ([`met`]) on all its seeds.
     pub meets: bool,
+    /// Each target range judged on the successful seeds, in the targets' order.
+    pub judged: Vec<Judged>,
 }
 
 impl Evaluation {
@@ -122,7 +124,9 @@ pub fn score(runs: &[RunSummary], targets: &Targets, w: &Weights) -> (f64, f64, 
     let noise = mean_sd(&per_seed).1 / (per_seed.len() as f64).sqrt();
     let meets = failed == 0.0
         && unfinished == 0.0
-        && verdicts(runs, targets).iter().all(|v| v.1 == Verdict::Met)
+        && judged(runs, targets)
+            .iter()
+            .all(|j| j.verdict == Verdict::Met)
         && targets.failure_mode.is_none_or(|m| {
             FailureMode::most_frequent(ok.iter().map(|r| r.failure_mode)) == Some(m)
         });
@@ -131,19 +135,19 @@ pub fn score(runs: &[RunSummary], targets: &Targets, w: &Weights) -> (f64, f64, 
 
 /// The values of `m` over the successful runs (0 where one did not measure it, as in
 /// [`score`]): what the met rule judges.
-pub fn seed_values(runs: &[RunSummary], m: Measure) -> Vec<f64> {
+fn seed_values(runs: &[RunSummary], m: Measure) -> Vec<f64> {
     runs.iter()
         .filter(|r| r.error.is_none())
         .map(|r| r.get(m).unwrap_or(0.0))
         .collect()
 }
 
-/// The [`met`] verdict of each target range on the successful runs.
-pub fn verdicts(runs: &[RunSummary], targets: &Targets) -> Vec<(Measure, Verdict)> {
+/// Each target range judged by [`met`] on the successful runs, in the targets' order.
+pub fn judged(runs: &[RunSummary], targets: &Targets) -> Vec<Judged> {
     targets
         .ranges
         .iter()
-        .map(|t| (t.measure, met::verdict(t, &seed_values(runs, t.measure))))
+        .map(|t| met::judge(t, &seed_values(runs, t.measure)))
         .collect()
 }
 
@@ -151,7 +155,7 @@ pub fn verdicts(runs: &[RunSummary], targets: &Targets) -> Vec<(Measure, Verdict
 /// is seen on some seeds without being the most frequent (a mode near an even share is a
 /// count of a few seeds: more of them decide it as they narrow an interval).
 fn undecided(runs: &[RunSummary], targets: &Targets) -> bool {
-    let v = verdicts(runs, targets);
+    let v = judged(runs, targets);
     let modes: Vec<FailureMode> = runs
         .iter()
         .filter(|r| r.error.is_none())
@@ -160,8 +164,8 @@ fn undecided(runs: &[RunSummary], targets: &Targets) -> bool {
     let mode_open = targets.failure_mode.is_some_and(|m| {
         modes.contains(&m) && FailureMode::most_frequent(modes.iter().copied()) != Some(m)
     });
-    v.iter().all(|x| x.1 != Verdict::Missed)
-        && (mode_open || v.iter().any(|x| x.1 == Verdict::Open))
+    v.iter().all(|x| x.verdict != Verdict::Missed)
+        && (mode_open || v.iter().any(|x| x.verdict == Verdict::Open))
 }
 
 /// Seeds where they decide: `runs` extended by `run` on the next of `more`, their count
@@ -369,6 +373,7 @@ impl Objective {
             cost,
             cost_noise,
             meets,
+            judged: judged(&runs, &self.targets),
             runs,
         }
     }

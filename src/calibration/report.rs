@@ -1,8 +1,7 @@
 //! Calibration reports: the best config, history CSV, markdown summary, plots, LS-DYNA cards
 //! and the public JSON object of `calibrate --json`.
 
-use crate::calibration::met::{self, Verdict};
-use crate::calibration::objective::{seed_values, verdicts};
+use crate::calibration::met::Verdict;
 use crate::calibration::{Key, Outcome};
 use crate::error::Result;
 use crate::io::files::{self, write_atomic};
@@ -84,7 +83,9 @@ pub fn outcome_json(o: &Outcome) -> serde_json::Value {
             "seeds": v.seeds,
             "modes": v.runs.iter().map(|r| r.failure_mode.label()).collect::<Vec<_>>(),
             "meets_targets": v.meets_targets,
+            "judged": v.judged,
         },
+        "judged": o.best.judged,
         "in_band_sets": o.history.iter().filter(|e| e.meets).map(|e| &e.params).collect::<Vec<_>>(),
         "sensitivity": o.sensitivity,
     });
@@ -134,13 +135,37 @@ pub fn summary_md(o: &Outcome) -> String {
         o.history.len(), o.simulations, o.replayed, o.wall_s, o.stop);
     let _ = writeln!(s, "Met means: for each range, the 90 % interval of the seed mean, mean ± t(0.95, n - 1) sd / sqrt(n), lies inside the band, on the candidate's {} seeds and on the {} held-out seeds; the target mode is the most frequent one. The seed sd is the model's scatter from one specimen to the next, set beside the lab's below.\n",
         o.best.runs.len(), v.seeds.len());
+    s.push_str(&targets_md(o));
+    s.push_str(&parameters_md(o));
+    if !met {
+        s.push_str("\n## What is not met, and why\n\n");
+        for line in unmet(o) {
+            let _ = writeln!(s, "- {line}");
+        }
+    }
+    s.push_str(&in_band_md(o));
+    if let Some(sens) = &o.sensitivity {
+        s.push_str(&sensitivity_md(o, sens));
+    }
+    s
+}
+
+/// The targets' table: lab, best on its seeds, held out, and the scatter beside the lab's; the
+/// mode; the informative lab values.
+fn targets_md(o: &Outcome) -> String {
+    let v = &o.validation;
+    let mut s = String::new();
     s.push_str("| target | lab | best (its seeds: mean ± sd, 90 % interval) | held-out seeds (mean ± sd, 90 % interval) | seed sd / lab sd |\n|---|---|---|---|---|\n");
-    for t in &o.targets.ranges {
+    for (t, (jb, jh)) in o
+        .targets
+        .ranges
+        .iter()
+        .zip(o.best.judged.iter().zip(&v.judged))
+    {
         let m = t.measure;
         let ((b, bs), (h, hs)) = (o.best.stat(m), v.stat(m));
         let d = m.digits();
-        let (ba, bb) = met::interval(&seed_values(&o.best.runs, m));
-        let (ha, hb) = met::interval(&seed_values(&v.runs, m));
+        let ((ba, bb), (ha, hb)) = (jb.interval, jh.interval);
         let ratio = o
             .lab_scatter
             .iter()
@@ -191,6 +216,12 @@ pub fn summary_md(o: &Outcome) -> String {
         }
         s.push('\n');
     }
+    s
+}
+
+/// The best parameters with their bounds, what carries the ramp, PBN's tie to E, the search.
+fn parameters_md(o: &Outcome) -> String {
+    let mut s = String::new();
     s.push_str("## Best parameters\n\n| field | value | bounds | of |\n|---|---|---|---|\n");
     for (f, p) in o.free.iter().zip(&o.best.params) {
         let _ = writeln!(
@@ -218,26 +249,30 @@ pub fn summary_md(o: &Outcome) -> String {
     }
     let _ = writeln!(s, "\nThe search: {} screenings on the first search seed (a Latin hypercube over the bounds and the template, then the best {} of them again with their strengths scaled to the target strength), then {} candidates.",
         o.screened.len(), super::search::RESCREENED, o.history.len());
-    if !met {
-        s.push_str("\n## What is not met, and why\n\n");
-        for line in unmet(o) {
-            let _ = writeln!(s, "- {line}");
-        }
-    }
+    s
+}
+
+/// The targets' labels or values of `f`, joined as table cells.
+fn cells(o: &Outcome, f: &dyn Fn(Measure) -> String) -> String {
+    o.targets
+        .ranges
+        .iter()
+        .map(|t| f(t.measure))
+        .collect::<Vec<_>>()
+        .join(" | ")
+}
+
+/// The in-band parameter sets met during the search.
+fn in_band_md(o: &Outcome) -> String {
+    let mut s = String::new();
+    let targeted = o.targets.ranges.len();
+    let names = |f: &dyn Fn(Measure) -> String| cells(o, f);
     let inband: Vec<_> = o.history.iter().filter(|e| e.meets).collect();
     let _ = writeln!(
         s,
         "\n## In-band parameter sets met during the search ({})\n",
         inband.len()
     );
-    let targeted: Vec<Measure> = o.targets.ranges.iter().map(|t| t.measure).collect();
-    let names = |f: &dyn Fn(Measure) -> String| {
-        targeted
-            .iter()
-            .map(|m| f(*m))
-            .collect::<Vec<_>>()
-            .join(" | ")
-    };
     if !inband.is_empty() {
         let _ = writeln!(
             s,
@@ -253,7 +288,7 @@ pub fn summary_md(o: &Outcome) -> String {
             s,
             "|---|{}{}",
             "---|".repeat(o.free.len()),
-            "---|".repeat(targeted.len())
+            "---|".repeat(targeted)
         );
         for e in inband {
             let _ = writeln!(
@@ -269,69 +304,158 @@ pub fn summary_md(o: &Outcome) -> String {
             );
         }
     }
-    if let Some(sens) = &o.sensitivity {
-        let _ = writeln!(
-            s,
-            "\n## Sensitivity (change of each target over the parameter's whole range, least squares over all candidates)\n\n| field | {} | pinned down by the data |\n|---|{}---|",
-            names(&|m| if m.unit().is_empty() { m.label().to_string() } else { format!("{} ({})", m.label(), m.unit()) }),
-            "---|".repeat(targeted.len())
-        );
-        for x in sens {
-            let _ = writeln!(
-                s,
-                "| {} | {} | {} |",
-                x.key,
-                names(&|m| format!(
-                    "{:+.*}",
-                    m.digits(),
-                    x.effects.get(&m).copied().unwrap_or(0.0)
-                )),
-                if x.unidentified {
-                    "no (effect below seed spread)"
-                } else {
-                    "yes"
-                }
-            );
-        }
-        let carriers: Vec<String> = targeted
-            .iter()
-            .filter_map(|&m| {
-                let k = sens.iter().max_by(|a, b| {
-                    let e = |x: &crate::calibration::Sensitivity| {
-                        x.effects.get(&m).map_or(0.0, |v| v.abs())
-                    };
-                    e(a).total_cmp(&e(b))
-                })?;
-                Some(format!("{} by {}", m.label(), k.key))
-            })
-            .collect();
-        let _ = writeln!(
-            s,
-            "\nCarried most (largest change over its range): {}.",
-            carriers.join("; ")
-        );
-        let _ = writeln!(s, "\n{} free parameters against {} scalar targets and a mode: at least {} combinations of them are left free by these data.",
-            o.free.len(), targeted.len(), o.free.len().saturating_sub(targeted.len()));
-    }
     s
+}
+
+/// The sensitivity of each target to each free parameter, what carries each, and how many
+/// combinations the data leave free.
+fn sensitivity_md(o: &Outcome, sens: &[crate::calibration::Sensitivity]) -> String {
+    let mut s = String::new();
+    let targeted: Vec<Measure> = o.targets.ranges.iter().map(|t| t.measure).collect();
+    let names = |f: &dyn Fn(Measure) -> String| cells(o, f);
+    let _ = writeln!(
+        s,
+        "\n## Sensitivity (change of each target over the parameter's whole range, least squares over all candidates)\n\n| field | {} | pinned down by the data |\n|---|{}---|",
+        names(&|m| if m.unit().is_empty() { m.label().to_string() } else { format!("{} ({})", m.label(), m.unit()) }),
+        "---|".repeat(targeted.len())
+    );
+    for x in sens {
+        let _ = writeln!(
+            s,
+            "| {} | {} | {} |",
+            x.key,
+            names(&|m| format!(
+                "{:+.*}",
+                m.digits(),
+                x.effects.get(&m).copied().unwrap_or(0.0)
+            )),
+            if x.unidentified {
+                "no (effect below seed spread)"
+            } else {
+                "yes"
+            }
+        );
+    }
+    let carriers: Vec<String> = targeted
+        .iter()
+        .filter_map(|&m| {
+            let k = sens.iter().max_by(|a, b| {
+                let e = |x: &crate::calibration::Sensitivity| {
+                    x.effects.get(&m).map_or(0.0, |v| v.abs())
+                };
+                e(a).total_cmp(&e(b))
+            })?;
+            Some(format!("{} by {}", m.label(), k.key))
+        })
+        .collect();
+    let _ = writeln!(
+        s,
+        "\nCarried most (largest change over its range): {}.",
+        carriers.join("; ")
+    );
+    let _ = writeln!(s, "\n{} free parameters against {} scalar targets and a mode: at least {} combinations of them are left free by these data.",
+        o.free.len(), targeted.len(), o.free.len().saturating_sub(targeted.len()));
+    s
+}
+
+/// Where the strength and displacement ranges pull against each other, what the search saw.
+fn pulled_apart(o: &Outcome) -> Option<String> {
+    let (Some([slo, _]), Some([_, dhi])) = (
+        o.targets.range(Measure::TensileStrength),
+        o.targets.range(Measure::PeakDisplacement),
+    ) else {
+        return None;
+    };
+    let strong: Vec<f64> = o
+        .history
+        .iter()
+        .filter(|c| c.strength().0 >= slo)
+        .map(|c| c.displacement().0)
+        .collect();
+    let early: Vec<f64> = o
+        .history
+        .iter()
+        .filter(|c| c.displacement().0 <= dhi)
+        .map(|c| c.strength().0)
+        .collect();
+    if !strong.is_empty() && !early.is_empty() && strong.iter().all(|d| *d > dhi) {
+        let system: Vec<&str> = o
+            .free
+            .iter()
+            .filter(|f| f.key.test_system())
+            .map(|f| f.key.name())
+            .collect();
+        return Some(format!(
+            "strength and displacement pulled against each other on what the search covered ({} candidates after {} design screenings on one seed over the bounds): every candidate reaching {} MPa had its peak at {:.2} mm or more, and every candidate peaking by {} mm reached at most {:.2} MPa; {}",
+            o.history.len(),
+            o.screened.len(),
+            short(slo),
+            strong.iter().cloned().fold(f64::INFINITY, f64::min),
+            short(dhi),
+            early.iter().cloned().fold(0.0, f64::max),
+            if system.is_empty() {
+                "no test-system parameter (platen.sfp, test_system.compliance_mm_per_kn) was free".to_string()
+            } else {
+                format!("the test system was free through {}", system.join(", "))
+            }
+        ));
+    }
+    None
+}
+
+/// The held-out seeds' misses of a set its own seeds met.
+fn unmet_held_out(o: &Outcome) -> Vec<String> {
+    let (e, v) = (&o.best, &o.validation);
+    let mut out = Vec::new();
+    for j in &v.judged {
+        if j.verdict != Verdict::Met {
+            let (m, (a, b)) = (j.measure, j.interval);
+            out.push(format!(
+                "on the {} held-out seeds, {} {}: its 90 % interval {}-{} is not inside the band its own seeds met (sd {} there, against {} on its seeds)",
+                v.seeds.len(),
+                m.label(),
+                m.show(v.stat(m).0),
+                m.show(a),
+                m.show(b),
+                m.show(v.stat(m).1),
+                m.show(e.stat(m).1),
+            ));
+        }
+    }
+    if let Some(m) = o.targets.failure_mode {
+        let modes = v
+            .runs
+            .iter()
+            .filter(|r| r.error.is_none())
+            .map(|r| r.failure_mode);
+        let n = v.runs.iter().filter(|r| r.failure_mode == m).count();
+        if FailureMode::most_frequent(modes) != Some(m) {
+            out.push(format!(
+                "on the {} held-out seeds, {} is not the most frequent mode ({n} of {})",
+                v.seeds.len(),
+                m.label(),
+                v.runs.len()
+            ));
+        }
+    }
+    out
 }
 
 /// Plain statements of the targets the best set misses.
 pub fn unmet(o: &Outcome) -> Vec<String> {
     let mut out = Vec::new();
     let e = &o.best;
-    for (t, (_, v)) in o.targets.ranges.iter().zip(verdicts(&e.runs, &o.targets)) {
-        if v != Verdict::Met {
-            let m = t.measure;
-            let ok = seed_values(&e.runs, m);
-            let (a, b) = met::interval(&ok);
+    for (t, j) in o.targets.ranges.iter().zip(&e.judged) {
+        if j.verdict != Verdict::Met {
+            let (m, v) = (t.measure, j.verdict);
+            let (a, b) = j.interval;
             out.push(format!(
                 "{} {}: its 90 % interval {}-{} over {} seeds is {} {}-{}{}",
                 m.label(),
                 m.show(e.stat(m).0),
                 m.show(a),
                 m.show(b),
-                ok.len(),
+                j.seeds,
                 if v == Verdict::Missed {
                     "outside"
                 } else {
@@ -347,46 +471,7 @@ pub fn unmet(o: &Outcome) -> Vec<String> {
             ));
         }
     }
-    if let (Some([slo, _]), Some([_, dhi])) = (
-        o.targets.range(Measure::TensileStrength),
-        o.targets.range(Measure::PeakDisplacement),
-    ) {
-        // Where the two ranges pull against each other, say what the search saw.
-        let strong: Vec<f64> = o
-            .history
-            .iter()
-            .filter(|c| c.strength().0 >= slo)
-            .map(|c| c.displacement().0)
-            .collect();
-        let early: Vec<f64> = o
-            .history
-            .iter()
-            .filter(|c| c.displacement().0 <= dhi)
-            .map(|c| c.strength().0)
-            .collect();
-        if !strong.is_empty() && !early.is_empty() && strong.iter().all(|d| *d > dhi) {
-            let system: Vec<&str> = o
-                .free
-                .iter()
-                .filter(|f| f.key.test_system())
-                .map(|f| f.key.name())
-                .collect();
-            out.push(format!(
-                "strength and displacement pulled against each other on what the search covered ({} candidates after {} design screenings on one seed over the bounds): every candidate reaching {} MPa had its peak at {:.2} mm or more, and every candidate peaking by {} mm reached at most {:.2} MPa; {}",
-                o.history.len(),
-                o.screened.len(),
-                short(slo),
-                strong.iter().cloned().fold(f64::INFINITY, f64::min),
-                short(dhi),
-                early.iter().cloned().fold(0.0, f64::max),
-                if system.is_empty() {
-                    "no test-system parameter (platen.sfp, test_system.compliance_mm_per_kn) was free".to_string()
-                } else {
-                    format!("the test system was free through {}", system.join(", "))
-                }
-            ));
-        }
-    }
+    out.extend(pulled_apart(o));
     if let Some(m) = o.targets.failure_mode {
         if e.mode != m {
             let bad = e.runs.iter().filter(|r| r.failure_mode != m).count();
@@ -413,38 +498,7 @@ pub fn unmet(o: &Outcome) -> Vec<String> {
         ));
     }
     if !o.validation.meets_targets && e.meets {
-        let v = &o.validation;
-        for (m, verdict) in verdicts(&v.runs, &o.targets) {
-            if verdict != Verdict::Met {
-                let (a, b) = met::interval(&seed_values(&v.runs, m));
-                out.push(format!(
-                    "on the {} held-out seeds, {} {}: its 90 % interval {}-{} is not inside the band its own seeds met (sd {} there, against {} on its seeds)",
-                    v.seeds.len(),
-                    m.label(),
-                    m.show(v.stat(m).0),
-                    m.show(a),
-                    m.show(b),
-                    m.show(v.stat(m).1),
-                    m.show(e.stat(m).1),
-                ));
-            }
-        }
-        if let Some(m) = o.targets.failure_mode {
-            let modes = v
-                .runs
-                .iter()
-                .filter(|r| r.error.is_none())
-                .map(|r| r.failure_mode);
-            let n = v.runs.iter().filter(|r| r.failure_mode == m).count();
-            if FailureMode::most_frequent(modes) != Some(m) {
-                out.push(format!(
-                    "on the {} held-out seeds, {} is not the most frequent mode ({n} of {})",
-                    v.seeds.len(),
-                    m.label(),
-                    v.runs.len()
-                ));
-            }
-        }
+        out.extend(unmet_held_out(o));
     }
     out
 }

@@ -2,7 +2,8 @@
 //! free parameter moves each targeted measure.
 
 use super::campaign::FreeParam;
-use super::objective::{score, stats, Evaluation, Objective, Stats};
+use super::met::Judged;
+use super::objective::{judged, score, stats, Evaluation, Objective, Stats};
 use super::simulator::RunSummary;
 use crate::error::Result;
 use crate::io::config::Config;
@@ -22,6 +23,8 @@ pub struct Validation {
     pub stats: Stats,
     /// Every target met beyond spread on the held-out seeds.
     pub meets_targets: bool,
+    /// Each target range judged on the held-out seeds, in the targets' order.
+    pub judged: Vec<Judged>,
 }
 
 impl Validation {
@@ -45,6 +48,7 @@ pub fn validate(
     Ok(Validation {
         seeds: [seeds, &added].concat(),
         stats: stats(&runs),
+        judged: judged(&runs, &obj.targets),
         runs,
         meets_targets: meets,
     })

@@ -73,21 +73,34 @@ fn opt(x: Option<f64>, digits: usize) -> String {
 /// `summary.md`.
 pub fn summary_md(d: &Diagnosis) -> String {
     let mut s = format!("# Diagnosis of {}\n\n", d.dataset);
-    let gain = |g: &super::Gain| {
-        let held = g.held_out.map_or(
-            "too few values to hold any out".to_string(),
-            |h| {
-                format!(
-                    "held out one specimen at a time: deviance gain {:+.2} ± {:.2} a specimen, RMS {:.4} → {:.4}",
-                    h.gain, h.se, h.rms_before, h.rms_after
-                )
-            },
-        );
-        format!(
-            "Its extension takes the error from {:.4} to {:.4} ({}, {}); ΔAIC {:.1}; {held}.",
-            g.error_before, g.error_after, g.units, g.measured_by, g.criterion_delta
-        )
-    };
+    s.push_str(&named_md(d));
+    s.push_str(&base_md(d));
+    s.push_str(&specimens_md(d));
+    s.push_str(&causes_md(d));
+    let _ = writeln!(s, "\nWall time {:.0} s.", d.wall_s);
+    s
+}
+
+/// A gain in a sentence: the error before and after, ΔAIC, and the held-out gain.
+fn gain(g: &super::Gain) -> String {
+    let held = g.held_out.map_or(
+        "too few values to hold any out".to_string(),
+        |h| {
+            format!(
+                "held out one specimen at a time: deviance gain {:+.2} ± {:.2} a specimen, RMS {:.4} → {:.4}",
+                h.gain, h.se, h.rms_before, h.rms_after
+            )
+        },
+    );
+    format!(
+        "Its extension takes the error from {:.4} to {:.4} ({}, {}); ΔAIC {:.1}; {held}.",
+        g.error_before, g.error_after, g.units, g.measured_by, g.criterion_delta
+    )
+}
+
+/// The named causes, their extensions and gains.
+fn named_md(d: &Diagnosis) -> String {
+    let mut s = String::new();
     let _ = writeln!(
         s,
         "**Cause: {}.** {}\n",
@@ -126,6 +139,12 @@ pub fn summary_md(d: &Diagnosis) -> String {
         }
         s.push('\n');
     }
+    s
+}
+
+/// The base calibration, E and PBN, the compression test.
+fn base_md(d: &Diagnosis) -> String {
+    let mut s = String::new();
     s.push_str("## Base calibration\n\n");
     for (k, v) in &d.base_params {
         let _ = writeln!(s, "- `{k}` = {v:.4}");
@@ -167,6 +186,13 @@ pub fn summary_md(d: &Diagnosis) -> String {
             opt(c.lab_ratio, 2)
         );
     }
+    s
+}
+
+/// Each specimen measured beside simulated, its record read, what is left out, and the
+/// extension per specimen.
+fn specimens_md(d: &Diagnosis) -> String {
+    let mut s = String::new();
     s.push_str("## Measured beside simulated (model: mean ± sd over the noise seeds)\n\n");
     s.push_str("| specimen | D x t (mm) | rate (kN/s) | lab BTS (MPa) | model BTS (MPa) | lab u at peak (mm) | model u at peak (mm) | of which platen contacts (mm) |\n|---|---|---|---|---|---|---|---|\n");
     for r in &d.rows {
@@ -223,6 +249,12 @@ pub fn summary_md(d: &Diagnosis) -> String {
             let _ = writeln!(s, "- {id}: {}", terms.join(", "));
         }
     }
+    s
+}
+
+/// Every cause tested, and what remains unexplained.
+fn causes_md(d: &Diagnosis) -> String {
+    let mut s = String::new();
     let _ = write!(
         s,
         "\n## Causes tested (supported when ΔAIC < {})\n\n| cause | status | ΔAIC | fitted | what the data showed |\n|---|---|---|---|---|\n",
@@ -257,7 +289,6 @@ pub fn summary_md(d: &Diagnosis) -> String {
             let _ = writeln!(s, "- {u}");
         }
     }
-    let _ = writeln!(s, "\nWall time {:.0} s.", d.wall_s);
     s
 }
 

@@ -253,8 +253,8 @@ const RATES: [f64; 3] = [0.002, 0.02, 0.2];
 /// Rate index of each specimen (cycled), uncorrelated with its diameter rank.
 const RATE_ORDER: [usize; 6] = [1, 2, 0, 0, 2, 1];
 
-/// Writes the dataset of `plan` into `dir` (dataset.toml, specimens.csv, curves/) and loads it.
-pub fn write(plan: &Plan, dir: &Path) -> Result<Dataset> {
+/// A plan that names only its own specimens, at least 3.
+fn check(plan: &Plan) -> Result<()> {
     if plan.specimens < 3 {
         return Err(Error::invalid(
             "specimens",
@@ -278,51 +278,60 @@ pub fn write(plan: &Plan, dir: &Path) -> Result<Dataset> {
             ),
         ));
     }
-    let mut rng = Rng::new(plan.seed ^ 0x5eed_da7a);
+    Ok(())
+}
+
+/// Specimen `i`'s config: its size and rate (one of each for stroke-only records), its seed,
+/// and the hidden effect where it carries it.
+fn specimen(plan: &Plan, i: usize, rng: &mut Rng) -> Config {
     let n = plan.specimens;
     let d0 = plan.base.specimen.diameter_mm;
-    let configs: Vec<Config> = (0..n)
-        .map(|i| {
-            let mut c = plan.base.clone();
-            let one = plan.records.stroke_only;
-            let d = if one {
-                d0
-            } else {
-                d0 * (0.7 + 0.6 * i as f64 / (n - 1) as f64)
-            };
-            c.specimen.diameter_mm = d;
-            c.specimen.thickness_mm = 0.5 * d;
-            c.loading.lab_rate_kn_s = Some(RATES[if one { 1 } else { RATE_ORDER[i % 6] }]);
-            c.seed = 1000 + 100 * plan.seed + i as u64;
-            let effect = match &plan.carriers {
-                Some(k) if !k.contains(&i) => Effect::None,
-                _ => plan.effect,
-            };
-            match effect {
-                Effect::Seating(mm, kn) => {
-                    c.test_system.closure_mm = mm;
-                    c.test_system.closure_kn = kn;
-                }
-                Effect::Compliance(k) => c.test_system.compliance_mm_per_kn = k,
-                Effect::Coupling(k) => c.platen.sfp *= k,
-                Effect::Heterogeneity(cov) => {
-                    let f = (1.0 + cov * rng.normal()).max(0.3);
-                    c.bond.pbn_s *= f;
-                    c.bond.pbs_s *= f;
-                }
-                Effect::Size(e) => {
-                    c.bond.size_exponent = e;
-                    c.bond.size_reference_mm = d0;
-                }
-                Effect::Rate(k) => {
-                    c.bond.rate_coefficient = k;
-                    c.bond.rate_reference_kn_s = RATES[1];
-                }
-                Effect::None | Effect::UcsBts(_) => {}
-            }
-            c
-        })
-        .collect();
+    let mut c = plan.base.clone();
+    let one = plan.records.stroke_only;
+    let d = if one {
+        d0
+    } else {
+        d0 * (0.7 + 0.6 * i as f64 / (n - 1) as f64)
+    };
+    c.specimen.diameter_mm = d;
+    c.specimen.thickness_mm = 0.5 * d;
+    c.loading.lab_rate_kn_s = Some(RATES[if one { 1 } else { RATE_ORDER[i % 6] }]);
+    c.seed = 1000 + 100 * plan.seed + i as u64;
+    let effect = match &plan.carriers {
+        Some(k) if !k.contains(&i) => Effect::None,
+        _ => plan.effect,
+    };
+    match effect {
+        Effect::Seating(mm, kn) => {
+            c.test_system.closure_mm = mm;
+            c.test_system.closure_kn = kn;
+        }
+        Effect::Compliance(k) => c.test_system.compliance_mm_per_kn = k,
+        Effect::Coupling(k) => c.platen.sfp *= k,
+        Effect::Heterogeneity(cov) => {
+            let f = (1.0 + cov * rng.normal()).max(0.3);
+            c.bond.pbn_s *= f;
+            c.bond.pbs_s *= f;
+        }
+        Effect::Size(e) => {
+            c.bond.size_exponent = e;
+            c.bond.size_reference_mm = d0;
+        }
+        Effect::Rate(k) => {
+            c.bond.rate_coefficient = k;
+            c.bond.rate_reference_kn_s = RATES[1];
+        }
+        Effect::None | Effect::UcsBts(_) => {}
+    }
+    c
+}
+
+/// Writes the dataset of `plan` into `dir` (dataset.toml, specimens.csv, curves/) and loads it.
+pub fn write(plan: &Plan, dir: &Path) -> Result<Dataset> {
+    check(plan)?;
+    let mut rng = Rng::new(plan.seed ^ 0x5eed_da7a);
+    let n = plan.specimens;
+    let configs: Vec<Config> = (0..n).map(|i| specimen(plan, i, &mut rng)).collect();
     let refs: Vec<&Config> = configs.iter().collect();
     let runs = brazil::run_configs(&refs, &|| {});
     let mut cylinder = plan.base.clone();

@@ -301,135 +301,12 @@ impl Dataset {
         if d.version.unwrap_or(1) != 1 {
             return Err(Error::invalid("version", "must be 1").in_file(&file));
         }
-        let mut specimens = Vec::new();
         let sfile = dir.join("specimens.csv");
-        if sfile.exists() {
-            let mut r = csv::Reader::from_path(&sfile).map_err(|e| csv_err(&sfile, &e))?;
-            let header = r.headers().map_err(|e| csv_err(&sfile, &e))?.clone();
-            let at = |line: u64, message: String| Error::Csv {
-                path: sfile.clone(),
-                line: Some(line),
-                message,
-            };
-            if header.iter().all(|h| h.trim().is_empty()) {
-                return Err(at(
-                    1,
-                    format!("no header: expected the columns {}", COLUMNS.join(",")),
-                ));
-            }
-            if let Some(c) = header.iter().find(|h| !COLUMNS.contains(&h.trim())) {
-                return Err(at(
-                    1,
-                    format!(
-                        "unknown column `{c}`; accepted columns: {}",
-                        COLUMNS.join(", ")
-                    ),
-                ));
-            }
-            let mut ids = std::collections::HashSet::new();
-            for rec in r.records() {
-                let rec = rec.map_err(|e| csv_err(&sfile, &e))?;
-                let line = rec.position().map_or(0, |p| p.line());
-                let row: Row = rec.deserialize(Some(&header)).map_err(|e| {
-                    // Name the column a bad field is in.
-                    let column = match e.kind() {
-                        csv::ErrorKind::Deserialize { err, .. } => err
-                            .field()
-                            .and_then(|i| header.get(i as usize))
-                            .map(|c| format!("column `{c}`: "))
-                            .unwrap_or_default(),
-                        _ => String::new(),
-                    };
-                    at(line, format!("{column}{e}"))
-                })?;
-                if row.id.trim().is_empty() {
-                    return Err(at(
-                        line,
-                        "`id` is empty: every specimen needs a name".into(),
-                    ));
-                }
-                let key = |k: &str| format!("specimens.csv row {}: {k}", row.id);
-                if !ids.insert(row.id.clone()) {
-                    return Err(
-                        Error::invalid(key("id"), "is given twice: ids must be unique")
-                            .in_file(&sfile),
-                    );
-                }
-                for (v, k) in [
-                    (row.diameter_mm, "diameter_mm"),
-                    (row.thickness_mm, "thickness_mm"),
-                ] {
-                    if !(v > 0.0 && v <= 1000.0) {
-                        return Err(Error::invalid(
-                            key(k),
-                            format!("must be > 0 mm and at most 1000 mm, got {v}"),
-                        )
-                        .in_file(&sfile));
-                    }
-                }
-                // Optional measured values feed logarithms and ratios: positive or absent.
-                for (v, k, unit) in [
-                    (row.loading_rate_kn_s, "loading_rate_kn_s", "kN/s"),
-                    (row.tensile_strength_mpa, "tensile_strength_mpa", "MPa"),
-                    (row.peak_displacement_mm, "peak_displacement_mm", "mm"),
-                ] {
-                    if let Some(v) = v.filter(|v| !(*v > 0.0 && v.is_finite())) {
-                        return Err(Error::invalid(
-                            key(k),
-                            format!("must be > 0 {unit} or empty, got {v}"),
-                        )
-                        .in_file(&sfile));
-                    }
-                }
-                let curve = match row
-                    .curve
-                    .as_deref()
-                    .map(str::trim)
-                    .filter(|s| !s.is_empty())
-                {
-                    Some(c) => Some(read_curve(&dir.join(c)).map_err(|e| {
-                        Error::invalid(key("curve"), format!("{c:?}: {e}")).in_file(&sfile)
-                    })?),
-                    None => None,
-                };
-                let peak = curve.as_ref().map(|c| {
-                    c.iter()
-                        .cloned()
-                        .fold((0.0, 0.0), |best, p| if p.1 > best.1 { p } else { best })
-                });
-                let strength = row
-                    .tensile_strength_mpa
-                    .or(peak.map(|p| 2.0 * p.1 * 1e3 / (PI * row.diameter_mm * row.thickness_mm)));
-                let failure_mode =
-                    match row.failure_mode.as_deref().filter(|s| !s.trim().is_empty()) {
-                        Some(s) => Some(mode(s, &sfile, &key("failure_mode"))?),
-                        None => None,
-                    };
-                let ramp_modulus_gpa = curve
-                    .as_deref()
-                    .and_then(|c| record::peak_ramp(c).ok())
-                    .map(|r| r.stiffness_kn_mm / row.thickness_mm);
-                specimens.push(Specimen {
-                    id: row.id,
-                    diameter_mm: row.diameter_mm,
-                    thickness_mm: row.thickness_mm,
-                    curve,
-                    loading_rate_kn_s: row.loading_rate_kn_s,
-                    tensile_strength_mpa: strength,
-                    peak_displacement_mm: row.peak_displacement_mm.or(peak.map(|p| p.0)),
-                    ramp_modulus_gpa,
-                    failure_mode,
-                });
-            }
-            if specimens.is_empty() {
-                return Err(Error::Csv {
-                    path: sfile.clone(),
-                    line: None,
-                    message: "has a header but no specimen rows (remove the file, or add rows)"
-                        .into(),
-                });
-            }
-        }
+        let specimens = if sfile.exists() {
+            read_specimens(dir, &sfile)?
+        } else {
+            Vec::new()
+        };
         let targets = targets(&d, &specimens, &file)?;
         Ok(Dataset {
             name: d.name,
@@ -440,6 +317,143 @@ impl Dataset {
             tests: d.tests,
         })
     }
+}
+
+/// The rows of `sfile` (in `dir`), each checked: a header of known columns, unique ids.
+fn read_specimens(dir: &Path, sfile: &Path) -> Result<Vec<Specimen>> {
+    let mut specimens = Vec::new();
+    let mut r = csv::Reader::from_path(sfile).map_err(|e| csv_err(sfile, &e))?;
+    let header = r.headers().map_err(|e| csv_err(sfile, &e))?.clone();
+    let at = |line: u64, message: String| Error::Csv {
+        path: sfile.to_path_buf(),
+        line: Some(line),
+        message,
+    };
+    if header.iter().all(|h| h.trim().is_empty()) {
+        return Err(at(
+            1,
+            format!("no header: expected the columns {}", COLUMNS.join(",")),
+        ));
+    }
+    if let Some(c) = header.iter().find(|h| !COLUMNS.contains(&h.trim())) {
+        return Err(at(
+            1,
+            format!(
+                "unknown column `{c}`; accepted columns: {}",
+                COLUMNS.join(", ")
+            ),
+        ));
+    }
+    let mut ids = std::collections::HashSet::new();
+    for rec in r.records() {
+        let rec = rec.map_err(|e| csv_err(sfile, &e))?;
+        let line = rec.position().map_or(0, |p| p.line());
+        let row: Row = rec.deserialize(Some(&header)).map_err(|e| {
+            // Name the column a bad field is in.
+            let column = match e.kind() {
+                csv::ErrorKind::Deserialize { err, .. } => err
+                    .field()
+                    .and_then(|i| header.get(i as usize))
+                    .map(|c| format!("column `{c}`: "))
+                    .unwrap_or_default(),
+                _ => String::new(),
+            };
+            at(line, format!("{column}{e}"))
+        })?;
+        if row.id.trim().is_empty() {
+            return Err(at(
+                line,
+                "`id` is empty: every specimen needs a name".into(),
+            ));
+        }
+        if !ids.insert(row.id.clone()) {
+            return Err(Error::invalid(
+                format!("specimens.csv row {}: id", row.id),
+                "is given twice: ids must be unique",
+            )
+            .in_file(sfile));
+        }
+        specimens.push(specimen(dir, sfile, row)?);
+    }
+    if specimens.is_empty() {
+        return Err(Error::Csv {
+            path: sfile.to_path_buf(),
+            line: None,
+            message: "has a header but no specimen rows (remove the file, or add rows)".into(),
+        });
+    }
+    Ok(specimens)
+}
+
+/// One row checked (sizes, measured values, mode) with its curve read and the values it
+/// gives where the row leaves them out: the strength at its peak, the displacement there, and
+/// its ramp modulus.
+fn specimen(dir: &Path, sfile: &Path, row: Row) -> Result<Specimen> {
+    let key = |k: &str| format!("specimens.csv row {}: {k}", row.id);
+    for (v, k) in [
+        (row.diameter_mm, "diameter_mm"),
+        (row.thickness_mm, "thickness_mm"),
+    ] {
+        if !(v > 0.0 && v <= 1000.0) {
+            return Err(Error::invalid(
+                key(k),
+                format!("must be > 0 mm and at most 1000 mm, got {v}"),
+            )
+            .in_file(sfile));
+        }
+    }
+    // Optional measured values feed logarithms and ratios: positive or absent.
+    for (v, k, unit) in [
+        (row.loading_rate_kn_s, "loading_rate_kn_s", "kN/s"),
+        (row.tensile_strength_mpa, "tensile_strength_mpa", "MPa"),
+        (row.peak_displacement_mm, "peak_displacement_mm", "mm"),
+    ] {
+        if let Some(v) = v.filter(|v| !(*v > 0.0 && v.is_finite())) {
+            return Err(
+                Error::invalid(key(k), format!("must be > 0 {unit} or empty, got {v}"))
+                    .in_file(sfile),
+            );
+        }
+    }
+    let curve = match row
+        .curve
+        .as_deref()
+        .map(str::trim)
+        .filter(|s| !s.is_empty())
+    {
+        Some(c) => Some(
+            read_curve(&dir.join(c))
+                .map_err(|e| Error::invalid(key("curve"), format!("{c:?}: {e}")).in_file(sfile))?,
+        ),
+        None => None,
+    };
+    let peak = curve.as_ref().map(|c| {
+        c.iter()
+            .cloned()
+            .fold((0.0, 0.0), |best, p| if p.1 > best.1 { p } else { best })
+    });
+    let strength = row
+        .tensile_strength_mpa
+        .or(peak.map(|p| 2.0 * p.1 * 1e3 / (PI * row.diameter_mm * row.thickness_mm)));
+    let failure_mode = match row.failure_mode.as_deref().filter(|s| !s.trim().is_empty()) {
+        Some(s) => Some(mode(s, sfile, &key("failure_mode"))?),
+        None => None,
+    };
+    let ramp_modulus_gpa = curve
+        .as_deref()
+        .and_then(|c| record::peak_ramp(c).ok())
+        .map(|r| r.stiffness_kn_mm / row.thickness_mm);
+    Ok(Specimen {
+        id: row.id,
+        diameter_mm: row.diameter_mm,
+        thickness_mm: row.thickness_mm,
+        curve,
+        loading_rate_kn_s: row.loading_rate_kn_s,
+        tensile_strength_mpa: strength,
+        peak_displacement_mm: row.peak_displacement_mm.or(peak.map(|p| p.0)),
+        ramp_modulus_gpa,
+        failure_mode,
+    })
 }
 
 /// The dataset's targets: `[targets]` ranges, `[material]` values named in its `targets`

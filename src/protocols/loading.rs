@@ -215,13 +215,9 @@ impl Window {
     }
 }
 
-/// Loads `w` (built by `World::loaded` from `model`) until the stopping rule holds.
-pub fn drive<T: Protocol>(
-    model: &Model,
-    w: &mut World,
-    protocol: &mut T,
-    mut progress: impl FnMut(Progress),
-) -> Result<Loaded<T::Probe>> {
+/// Whether `w` can be loaded as `model` says: two platens, and a step count within
+/// [`MAX_STEPS`].
+fn feasible(model: &Model, w: &World) -> Result<()> {
     let l = &model.loading;
     let steps = (l.max_displacement + l.ramp) / (l.velocity * w.dt);
     if steps.is_nan() || steps > MAX_STEPS {
@@ -240,6 +236,76 @@ pub fn drive<T: Protocol>(
             "a loading test needs the specimen between two platens",
         ));
     }
+    Ok(())
+}
+
+/// The platens' closing speed at time `t`: the elastic speed after a linear ramp over
+/// `t_ramp`, eased to the test speed over [`SLOW_DOWN`] of travel from `slowed`.
+fn platen_speed(
+    l: &crate::model::LoadingParams,
+    slowed: Option<Real>,
+    travel: Real,
+    t: Real,
+    t_ramp: Real,
+) -> Real {
+    let speed = match slowed {
+        Some(at) => {
+            let left = (1.0 - (travel - at) / SLOW_DOWN).max(0.0);
+            l.velocity + (l.elastic_velocity - l.velocity) * left
+        }
+        None => l.elastic_velocity,
+    };
+    if t < t_ramp {
+        speed * t / t_ramp
+    } else {
+        speed
+    }
+}
+
+impl AtPeak {
+    /// The state of `w` now, at a new peak.
+    fn of(w: &World) -> AtPeak {
+        let (bottom, top) = w.platen_pair().expect("checked before loading");
+        let strain = w.strain_energy();
+        AtPeak {
+            kinetic_ratio: if strain > 0.0 {
+                w.particles.kinetic_energy() / strain
+            } else {
+                0.0
+            },
+            platen_contacts: [top.touching, bottom.touching],
+            contact_width: [top.span.1 - top.span.0, bottom.span.1 - bottom.span.0],
+            indentation: w
+                .platens
+                .iter()
+                .map(|pl| pl.indentation(&w.particles))
+                .sum(),
+        }
+    }
+}
+
+/// |top − bottom| over their mean, in the moving average that ends at the peak sample.
+fn imbalance(curve: &[Sample], peak_index: usize) -> Real {
+    let window = &curve[peak_index + 1 - (peak_index + 1).min(SMOOTH)..=peak_index];
+    let (top, bottom) = window.iter().fold((0.0, 0.0), |(a, b), s| {
+        (a + s.force_top, b + s.force_bottom)
+    });
+    if top + bottom > 0.0 {
+        2.0 * (top - bottom).abs() / (top + bottom)
+    } else {
+        0.0
+    }
+}
+
+/// Loads `w` (built by `World::loaded` from `model`) until the stopping rule holds.
+pub fn drive<T: Protocol>(
+    model: &Model,
+    w: &mut World,
+    protocol: &mut T,
+    mut progress: impl FnMut(Progress),
+) -> Result<Loaded<T::Probe>> {
+    feasible(model, w)?;
+    let l = &model.loading;
     let dt = w.dt;
     let per_sample = |v: Real| ((l.sample / (v * dt)).round() as u64).max(1);
     let fast = l.elastic_velocity > l.velocity;
@@ -262,19 +328,7 @@ pub fn drive<T: Protocol>(
     let mut window = Window::default();
     let mut first_drop = None;
     let stop = loop {
-        let t = w.step as Real * w.dt;
-        let speed = match slowed {
-            Some(at) => {
-                let left = (1.0 - (w.travel - at) / SLOW_DOWN).max(0.0);
-                l.velocity + (l.elastic_velocity - l.velocity) * left
-            }
-            None => l.elastic_velocity,
-        };
-        let v = if t < t_ramp {
-            speed * t / t_ramp
-        } else {
-            speed
-        };
+        let v = platen_speed(l, slowed, w.travel, w.step as Real * w.dt, t_ramp);
         w.close_platens(v, l.moving);
         w.step(model)?;
         let (bottom, top) = w.platen_pair().expect("checked before the loop");
@@ -307,21 +361,7 @@ pub fn drive<T: Protocol>(
         if f > peak && cut_at.is_none() {
             peak = f;
             peak_index = curve.len() - 1;
-            let strain = w.strain_energy();
-            at_peak = AtPeak {
-                kinetic_ratio: if strain > 0.0 {
-                    w.particles.kinetic_energy() / strain
-                } else {
-                    0.0
-                },
-                platen_contacts: [top.touching, bottom.touching],
-                contact_width: [top.span.1 - top.span.0, bottom.span.1 - bottom.span.0],
-                indentation: w
-                    .platens
-                    .iter()
-                    .map(|pl| pl.indentation(&w.particles))
-                    .sum(),
-            };
+            at_peak = AtPeak::of(w);
             below = 0;
         } else if f < l.stop_fraction * peak {
             below += 1;
@@ -363,16 +403,8 @@ pub fn drive<T: Protocol>(
             break StopReason::MaxDisplacement;
         }
     };
-    let window = &curve[peak_index + 1 - (peak_index + 1).min(SMOOTH)..=peak_index];
-    let (top, bottom) = window.iter().fold((0.0, 0.0), |(a, b), s| {
-        (a + s.force_top, b + s.force_bottom)
-    });
     Ok(Loaded {
-        force_imbalance_at_peak: if top + bottom > 0.0 {
-            2.0 * (top - bottom).abs() / (top + bottom)
-        } else {
-            0.0
-        },
+        force_imbalance_at_peak: imbalance(&curve, peak_index),
         bonds_broken_at_peak: curve.get(peak_index).map_or(0, |s| s.broken),
         // The peak sample sits mid-window of the moving average.
         peak_index: peak_index.saturating_sub(SMOOTH / 2),

@@ -65,30 +65,44 @@ pub fn deck(c: &Config, specimen: &Specimen) -> String {
     }
     note(&mut s, "compare after the run: the peak force (BNDOUT of part 2), the platen travel at the peak (RBDOUT) and the crack picture (d3plot, broken bonds)");
 
+    controls(&mut s, c, end);
+    des_part(&mut s, c);
+    platens(&mut s, c);
+    loading(&mut s, c, t_ramp, end);
+    output(&mut s, c);
+    geometry(&mut s, specimen);
+    s.push_str("*END\n");
+    s
+}
+
+/// Termination, time step and the contact and bond cards.
+fn controls(s: &mut String, c: &Config, end: f64) {
     s.push_str("*CONTROL_TERMINATION\n");
-    card(&mut s, &heading(&["ENDTIM"]), &[field(end)]);
+    card(s, &heading(&["ENDTIM"]), &[field(end)]);
     s.push_str("*CONTROL_TIMESTEP\n");
     card(
-        &mut s,
+        s,
         &heading(&["DTINIT", "TSSFAC"]),
         &[field(0.0), field(c.numerics.dt_safety)],
     );
     s.push_str(&cards(c));
+}
 
-    // The DES part.
+/// The DES part.
+fn des_part(s: &mut String, c: &Config) {
     let m = &c.material;
     s.push_str("*PART\n");
     s.push_str("rock disc (DES)\n");
     card(
-        &mut s,
+        s,
         &heading(&["PID", "SECID", "MID"]),
         &[int(DES), int(DES), int(DES)],
     );
     s.push_str("*SECTION_SOLID\n");
-    card(&mut s, &heading(&["SECID", "ELFORM"]), &[int(DES), int(1)]);
+    card(s, &heading(&["SECID", "ELFORM"]), &[int(DES), int(1)]);
     s.push_str("*MAT_ELASTIC\n");
     card(
-        &mut s,
+        s,
         &heading(&["MID", "RO", "E", "PR"]),
         &[
             int(DES),
@@ -97,23 +111,25 @@ pub fn deck(c: &Config, specimen: &Specimen) -> String {
             field(m.poisson_ratio),
         ],
     );
+}
 
-    // The platens: rigid steel shells whose contact face (mid-surface + half the thickness)
-    // is where bpmcal's platen face is.
+/// The platens: rigid steel shells whose contact face (mid-surface + half the thickness)
+/// is where bpmcal's platen face is.
+fn platens(s: &mut String, c: &Config) {
     let p = &c.platen;
     for (pid, name) in [(TOP, "top platen"), (BOTTOM, "bottom platen")] {
         s.push_str("*PART\n");
         let _ = writeln!(s, "{name}");
         card(
-            &mut s,
+            s,
             &heading(&["PID", "SECID", "MID"]),
             &[int(pid), int(TOP), int(pid)],
         );
     }
     s.push_str("*SECTION_SHELL\n");
-    card(&mut s, &heading(&["SECID", "ELFORM"]), &[int(TOP), int(2)]);
+    card(s, &heading(&["SECID", "ELFORM"]), &[int(TOP), int(2)]);
     card(
-        &mut s,
+        s,
         &heading(&["T1", "T2", "T3", "T4"]),
         &[
             field(SHELL_T),
@@ -122,11 +138,11 @@ pub fn deck(c: &Config, specimen: &Specimen) -> String {
             field(SHELL_T),
         ],
     );
-    let both = l.moving == Moving::Both;
+    let both = c.loading.moving == Moving::Both;
     for (mid, con1) in [(TOP, 6), (BOTTOM, if both { 6 } else { 7 })] {
         s.push_str("*MAT_RIGID\n");
         card(
-            &mut s,
+            s,
             &heading(&["MID", "RO", "E", "PR"]),
             &[
                 int(mid),
@@ -136,24 +152,25 @@ pub fn deck(c: &Config, specimen: &Specimen) -> String {
             ],
         );
         card(
-            &mut s,
+            s,
             &heading(&["CMO", "CON1", "CON2"]),
             &[field(1.0), field(con1 as f64), field(7.0)],
         );
-        card(&mut s, &heading(&["A1", "A2", "A3", "V1", "V2", "V3"]), &[]);
+        card(s, &heading(&["A1", "A2", "A3", "V1", "V2", "V3"]), &[]);
     }
     s.push_str("*SET_PART_LIST\n");
-    card(&mut s, &heading(&["SID"]), &[int(PLATENS)]);
-    card(
-        &mut s,
-        &heading(&["PID1", "PID2"]),
-        &[int(TOP), int(BOTTOM)],
-    );
+    card(s, &heading(&["SID"]), &[int(PLATENS)]);
+    card(s, &heading(&["PID1", "PID2"]), &[int(TOP), int(BOTTOM)]);
+}
 
-    // Loading: the top platen down at the config's speed after a linear ramp (both platens at
-    // half of it with `moving = both`).
+/// Loading: the top platen down at the config's speed after a linear ramp (both platens at
+/// half of it with `moving = both`).
+fn loading(s: &mut String, c: &Config, t_ramp: f64, end: f64) {
+    let l = &c.loading;
+    let v = l.velocity_m_s;
+    let both = l.moving == Moving::Both;
     s.push_str("*DEFINE_CURVE\n");
-    card(&mut s, &heading(&["LCID"]), &[int(SPEED)]);
+    card(s, &heading(&["LCID"]), &[int(SPEED)]);
     for (t, y) in [(0.0, 0.0), (t_ramp, v), (2.0 * end, v)] {
         let _ = writeln!(s, "{:>20}{:>20}", short(t, 20), short(y, 20));
     }
@@ -165,30 +182,36 @@ pub fn deck(c: &Config, specimen: &Specimen) -> String {
     for &(pid, sf) in moving {
         s.push_str("*BOUNDARY_PRESCRIBED_MOTION_RIGID\n");
         card(
-            &mut s,
+            s,
             &heading(&["PID", "DOF", "VAD", "LCID", "SF"]),
             &[int(pid), int(2), int(0), int(SPEED), field(sf)],
         );
     }
+}
 
-    // Output: the platen force and travel at the curve's sampling, the DES state every 0.1 mm.
+/// Output: the platen force and travel at the curve's sampling, the DES state every 0.1 mm.
+fn output(s: &mut String, c: &Config) {
+    let l = &c.loading;
+    let v = l.velocity_m_s;
     let dt = l.sample_mm / v;
     for kw in ["*DATABASE_BNDOUT", "*DATABASE_RBDOUT"] {
         s.push_str(kw);
         s.push('\n');
-        card(&mut s, &heading(&["DT", "BINARY"]), &[field(dt), int(3)]);
+        card(s, &heading(&["DT", "BINARY"]), &[field(dt), int(3)]);
     }
     for kw in ["*DATABASE_BINARY_D3PLOT", "*DATABASE_BINARY_DEMFOR"] {
         s.push_str(kw);
         s.push('\n');
-        card(&mut s, &heading(&["DT"]), &[field(0.1 / v)]);
+        card(s, &heading(&["DT"]), &[field(0.1 / v)]);
     }
+}
 
-    // Nodes and elements.
+/// Nodes and elements.
+fn geometry(s: &mut String, specimen: &Specimen) {
     let sp = &specimen.spheres;
     s.push_str("*NODE\n$#   nid               x               y               z      tc      rc\n");
     for (i, q) in sp.iter().enumerate() {
-        node(&mut s, i + 1, q.pos);
+        node(s, i + 1, q.pos);
     }
     let (lo, hi) = extent(sp);
     let mut shells = String::new();
@@ -204,7 +227,7 @@ pub fn deck(c: &Config, specimen: &Specimen) -> String {
             for i in 0..=nx {
                 let x = lo[0] + (hi[0] - lo[0]) * i as f64 / nx as f64;
                 let z = lo[2] + (hi[2] - lo[2]) * j as f64 / nz as f64;
-                node(&mut s, nid, [x, y, z]);
+                node(s, nid, [x, y, z]);
                 nid += 1;
             }
         }
@@ -228,7 +251,7 @@ pub fn deck(c: &Config, specimen: &Specimen) -> String {
     // One keyword per sphere: LS-DYNA reads either form, and the 0.12.1 schema reads one
     // card per *ELEMENT_DISCRETE_SPHERE, so only this form lets the library see every sphere.
     note(
-        &mut s,
+        s,
         "DES spheres: NID PID MASS [kg] INERTIA [kg mm^2] RADII [mm]",
     );
     for (i, q) in sp.iter().enumerate() {
@@ -242,8 +265,6 @@ pub fn deck(c: &Config, specimen: &Specimen) -> String {
             field(q.radius)
         );
     }
-    s.push_str("*END\n");
-    s
 }
 
 /// A `*NODE` card: id and position [mm], no constraints.

@@ -105,14 +105,20 @@ fn heading(names: &[&str]) -> String {
 /// `*DEFINE_DE_BOND`, `*CONTROL_DISCRETE_ELEMENT` and `*DEFINE_DE_TO_SURFACE_COUPLING` of `c`:
 /// the cards a user pastes into a deck of their own (DES part 1, platen part set 1).
 pub fn cards(c: &Config) -> String {
-    let b = &c.bond;
-    let k = &c.contact;
-    let p = &c.platen;
     let mut s = String::new();
+    bond_card(&mut s, c);
+    contact_card(&mut s, c);
+    coupling_card(&mut s, c);
+    s
+}
+
+/// `*DEFINE_DE_BOND`, with notes on what LS-DYNA's fields cannot carry.
+fn bond_card(s: &mut String, c: &Config) {
+    let b = &c.bond;
     s.push_str("*DEFINE_DE_BOND\n");
     if b.idist != 0 {
         card(
-            &mut s,
+            s,
             &heading(&["SID", "STYPE", "BDFORM", "IDIST", "MAXCN", "BINARY"]),
             &[
                 int(DES),
@@ -127,16 +133,16 @@ pub fn cards(c: &Config) -> String {
             1 => format!("a CoV of {} (Gaussian)", b.strength_cov),
             _ => format!("a Weibull shape of {}", b.weibull_modulus),
         };
-        note(&mut s, &format!("bpmcal: IDIST {} with {spread} on PBN_S and PBS_S, one factor per bond; the card carrying the spread is in no schema bpmcal has (IDIST itself is a newer-manual field)", b.idist));
+        note(s, &format!("bpmcal: IDIST {} with {spread} on PBN_S and PBS_S, one factor per bond; the card carrying the spread is in no schema bpmcal has (IDIST itself is a newer-manual field)", b.idist));
     } else {
         card(
-            &mut s,
+            s,
             &heading(&["SID", "STYPE", "BDFORM"]),
             &[int(DES), int(3), int(1)],
         );
     }
     if b.size_exponent != 0.0 || b.rate_coefficient != 0.0 {
-        note(&mut s, "bpmcal: PBN_S and PBS_S are before the size and rate factors, which are no LS-DYNA fields");
+        note(s, "bpmcal: PBN_S and PBS_S are before the size and rate factors, which are no LS-DYNA fields");
     }
     let bendsf = if b.bendsf == 1.0 {
         blank()
@@ -144,10 +150,10 @@ pub fn cards(c: &Config) -> String {
         field(b.bendsf)
     };
     if b.bendsf != 1.0 {
-        note(&mut s, "bpmcal: BENDSF (column 7) is a newer-manual field; older generations leave the column unused");
+        note(s, "bpmcal: BENDSF (column 7) is a newer-manual field; older generations leave the column unused");
     }
     card(
-        &mut s,
+        s,
         &heading(&[
             "PBN", "PBS", "PBN_S", "PBS_S", "SFA", "ALPHA", "BENDSF", "MAXGAP",
         ]),
@@ -162,9 +168,14 @@ pub fn cards(c: &Config) -> String {
             field(b.maxgap),
         ],
     );
+}
+
+/// `*CONTROL_DISCRETE_ELEMENT`.
+fn contact_card(s: &mut String, c: &Config) {
+    let k = &c.contact;
     s.push_str("*CONTROL_DISCRETE_ELEMENT\n");
     card(
-        &mut s,
+        s,
         &heading(&[
             "NDAMP", "TDAMP", "FRICS", "FRICR", "NORMK", "SHEARK", "CAP", "MXNSC",
         ]),
@@ -180,7 +191,7 @@ pub fn cards(c: &Config) -> String {
         ],
     );
     card(
-        &mut s,
+        s,
         &heading(&[
             "GAMMA", "VOL", "ANG", "GAP", "", "IGNORE", "NBUF", "PARALLEL",
         ]),
@@ -195,14 +206,19 @@ pub fn cards(c: &Config) -> String {
             int(k.parallel as i64),
         ],
     );
+}
+
+/// `*DEFINE_DE_TO_SURFACE_COUPLING` of the DES part to the platen part set.
+fn coupling_card(s: &mut String, c: &Config) {
+    let p = &c.platen;
     s.push_str("*DEFINE_DE_TO_SURFACE_COUPLING\n");
     card(
-        &mut s,
+        s,
         &heading(&["SLAVE", "MASTER", "STYPE", "MTYPE"]),
         &[int(DES), int(PLATENS), int(3), int(0)],
     );
     card(
-        &mut s,
+        s,
         &heading(&[
             "FRICS", "FRICD", "DAMP", "BSORT", "LCVX", "LCVY", "LCVZ", "WEARC",
         ]),
@@ -218,12 +234,12 @@ pub fn cards(c: &Config) -> String {
         ],
     );
     card(
-        &mut s,
+        s,
         &heading(&["W1", "W2", "W3", "W4", "W5", "W6", "W7", "W8"]),
         &[],
     );
     card(
-        &mut s,
+        s,
         &heading(&["SFP", "SFT", "", "", "", "CID_RCF", "BT", "DT"]),
         &[
             field(p.sfp),
@@ -236,7 +252,6 @@ pub fn cards(c: &Config) -> String {
             field(1e20),
         ],
     );
-    s
 }
 
 /// What each field was written under: bpmcal's readings of the fields LS-DYNA's manual leaves
