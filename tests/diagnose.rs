@@ -220,8 +220,14 @@ fn real_like_clean_records_on_the_tiny_disc_come_back_none() {
     );
 }
 
-/// The same records with a series spring hidden at a drawn magnitude: named compliance.
+/// The same records with a series spring hidden at a drawn magnitude: named compliance. In the
+/// physics tier: tier 1 names a series spring on a stand-in, and a real cause on stroke-only
+/// records (the coupling of a stiffer lab).
 #[test]
+#[cfg_attr(
+    not(feature = "physics"),
+    ignore = "physics tier: cargo test --release --features physics"
+)]
 fn a_series_spring_in_real_like_records_on_the_tiny_disc_is_named_compliance() {
     let u = magnitude(12);
     let d = Case {

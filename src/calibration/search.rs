@@ -66,132 +66,39 @@ pub fn search(
     campaign: &Campaign,
     accept: &dyn Fn(&Evaluation) -> Result<bool>,
 ) -> Result<Search> {
-    let n = obj.free.len();
     let book = obj.book.clone();
-    let mut u0: Vec<f64> = obj
+    let template: Vec<f64> = obj
         .free
         .iter()
         .map(|f| f.coord(f.key.get(&obj.template)).clamp(0.0, 1.0))
         .collect();
-    if campaign.design_points > 0 {
-        // The template is a point of the design too: the search starts from the best.
-        let mut points = latin_hypercube(campaign.design_points, n, obj.seeds[0]);
-        points.push(u0.clone());
-        let mut screened = obj.screen(&points)?;
-        // The strengths are the cheap axis: the points ranked best once scaled to the target
-        // strength are screened again so scaled, and the start is the best of all.
-        let mut ranked: Vec<(f64, Vec<f64>)> = screened
-            .iter()
-            .zip(&points)
-            .filter_map(|(e, u)| strength_scaled(&obj, e, u))
-            .collect();
-        ranked.sort_by(|a, b| a.0.total_cmp(&b.0));
-        let again: Vec<Vec<f64>> = ranked.into_iter().take(RESCREENED).map(|r| r.1).collect();
-        if !again.is_empty() {
-            screened.extend(obj.screen(&again)?);
-            points.extend(again);
-        }
-        let best = (0..points.len())
-            .min_by(|&a, &b| screened[a].cost.total_cmp(&screened[b].cost))
-            .expect("a design point");
-        u0 = points[best].clone();
-    }
-    let rejected = std::cell::RefCell::new(Vec::<usize>::new());
-    let polished = std::cell::RefCell::new(Vec::<usize>::new());
-    let probe = obj.clone();
-    // A candidate's [`step`] toward the targets, once per candidate: the moved point's
-    // evaluation, or `None` when it does not move (or was stepped before).
-    let polish = |e: &Evaluation| -> Result<Option<Evaluation>> {
-        if polished.borrow().contains(&e.index) {
-            return Ok(None);
-        }
-        polished.borrow_mut().push(e.index);
-        let u: Vec<f64> = (probe.free.iter().zip(&e.params))
-            .map(|(f, &v)| f.coord(v))
-            .collect();
-        match step(&probe, e, &u, Some(BRANCH_SLOPE)) {
-            Some(v) => probe.evaluate(&v).map(Some),
-            None => Ok(None),
-        }
+    let mut u0 = match campaign.design_points {
+        0 => template,
+        _ => design(&obj, campaign, template)?,
     };
-    // The best-ranked candidate met on its seeds and not yet tried on the held-out ones. It
-    // is first stepped toward the centres and the target mode, and the moved point
-    // evaluated: of the two, the better one met goes on, stepped in turn until a step moves
-    // nothing or the budget is spent.
-    let held = |book: &Arc<Mutex<Book>>| -> Result<Option<Evaluation>> {
-        loop {
-            let pending = {
-                let b = book.lock().expect("book");
-                let r = rejected.borrow();
-                b.history
-                    .iter()
-                    .filter(|e| standing(e, &r))
-                    .min_by(|a, c| a.cost.total_cmp(&c.cost))
-                    .cloned()
-            };
-            let Some(e) = pending else {
-                return Ok(None);
-            };
-            if polish(&e)?.is_some() {
-                continue;
-            }
-            if accept(&e)? {
-                return Ok(Some(e));
-            }
-            rejected.borrow_mut().push(e.index);
-        }
-    };
-    // The search's end once a candidate holds on the held-out seeds too, or once trying
-    // one has spent the budget.
-    let ended = |book: &Arc<Mutex<Book>>| -> Result<Option<Search>> {
-        match held(book) {
-            Ok(Some(best)) => Ok(Some(Search {
-                best,
-                stop: StopReason::TargetsMet,
-            })),
-            Ok(None) => Ok(None),
-            Err(Error::BudgetSpent) => Ok(Some(Search {
-                best: best_of(book, &rejected.borrow()),
-                stop: StopReason::Budget,
-            })),
-            Err(e) => Err(e),
-        }
+    let gate = Gate {
+        probe: obj.clone(),
+        accept,
+        rejected: Default::default(),
+        polished: Default::default(),
     };
     if campaign.warm_start {
         warm_start(&obj, &mut u0)?;
-        if let Some(done) = ended(&book)? {
+        if let Some(done) = gate.ended(&book)? {
             return Ok(done);
         }
     }
-    // Initial simplex from the bounds: the start plus one step along each axis, turned back
-    // inward where it would leave [0, 1].
-    let h = campaign.simplex_step;
-    let mut simplex = vec![u0.clone()];
-    for k in 0..n {
-        let mut v = u0.clone();
-        v[k] = if v[k] + h <= 1.0 { v[k] + h } else { v[k] - h };
-        simplex.push(v);
-    }
+    let simplex = simplex(&u0, campaign.simplex_step);
     // The vertices are independent: run all their seeds in one batch so every core is busy;
     // Nelder-Mead then reads them back from the ledger. Past the budget, it stops as usual.
     // argmin's `init` cannot take a failed cost, so the vertices are evaluated here first (it
     // then gets them back unchanged); a budget spent on them ends the search.
     let vertices: Vec<Config> = simplex.iter().map(|u| obj.config_at(u)).collect();
-    let spent = |r: Result<()>| -> Result<Option<Search>> {
-        match r {
-            Ok(()) => Ok(None),
-            Err(Error::BudgetSpent) => Ok(Some(Search {
-                best: best_of(&book, &rejected.borrow()),
-                stop: StopReason::Budget,
-            })),
-            Err(e) => Err(e),
-        }
-    };
-    if let Some(done) = spent(obj.batch(&vertices, &obj.seeds).map(|_| ()))? {
+    if let Some(done) = gate.spent(&book, obj.batch(&vertices, &obj.seeds).map(|_| ()))? {
         return Ok(done);
     }
     for u in &simplex {
-        if let Some(done) = spent(obj.evaluate(u).map(|_| ()))? {
+        if let Some(done) = gate.spent(&book, obj.evaluate(u).map(|_| ()))? {
             return Ok(done);
         }
     }
@@ -206,20 +113,17 @@ pub fn search(
     let mut best_cost = f64::INFINITY;
     let mut best_at = 0usize;
     let stop = loop {
-        if let Some(done) = ended(&book)? {
+        if let Some(done) = gate.ended(&book)? {
             return Ok(done);
         }
-        let (best, evals) = (
-            best_of(&book, &rejected.borrow()),
-            book.lock().expect("book").history.len(),
-        );
+        let (best, evals) = (gate.best(&book), book.lock().expect("book").history.len());
         if best.cost < best_cost - best.cost_noise.max(1e-3) {
             best_cost = best.cost;
             best_at = evals;
         }
         // The best candidate, none met standing, is stepped toward the targets once: a
         // better point is stepped in turn, as in the warm start.
-        match polish(&best) {
+        match gate.polish(&best) {
             Ok(Some(_)) => continue,
             Ok(None) => {}
             Err(Error::BudgetSpent) => break StopReason::Budget,
@@ -239,8 +143,132 @@ pub fn search(
         state.update();
         state.increment_iter();
     };
-    let best = best_of(&book, &rejected.borrow());
-    Ok(Search { best, stop })
+    Ok(Search {
+        best: gate.best(&book),
+        stop,
+    })
+}
+
+/// The design phase: a Latin hypercube over the bounds and the template's point `template`,
+/// screened on the first seed; the points ranked best once scaled to the target strength (the
+/// cheap axis) screened again so scaled. The start: the best of all.
+fn design(obj: &Objective, campaign: &Campaign, template: Vec<f64>) -> Result<Vec<f64>> {
+    let mut points = latin_hypercube(campaign.design_points, obj.free.len(), obj.seeds[0]);
+    points.push(template);
+    let mut screened = obj.screen(&points)?;
+    let mut ranked: Vec<(f64, Vec<f64>)> = screened
+        .iter()
+        .zip(&points)
+        .filter_map(|(e, u)| strength_scaled(obj, e, u))
+        .collect();
+    ranked.sort_by(|a, b| a.0.total_cmp(&b.0));
+    let again: Vec<Vec<f64>> = ranked.into_iter().take(RESCREENED).map(|r| r.1).collect();
+    if !again.is_empty() {
+        screened.extend(obj.screen(&again)?);
+        points.extend(again);
+    }
+    let best = (0..points.len())
+        .min_by(|&a, &b| screened[a].cost.total_cmp(&screened[b].cost))
+        .expect("a design point");
+    Ok(points.swap_remove(best))
+}
+
+/// The initial simplex from the bounds: `u0` plus one step `h` along each axis, turned back
+/// inward where it would leave [0, 1].
+fn simplex(u0: &[f64], h: f64) -> Vec<Vec<f64>> {
+    let mut simplex = vec![u0.to_vec()];
+    for k in 0..u0.len() {
+        let mut v = u0.to_vec();
+        v[k] = if v[k] + h <= 1.0 { v[k] + h } else { v[k] - h };
+        simplex.push(v);
+    }
+    simplex
+}
+
+/// The validation phase's gate, shared by the warm start and the local search: which
+/// candidates were stepped toward the targets, which failed on the held-out seeds, and the
+/// check that ends the search.
+struct Gate<'a> {
+    probe: Objective,
+    accept: &'a dyn Fn(&Evaluation) -> Result<bool>,
+    rejected: std::cell::RefCell<Vec<usize>>,
+    polished: std::cell::RefCell<Vec<usize>>,
+}
+
+impl Gate<'_> {
+    /// A candidate's [`step`] toward the targets, once per candidate: the moved point's
+    /// evaluation, or `None` when it does not move (or was stepped before).
+    fn polish(&self, e: &Evaluation) -> Result<Option<Evaluation>> {
+        if self.polished.borrow().contains(&e.index) {
+            return Ok(None);
+        }
+        self.polished.borrow_mut().push(e.index);
+        let u: Vec<f64> = (self.probe.free.iter().zip(&e.params))
+            .map(|(f, &v)| f.coord(v))
+            .collect();
+        match step(&self.probe, e, &u, Some(BRANCH_SLOPE)) {
+            Some(v) => self.probe.evaluate(&v).map(Some),
+            None => Ok(None),
+        }
+    }
+
+    /// The best-ranked candidate met on its seeds and not yet tried on the held-out ones. It
+    /// is first stepped toward the centres and the target mode, and the moved point
+    /// evaluated: of the two, the better one met goes on, stepped in turn until a step moves
+    /// nothing or the budget is spent.
+    fn held(&self, book: &Arc<Mutex<Book>>) -> Result<Option<Evaluation>> {
+        loop {
+            let pending = {
+                let b = book.lock().expect("book");
+                let r = self.rejected.borrow();
+                b.history
+                    .iter()
+                    .filter(|e| standing(e, &r))
+                    .min_by(|a, c| a.cost.total_cmp(&c.cost))
+                    .cloned()
+            };
+            let Some(e) = pending else {
+                return Ok(None);
+            };
+            if self.polish(&e)?.is_some() {
+                continue;
+            }
+            if (self.accept)(&e)? {
+                return Ok(Some(e));
+            }
+            self.rejected.borrow_mut().push(e.index);
+        }
+    }
+
+    /// The search's end once a candidate holds on the held-out seeds too, or once trying
+    /// one has spent the budget.
+    fn ended(&self, book: &Arc<Mutex<Book>>) -> Result<Option<Search>> {
+        match self.held(book) {
+            Ok(Some(best)) => Ok(Some(Search {
+                best,
+                stop: StopReason::TargetsMet,
+            })),
+            Ok(None) => Ok(None),
+            Err(e) => self.spent(book, Err(e)),
+        }
+    }
+
+    /// The search's end where `r` spent the budget.
+    fn spent(&self, book: &Arc<Mutex<Book>>, r: Result<()>) -> Result<Option<Search>> {
+        match r {
+            Ok(()) => Ok(None),
+            Err(Error::BudgetSpent) => Ok(Some(Search {
+                best: self.best(book),
+                stop: StopReason::Budget,
+            })),
+            Err(e) => Err(e),
+        }
+    }
+
+    /// The best candidate not rejected on the held-out seeds.
+    fn best(&self, book: &Arc<Mutex<Book>>) -> Evaluation {
+        best_of(book, &self.rejected.borrow())
+    }
 }
 
 /// Design points screened again with their strengths scaled to the target.
