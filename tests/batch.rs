@@ -1,6 +1,7 @@
 //! The batch path end to end on the tiny synthetic datasets of `tests/data/batch/`: shards
 //! cover the set once and merge into the unsharded result, bit for bit and on 1 or 2
-//! threads; a baseline catches a moved figure; bad data is an error row and the others run.
+//! threads; a baseline catches a moved figure; a compression-test target is met as the
+//! baseline has it; bad data is an error row and the others run.
 
 use serde_json::Value;
 use std::path::{Path, PathBuf};
@@ -41,47 +42,54 @@ fn rows(s: &Value) -> Vec<Value> {
     rows
 }
 
-fn batch(out: &Path, extra: &[&str], threads: &str) -> (i32, String, String) {
-    let o = out.to_str().unwrap();
-    let mut args = vec!["batch", LAB, "--campaigns", CAMPAIGNS, "--out", o];
+/// A root holding the datasets `names` of [`LAB`].
+fn root(names: &[&str], tag: &str) -> PathBuf {
+    let r = scratch(tag);
+    for n in names {
+        std::fs::create_dir_all(r.join(n)).unwrap();
+        std::fs::copy(
+            Path::new(LAB).join(n).join("dataset.toml"),
+            r.join(n).join("dataset.toml"),
+        )
+        .unwrap();
+    }
+    r
+}
+
+/// The two Brazilian-only datasets: the shard test's set, cheap enough to run three times.
+const BRAZILIAN: [&str; 2] = ["tiny_granite", "tiny_marble"];
+
+fn batch(lab: &Path, out: &Path, extra: &[&str], threads: &str) -> (i32, String, String) {
+    let (l, o) = (lab.to_str().unwrap(), out.to_str().unwrap());
+    let mut args = vec!["batch", l, "--campaigns", CAMPAIGNS, "--out", o];
     args.extend_from_slice(extra);
     bpmcal(&args, threads)
 }
 
 #[test]
 fn shards_merge_into_the_unsharded_batch_bit_for_bit_on_one_and_two_threads() {
+    let lab = root(&BRAZILIAN, "brazilian");
     let whole = scratch("whole");
-    let (code, _, err) = batch(&whole, &["--json"], "2");
+    let (code, _, err) = batch(&lab, &whole, &["--json"], "2");
     assert_eq!(code, 0, "{err}");
     let all = summary(&whole);
-    assert_eq!(all["datasets"].as_array().unwrap().len(), 3);
+    assert_eq!(all["datasets"].as_array().unwrap().len(), 2);
     assert!(rows(&all).iter().all(|r| r["status"] == "met"), "{all}");
-    // The compression-test target was run and met.
-    let sandstone = &all["rows"][2];
-    assert_eq!(sandstone["dataset"], "tiny_sandstone");
-    assert!(sandstone["measures"]["youngs_modulus_gpa"]
-        .as_f64()
-        .is_some());
-    for f in [
-        "batch.csv",
-        "batch.md",
-        "tiny_granite/best.toml",
-        "tiny_sandstone/ledger.jsonl",
-    ] {
+    for f in ["batch.csv", "batch.md", "tiny_granite/best.toml", "tiny_marble/ledger.jsonl"] {
         assert!(whole.join(f).is_file(), "{f}");
     }
 
     let (s1, s2) = (scratch("s1"), scratch("s2"));
     // The shards run side by side, as two jobs of an array would, each on one thread.
     let ((c1, _, e1), (c2, _, e2)) = std::thread::scope(|t| {
-        let one = t.spawn(|| batch(&s1, &["--shard", "1/2"], "1"));
-        let two = t.spawn(|| batch(&s2, &["--shard", "2/2"], "1"));
+        let one = t.spawn(|| batch(&lab, &s1, &["--shard", "1/2"], "1"));
+        let two = t.spawn(|| batch(&lab, &s2, &["--shard", "2/2"], "1"));
         (one.join().unwrap(), two.join().unwrap())
     });
     assert_eq!((c1, c2), (0, 0), "{e1}\n{e2}");
     let n1 = summary(&s1)["rows"].as_array().unwrap().len();
     let n2 = summary(&s2)["rows"].as_array().unwrap().len();
-    assert_eq!(n1 + n2, 3);
+    assert_eq!(n1 + n2, 2);
     assert!(n1 > 0 && n2 > 0, "both shards have work: {n1}, {n2}");
 
     let merged = scratch("merged");
@@ -137,16 +145,39 @@ fn shards_merge_into_the_unsharded_batch_bit_for_bit_on_one_and_two_threads() {
             .lines()
             .count()
     };
-    let before: Vec<usize> = ["tiny_granite", "tiny_marble", "tiny_sandstone"]
-        .map(lines)
-        .to_vec();
-    let (code, _, err) = batch(&whole, &["--resume"], "2");
+    let before: Vec<usize> = BRAZILIAN.map(lines).to_vec();
+    let (code, _, err) = batch(&lab, &whole, &["--resume"], "2");
     assert_eq!(code, 0, "{err}");
     assert_eq!(rows(&summary(&whole)), rows(&all));
-    let after: Vec<usize> = ["tiny_granite", "tiny_marble", "tiny_sandstone"]
-        .map(lines)
-        .to_vec();
+    let after: Vec<usize> = BRAZILIAN.map(lines).to_vec();
     assert_eq!(before, after, "no simulation rerun on resume");
+}
+
+/// The dataset whose E is a target: every candidate runs the compression test too, and the
+/// batch meets it as the shipped baseline has it.
+#[test]
+fn a_compression_target_is_run_and_met_as_the_baseline_has_it() {
+    let lab = root(&["tiny_sandstone"], "compression");
+    let out = scratch("compression-out");
+    let base = PathBuf::from(".ci/batch_baseline.json");
+    let (code, stdout, err) = batch(
+        &lab,
+        &out,
+        &["--baseline", base.to_str().unwrap()],
+        "2",
+    );
+    assert_eq!(code, 0, "{err}");
+    assert!(
+        stdout.contains("No regression against the baseline"),
+        "{stdout}"
+    );
+    let sandstone = &summary(&out)["rows"][0];
+    assert_eq!(sandstone["dataset"], "tiny_sandstone");
+    assert_eq!(sandstone["status"], "met");
+    assert!(sandstone["measures"]["youngs_modulus_gpa"]
+        .as_f64()
+        .is_some());
+    assert!(out.join("tiny_sandstone/ledger.jsonl").is_file());
 }
 
 #[test]

@@ -21,8 +21,7 @@ fn a_small_cylinder_has_the_modulus_of_its_bond_network() {
     // Affine (Voigt) moduli of the network (model.md 2.6; E checked against a hand sum of the
     // bonds below): ν = (1 - a) / (4 + a), a = PBS.
     let e_affine = ucs::affine_modulus(&m, &ucs::cylinder(&m).unwrap());
-    let a = m.bond.pbs;
-    let nu_affine = (1.0 - a) / (4.0 + a);
+    let nu_affine = ucs::affine_poisson(m.bond.pbs);
     let (r, _) = ucs::run(&m, |_| {}).unwrap();
     // Frictionless platens: uniaxial stress. A random network relaxes non-affinely, softer
     // than the Voigt bound (not by half); the soft contacts of touching unbonded pairs add

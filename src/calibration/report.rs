@@ -216,7 +216,39 @@ fn targets_md(o: &Outcome) -> String {
         }
         s.push('\n');
     }
+    if let Some(line) = poisson_bound(o) {
+        let _ = writeln!(s, "{line}\n");
+    }
     s
+}
+
+/// Where the lab gives ν: the bond network's affine estimate of it at the best set's PBS
+/// ([`crate::protocols::ucs::affine_poisson`]) against the lab's. A lab ν above it asks for a smaller PBS, one
+/// at 1/4 or above for more than the affine network gives at any PBS (its non-affine
+/// relaxation may add some).
+fn poisson_bound(o: &Outcome) -> Option<String> {
+    let lab = o
+        .targets
+        .get(Measure::PoissonRatio)
+        .map(|t| t.centre())
+        .or_else(|| {
+            o.informative
+                .iter()
+                .find(|(m, _)| *m == Measure::PoissonRatio)
+                .map(|x| x.1)
+        })?;
+    let a = o.best_config.bond.pbs;
+    let bound = crate::protocols::ucs::affine_poisson(a);
+    let reach = if lab >= 0.25 {
+        "above the affine estimate at any PBS"
+    } else if lab > bound {
+        "above it: a smaller PBS raises it (free `bond.pbs`)"
+    } else {
+        "below it: a larger PBS lowers it"
+    };
+    Some(format!(
+        "Poisson's ratio: the bond network's affine estimate (1 − PBS) / (4 + PBS) is {bound:.3} at PBS {a:.3}, and at most 0.250 as PBS → 0; the lab's {lab:.3} is {reach}."
+    ))
 }
 
 /// The best parameters with their bounds, what carries the ramp, PBN's tie to E, the search.

@@ -168,6 +168,13 @@ pub fn affine_modulus(model: &Model, particles: &Particles) -> Real {
     c0 * (2.0 + 3.0 * a) / (3.0 * (4.0 + a))
 }
 
+/// The bond network's affine (Voigt) Poisson's ratio, (1 − a) / (4 + a) for a = PBS, the bond's
+/// shear-to-normal stiffness ratio: the ν of [`affine_modulus`]'s isotropic network. It falls
+/// with PBS, from 1/4 at PBS → 0.
+pub fn affine_poisson(pbs: Real) -> Real {
+    (1.0 - pbs) / (4.0 + pbs)
+}
+
 /// The unbonded compression cylinder of `model` (its seed).
 pub fn cylinder(model: &Model) -> Result<Particles> {
     Ok(packing::column(model, model.disc_radius, model.ucs_height)?.0)
@@ -312,6 +319,15 @@ impl Compression {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn the_affine_poisson_ratio_is_a_quarter_without_shear_stiffness_and_falls_with_pbs() {
+        // (1 - a) / (4 + a): 1/4 at a = 0, 0.75 / 4.25 at the study's PBS 0.25, 0 at a = 1.
+        assert_eq!(affine_poisson(0.0), 0.25);
+        assert!((affine_poisson(0.25) - 0.75 / 4.25).abs() < 1e-15);
+        assert_eq!(affine_poisson(1.0), 0.0);
+        assert!(affine_poisson(0.1) > affine_poisson(0.2));
+    }
 
     #[test]
     fn moduli_of_a_linear_curve_are_its_slopes() {
