@@ -75,7 +75,12 @@ fn shards_merge_into_the_unsharded_batch_bit_for_bit_on_one_and_two_threads() {
     let all = summary(&whole);
     assert_eq!(all["datasets"].as_array().unwrap().len(), 2);
     assert!(rows(&all).iter().all(|r| r["status"] == "met"), "{all}");
-    for f in ["batch.csv", "batch.md", "tiny_granite/best.toml", "tiny_marble/ledger.jsonl"] {
+    for f in [
+        "batch.csv",
+        "batch.md",
+        "tiny_granite/best.toml",
+        "tiny_marble/ledger.jsonl",
+    ] {
         assert!(whole.join(f).is_file(), "{f}");
     }
 
@@ -160,12 +165,7 @@ fn a_compression_target_is_run_and_met_as_the_baseline_has_it() {
     let lab = root(&["tiny_sandstone"], "compression");
     let out = scratch("compression-out");
     let base = PathBuf::from(".ci/batch_baseline.json");
-    let (code, stdout, err) = batch(
-        &lab,
-        &out,
-        &["--baseline", base.to_str().unwrap()],
-        "2",
-    );
+    let (code, stdout, err) = batch(&lab, &out, &["--baseline", base.to_str().unwrap()], "2");
     assert_eq!(code, 0, "{err}");
     assert!(
         stdout.contains("No regression against the baseline"),

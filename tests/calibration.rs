@@ -2,6 +2,7 @@
 //! produced), the ledger's resume, and clear errors for bad lab data and campaigns.
 
 use bpmcal::calibration::ledger::Ledger;
+use bpmcal::calibration::region::ACCEPT;
 use bpmcal::calibration::{self, search, Campaign, FreeParam, Key, RunSummary, Simulator};
 use bpmcal::diagnose::synthetic;
 use bpmcal::io::lab::Dataset;
@@ -1273,4 +1274,70 @@ fn records_without_e_calibrate_the_strength_and_the_ramp() {
     }
     assert!(summary.contains("carried by SFP"), "{summary}");
     let _ = std::fs::remove_dir_all(&dir);
+}
+
+/// The surrogate's sequential design over the six default parameters meets a stand-in rock
+/// within sixty simulations, the same on a rerun; the sets its region accepts meet the bands
+/// on the stand-in itself at least as often as the region's threshold says, and MAXGAP, which
+/// the stand-in ignores, stays free in the region.
+#[test]
+fn the_surrogate_meets_a_standin_rock_in_sixty_simulations_and_its_region_holds() {
+    let sim = standin(Arc::new(AtomicUsize::new(0)));
+    let mut truth = template();
+    (
+        truth.bond.pbn,
+        truth.bond.pbn_s,
+        truth.bond.pbs_s,
+        truth.bond.sfa,
+    ) = (12.0, 40.0, 30.0, 1.2);
+    let r = sim(&truth, &[Test::Brazil]);
+    let (s, d) = (r.strength(), r.displacement());
+    let band = |x: f64| [0.95 * x, 1.05 * x];
+    let ds = dataset(&scratch("surrogate"), band(s), band(d));
+    let mut c = Campaign::default_for(PathBuf::from("calibration/trials/trial3.toml"));
+    c.strategy = calibration::Strategy::Surrogate;
+    c.design_points = 2 * (c.free.len() + 1);
+    c.max_simulations = 60;
+    let o = calibrate(&ds, &c, sim.clone());
+    assert!(o.meets(), "stop {:?}, best {:?}", o.stop, o.best);
+    assert!(o.simulations <= 60, "{} simulations", o.simulations);
+    let again = calibrate(&ds, &c, sim.clone());
+    assert_eq!(
+        again.best.params, o.best.params,
+        "the same search on a rerun"
+    );
+
+    let region = o.region.as_ref().expect("the surrogate's region");
+    assert!(!region.accepted.is_empty());
+    let meets = |set: &[f64]| {
+        let mut cfg = template();
+        for (f, &v) in o.free.iter().zip(set) {
+            f.key.set(&mut cfg, v);
+        }
+        let runs: Vec<RunSummary> = (101..=108)
+            .map(|seed| {
+                cfg.seed = seed;
+                sim(&cfg, &[Test::Brazil])
+            })
+            .collect();
+        let mean = |m: Measure| runs.iter().map(|r| r.get(m).unwrap()).sum::<f64>() / 8.0;
+        let inside = |x: f64, b: [f64; 2]| (b[0]..=b[1]).contains(&x);
+        inside(mean(Measure::TensileStrength), band(s))
+            && inside(mean(Measure::PeakDisplacement), band(d))
+            && runs
+                .iter()
+                .filter(|r| r.failure_mode == FailureMode::CentralMultiple)
+                .count()
+                > 4
+    };
+    // Each accepted set meets with a probability of ACCEPT or more: so should their share.
+    let held = region.accepted.iter().filter(|a| meets(&a.0)).count();
+    assert!(
+        held as f64 >= ACCEPT * region.accepted.len() as f64,
+        "{held} of {} accepted sets meet",
+        region.accepted.len()
+    );
+    let k = o.free.iter().position(|f| f.key == Key::Maxgap).unwrap();
+    let q = region.spread()[k];
+    assert!(q[2] - q[0] > 0.6 * 1.55, "MAXGAP's 5-95 % {q:?}");
 }

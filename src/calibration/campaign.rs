@@ -320,6 +320,19 @@ impl Default for Weights {
 /// The keys that carry the bond strengths.
 pub const STRENGTHS: &[Key] = &[Key::PbnS, Key::PbsS, Key::Strengths];
 
+/// How the search chooses its candidates.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum Strategy {
+    /// The design screened on one seed, steps of each target by the parameter that carries it,
+    /// then Nelder-Mead on the simulator.
+    #[default]
+    Steps,
+    /// One sequential design: a Gaussian-process surrogate of every target, fitted on every
+    /// run, places each next candidate where the met rule most probably holds.
+    Surrogate,
+}
+
 /// A calibration campaign: model template, free parameters, seeds, budget, weights.
 #[derive(Clone, Debug, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
@@ -345,8 +358,13 @@ pub struct Campaign {
     /// (default: 150).
     #[serde(default = "d_budget")]
     pub max_simulations: usize,
+    /// How candidates are chosen (default: `steps`).
+    #[serde(default)]
+    pub strategy: Strategy,
     /// Points of the space-filling design (a Latin hypercube over the bounds, on the first
-    /// seed) that the local search starts from; 0 = start at the template (default: 64).
+    /// seed): with `steps`, those the local search starts from, 0 = start at the template;
+    /// with `surrogate`, the surrogate's first samples, beside the template on every search
+    /// seed (default: 64).
     #[serde(default = "d_design")]
     pub design_points: usize,
     /// Stop after this many candidates without an improvement beyond noise (default: 12).
@@ -421,6 +439,7 @@ impl Campaign {
             max_seeds: d_max_seeds(),
             validation_seeds: d_validation(),
             max_simulations: d_budget(),
+            strategy: Strategy::default(),
             design_points: d_design(),
             stall_evaluations: d_stall(),
             warm_start: true,
@@ -510,13 +529,31 @@ impl Campaign {
                 ),
             ));
         }
-        let least = self.design_points
-            + (self.free.len() + 3) * self.seeds.len()
-            + self.validation_seeds.len();
+        let (least, what) = match self.strategy {
+            Strategy::Steps => (
+                self.design_points + (self.free.len() + 3) * self.seeds.len(),
+                "the design, the warm start, the initial simplex and the held-out seeds: at least design_points + (free + 3) x seeds + validation seeds",
+            ),
+            Strategy::Surrogate => (
+                self.design_points + 2 * self.seeds.len(),
+                "the design, the template and one candidate on the search seeds, and the held-out seeds: at least design_points + 2 x seeds + validation seeds",
+            ),
+        };
+        let least = least + self.validation_seeds.len();
         if self.max_simulations < least {
             return Err(Error::invalid(
                 "max_simulations",
-                format!("must allow the design, the warm start, the initial simplex and the held-out seeds: at least design_points + (free + 3) x seeds + validation seeds = {least}"),
+                format!("must allow {what} = {least}"),
+            ));
+        }
+        if self.strategy == Strategy::Surrogate && self.design_points < self.free.len() + 2 {
+            return Err(Error::invalid(
+                "design_points",
+                format!(
+                    "the surrogate's linear trend needs at least free + 2 = {} design points, got {}",
+                    self.free.len() + 2,
+                    self.design_points
+                ),
             ));
         }
         if !(self.simplex_step > 0.0 && self.simplex_step <= 0.5) {

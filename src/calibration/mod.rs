@@ -15,16 +15,18 @@ pub mod ledger;
 pub mod met;
 pub mod objective;
 pub mod recovery;
+pub mod region;
 pub mod report;
 pub mod search;
 pub mod simulator;
+pub mod surrogate;
 pub mod validation;
 
 use crate::error::{Error, Result};
 use crate::io::config::Config;
 use crate::io::lab::{Dataset, Targets};
 use crate::measure::{Measure, Test};
-pub use campaign::{default_free, Campaign, FreeParam, Key, ModulusTie, Scale, Weights};
+pub use campaign::{default_free, Campaign, FreeParam, Key, ModulusTie, Scale, Strategy, Weights};
 use ledger::Ledger;
 pub use objective::{score, Book, Evaluation, Objective};
 pub use search::{search, StopReason};
@@ -69,6 +71,10 @@ pub struct Outcome {
     pub replayed: usize,
     /// Wall time [s].
     pub wall_s: f64,
+    /// How the search chose its candidates.
+    pub strategy: Strategy,
+    /// The sets the search's surrogate accepts, where it has one.
+    pub region: Option<region::Region>,
 }
 
 impl Outcome {
@@ -231,5 +237,7 @@ pub fn calibrate(
         simulations,
         replayed,
         wall_s: t0.elapsed().as_secs_f64(),
+        strategy: campaign.strategy,
+        region: found.region,
     })
 }

@@ -2,7 +2,7 @@
 //! and the public JSON object of `calibrate --json`.
 
 use crate::calibration::met::Verdict;
-use crate::calibration::{Key, Outcome};
+use crate::calibration::{Key, Outcome, Strategy};
 use crate::error::Result;
 use crate::io::files::{self, write_atomic};
 use crate::io::lab::Source;
@@ -77,6 +77,8 @@ pub fn outcome_json(o: &Outcome) -> serde_json::Value {
         "replayed_simulations": o.replayed,
         "wall_s": o.wall_s,
         "stop_reason": o.stop,
+        "strategy": o.strategy,
+        "region": o.region.as_ref().map(|r| json!({"ranked": r.ranked, "inside": r.inside, "best_p": r.best_p, "names": r.names, "accepted": r.accepted.len(), "spread_5_50_95": r.spread_or_none(), "axes": r.axes()})),
         "targets": o.targets,
         "informative": o.informative.iter().map(|(m, x)| (m.name(), *x)).collect::<BTreeMap<_, _>>(),
         "validation": {
@@ -144,6 +146,9 @@ pub fn summary_md(o: &Outcome) -> String {
         }
     }
     s.push_str(&in_band_md(o));
+    if let Some(r) = &o.region {
+        s.push_str(&r.markdown());
+    }
     if let Some(sens) = &o.sensitivity {
         s.push_str(&sensitivity_md(o, sens));
     }
@@ -279,8 +284,12 @@ fn parameters_md(o: &Outcome) -> String {
         let _ = writeln!(s, "\nPBN is held to the lab's E {:.2} GPa (not searched): each candidate's PBN is scaled until its bond network's affine modulus, times {:.3} (the template's compression test on seed {}, {:.2} GPa, over its affine modulus {:.2} GPa), is the lab's E; the best set's PBN is {:.3} GPa.",
             t.lab_gpa, t.template_gpa / t.template_affine_gpa, t.seed, t.template_gpa, t.template_affine_gpa, o.best_config.bond.pbn);
     }
-    let _ = writeln!(s, "\nThe search: {} screenings on the first search seed (a Latin hypercube over the bounds and the template, then the best {} of them again with their strengths scaled to the target strength), then {} candidates.",
-        o.screened.len(), super::search::RESCREENED, o.history.len());
+    let _ = match o.strategy {
+        Strategy::Steps => writeln!(s, "\nThe search: {} screenings on the first search seed (a Latin hypercube over the bounds and the template, then the best {} of them again with their strengths scaled to the target strength), then {} candidates.",
+            o.screened.len(), super::search::RESCREENED, o.history.len()),
+        Strategy::Surrogate => writeln!(s, "\nThe search: {} screenings on the first search seed (a Latin hypercube over the bounds and the template), the template on every search seed (candidate 0), then {} candidates each placed where a Gaussian-process surrogate of every target, refitted on every run so far, gives the met rule its highest probability.",
+            o.screened.len(), o.history.len().saturating_sub(1)),
+    };
     s
 }
 
@@ -580,6 +589,13 @@ pub fn write(dir: &Path, o: &Outcome, best_run: Option<&Measurements>) -> Result
         &[("best so far".into(), conv), ("candidate".into(), raw)],
         false,
     )?;
+    if let Some(r) = &o.region {
+        write_atomic(&dir.join("region.csv"), r.csv().as_bytes())?;
+        let best: Vec<f64> = (o.free.iter().zip(&o.best.params))
+            .map(|(f, &v)| f.coord(v))
+            .collect();
+        r.svg(&dir.join("region.svg"), &best)?;
+    }
     if let Some(m) = best_run {
         let band = o
             .targets

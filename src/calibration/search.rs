@@ -1,17 +1,21 @@
-//! The search: a Latin-hypercube design over the bounds screened on the first seed (the
-//! global phase; its best points are screened again with their strengths scaled to the
-//! target), a warm start from the best design point (or from the template without a design)
-//! that moves the strengths, the platen coupling and the bond size toward the targets they
-//! carry ([`step`]), then argmin's Nelder-Mead over the normalised free parameters, whose best
-//! candidate is stepped so once as well. A candidate met on its seeds is stepped toward the
-//! centres and the target mode before its held-out check, and the better of the two goes on
-//! (stepped in turn, until a step moves nothing).
-//! It stops when a candidate meets the targets on its seeds and then on the held-out seeds
-//! (`accept`), when nothing improves beyond the cost's seed noise, or at the simulation
-//! budget. A candidate met on its seeds but not on the held-out ones ranks with the others by
-//! its cost.
+//! The search, by the campaign's [`Strategy`]: `steps` ([`search_by_steps`]) or the
+//! surrogate's sequential design ([`sequential`]). Both end through one [`Gate`]: when a
+//! candidate meets the targets on its seeds and then on the held-out seeds (`accept`), or at
+//! the simulation budget; a candidate met on its seeds but not on the held-out ones ranks with
+//! the others by its cost.
+//!
+//! `steps`: a Latin-hypercube design over the bounds screened on the first seed (its best
+//! points screened again with their strengths scaled to the target), a warm start from the
+//! best design point (or from the template without a design) that moves the strengths, the
+//! platen coupling and the bond size toward the targets they carry ([`step`]), then argmin's
+//! Nelder-Mead over the normalised free parameters, whose best candidate is stepped so once as
+//! well. A candidate met on its seeds is stepped toward the centres and the target mode before
+//! its held-out check, and the better of the two goes on (stepped in turn, until a step moves
+//! nothing). It also stops when nothing improves beyond the cost's seed noise.
 
-use super::campaign::{Campaign, Key, STRENGTHS};
+mod sequential;
+
+use super::campaign::{Campaign, Key, Strategy, STRENGTHS};
 use super::objective::{score, Book, Evaluation, Objective};
 use crate::error::{Error, Result};
 use crate::io::config::Config;
@@ -40,6 +44,8 @@ pub struct Search {
     pub best: Evaluation,
     /// Why it stopped.
     pub stop: StopReason,
+    /// The sets that meet the lab with probability one half or more, where a surrogate says.
+    pub region: Option<super::region::Region>,
 }
 
 /// `n` points of a Latin hypercube in [0, 1]^dim: each axis cut into `n` strata, each
@@ -59,9 +65,21 @@ pub fn latin_hypercube(n: usize, dim: usize, seed: u64) -> Vec<Vec<f64>> {
     pts
 }
 
-/// Runs the design, the warm start and the Nelder-Mead loop on `obj`; `accept` runs a
-/// candidate met on its seeds on the held-out ones and says whether it holds there too.
+/// Searches `obj` by the campaign's strategy; `accept` runs a candidate met on its seeds on
+/// the held-out ones and says whether it holds there too.
 pub fn search(
+    obj: Objective,
+    campaign: &Campaign,
+    accept: &dyn Fn(&Evaluation) -> Result<bool>,
+) -> Result<Search> {
+    match campaign.strategy {
+        Strategy::Steps => search_by_steps(obj, campaign, accept),
+        Strategy::Surrogate => sequential::search(obj, campaign, accept),
+    }
+}
+
+/// Runs the design, the warm start and the Nelder-Mead loop on `obj`.
+fn search_by_steps(
     obj: Objective,
     campaign: &Campaign,
     accept: &dyn Fn(&Evaluation) -> Result<bool>,
@@ -76,12 +94,7 @@ pub fn search(
         0 => template,
         _ => design(&obj, campaign, template)?,
     };
-    let gate = Gate {
-        probe: obj.clone(),
-        accept,
-        rejected: Default::default(),
-        polished: Default::default(),
-    };
+    let gate = Gate::new(&obj, accept, true);
     if campaign.warm_start {
         warm_start(&obj, &mut u0)?;
         if let Some(done) = gate.ended(&book)? {
@@ -146,6 +159,7 @@ pub fn search(
     Ok(Search {
         best: gate.best(&book),
         stop,
+        region: None,
     })
 }
 
@@ -191,15 +205,27 @@ fn simplex(u0: &[f64], h: f64) -> Vec<Vec<f64>> {
 struct Gate<'a> {
     probe: Objective,
     accept: &'a dyn Fn(&Evaluation) -> Result<bool>,
+    /// Candidates are stepped toward the targets ([`step`]) before they are held out.
+    steps: bool,
     rejected: std::cell::RefCell<Vec<usize>>,
     polished: std::cell::RefCell<Vec<usize>>,
 }
 
-impl Gate<'_> {
+impl<'a> Gate<'a> {
+    fn new(obj: &Objective, accept: &'a dyn Fn(&Evaluation) -> Result<bool>, steps: bool) -> Self {
+        Gate {
+            probe: obj.clone(),
+            accept,
+            steps,
+            rejected: Default::default(),
+            polished: Default::default(),
+        }
+    }
+
     /// A candidate's [`step`] toward the targets, once per candidate: the moved point's
     /// evaluation, or `None` when it does not move (or was stepped before).
     fn polish(&self, e: &Evaluation) -> Result<Option<Evaluation>> {
-        if self.polished.borrow().contains(&e.index) {
+        if !self.steps || self.polished.borrow().contains(&e.index) {
             return Ok(None);
         }
         self.polished.borrow_mut().push(e.index);
@@ -247,6 +273,7 @@ impl Gate<'_> {
             Ok(Some(best)) => Ok(Some(Search {
                 best,
                 stop: StopReason::TargetsMet,
+                region: None,
             })),
             Ok(None) => Ok(None),
             Err(e) => self.spent(book, Err(e)),
@@ -260,6 +287,7 @@ impl Gate<'_> {
             Err(Error::BudgetSpent) => Ok(Some(Search {
                 best: self.best(book),
                 stop: StopReason::Budget,
+                region: None,
             })),
             Err(e) => Err(e),
         }

@@ -83,6 +83,11 @@ pub trait Protocol {
     fn cut(&mut self, w: &World) -> bool;
     /// Whether the specimen can be cut through (else the run stops on the post-peak drop).
     fn can_cut(&self) -> bool;
+    /// The share of the peak below which the post-peak force ends the run, from the model's
+    /// `stop_fraction`.
+    fn stop_fraction(&self, model_stop: Real) -> Real {
+        model_stop
+    }
 }
 
 /// The state at the peak.
@@ -318,6 +323,7 @@ pub fn drive<T: Protocol>(
         0.0
     };
     let cuts = l.until_split && protocol.can_cut();
+    let stop_fraction = protocol.stop_fraction(l.stop_fraction);
     let mut curve: Vec<Sample> = Vec::new();
     let mut probes = Vec::new();
     let (mut peak, mut peak_index) = (0.0, 0usize);
@@ -363,7 +369,7 @@ pub fn drive<T: Protocol>(
             peak_index = curve.len() - 1;
             at_peak = AtPeak::of(w);
             below = 0;
-        } else if f < l.stop_fraction * peak {
+        } else if f < stop_fraction * peak {
             below += 1;
         } else {
             below = 0;

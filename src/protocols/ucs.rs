@@ -73,7 +73,7 @@ pub struct Compression {
 }
 
 /// The cylinder's part of the protocol: its gauges; it is never cut, the run stops on the
-/// post-peak drop.
+/// post-peak drop to [`UCS_STOP`] of the peak.
 struct Cylinder {
     upper: Vec<usize>,
     lower: Vec<usize>,
@@ -140,7 +140,16 @@ impl Protocol for Cylinder {
     fn can_cut(&self) -> bool {
         false
     }
+    fn stop_fraction(&self, model_stop: Real) -> Real {
+        model_stop.max(UCS_STOP)
+    }
 }
+
+/// A compression test ends once the force has fallen to this share of its peak (or the
+/// model's `stop_fraction`, if higher): all it measures (UCS, and E and ν at 50 % of the
+/// peak) lies before that fall, and a sheared cylinder's friction holds a residual force
+/// that a lower share would wait for to the end of the stroke.
+pub const UCS_STOP: Real = 0.5;
 
 /// Packs and bonds the compression cylinder of `model` between two platens touching it.
 pub fn specimen(model: &Model) -> Result<(World, PackingStats)> {

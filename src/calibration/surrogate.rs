@@ -1,0 +1,278 @@
+//! The search's surrogate: one Gaussian process per target over the normalised free
+//! parameters, fitted on every run so far (each seed a sample, the pooled seed scatter its
+//! noise), and from it the probability that the met rule holds at a point.
+//!
+//! The processes are egobox-gp's kriging with a linear mean and a squared-exponential kernel.
+//! The measures are taken in logarithms and the strengths and moduli lie on log axes, so the
+//! scaling laws a bonded network follows (disc strength proportional to the bond strengths,
+//! E to PBN) are the linear trend, and the kernel carries what they leave.
+
+use super::campaign::FreeParam;
+use super::met::t95;
+use super::objective::Evaluation;
+use super::simulator::RunSummary;
+use crate::error::{Error, Result};
+use crate::io::lab::Targets;
+use crate::measure::Measure;
+use crate::protocols::failure::FailureMode;
+use egobox_gp::correlation_models::SquaredExponentialCorr;
+use egobox_gp::mean_models::LinearMean;
+use egobox_gp::GaussianProcess;
+use linfa::prelude::{Dataset, Fit};
+use ndarray::{Array1, Array2};
+
+type Gp = GaussianProcess<f64, LinearMean, SquaredExponentialCorr>;
+
+/// What one feature must do for the met rule to hold.
+#[derive(Clone, Copy, Debug)]
+enum Goal {
+    /// ln of a measure: the 90 % interval of its mean inside [ln lo, ln hi].
+    Band(Measure, f64, f64),
+    /// The share of runs that fail in the mode: above one half.
+    Mode(FailureMode),
+}
+
+impl Goal {
+    /// This feature of one run, where it measured one.
+    fn of(&self, r: &RunSummary) -> Option<f64> {
+        if r.error.is_some() {
+            return None;
+        }
+        match *self {
+            Goal::Band(m, ..) => r.get(m).filter(|v| *v > 0.0 && v.is_finite()).map(f64::ln),
+            Goal::Mode(m) => Some(if r.failure_mode == m { 1.0 } else { 0.0 }),
+        }
+    }
+}
+
+/// One feature's process and its seed scatter.
+struct Feature {
+    goal: Goal,
+    gp: Gp,
+    /// The seed scatter's variance, pooled over the points run on more than one seed.
+    noise: f64,
+}
+
+/// The processes of every target, fitted on the runs of the candidates so far.
+pub struct Surrogate {
+    features: Vec<Feature>,
+    /// Held-out seeds the met rule is judged on.
+    held: usize,
+}
+
+/// A point's prediction: per feature the latent mean and its standard deviation.
+pub type Prediction = Vec<(f64, f64)>;
+
+impl Surrogate {
+    /// Fits one process per target on the runs of `evaluated` (points of `free`), the met
+    /// rule to be judged on `held` seeds. An error where the runs are too few to fit.
+    pub fn fit(
+        free: &[FreeParam],
+        targets: &Targets,
+        evaluated: &[Evaluation],
+        held: usize,
+    ) -> Result<Surrogate> {
+        let mut goals: Vec<Goal> = (targets.ranges.iter())
+            .map(|t| Goal::Band(t.measure, t.range[0].ln(), t.range[1].ln()))
+            .collect();
+        goals.extend(targets.failure_mode.map(Goal::Mode));
+        let features = goals
+            .into_iter()
+            .map(|g| fit_one(g, free, evaluated))
+            .collect::<Result<_>>()?;
+        Ok(Surrogate {
+            features,
+            held: held.max(2),
+        })
+    }
+
+    /// The latent means and standard deviations at `points`.
+    pub fn predict(&self, points: &[Vec<f64>]) -> Result<Vec<Prediction>> {
+        let x = matrix(points);
+        let mut out = vec![Vec::with_capacity(self.features.len()); points.len()];
+        for f in &self.features {
+            let (m, v) = f.gp.predict_valvar(&x).map_err(gp_err)?;
+            for (i, o) in out.iter_mut().enumerate() {
+                o.push((m[i], v[i].max(0.0).sqrt()));
+            }
+        }
+        Ok(out)
+    }
+
+    /// ln of the probability that the met rule holds at each of `points`: per band, that the
+    /// mean of the held-out seeds lies inside the band less its own 90 % interval; for the
+    /// mode, that its share on them is above one half; the features taken as independent.
+    pub fn log_p(&self, points: &[Vec<f64>]) -> Result<Vec<f64>> {
+        Ok(self
+            .predict(points)?
+            .iter()
+            .map(|p| {
+                self.features
+                    .iter()
+                    .zip(p)
+                    .map(|(f, &x)| f.log_p(x, self.held))
+                    .sum()
+            })
+            .collect())
+    }
+
+    /// The targets' labels, in the order of a prediction.
+    pub fn labels(&self) -> Vec<String> {
+        self.features
+            .iter()
+            .map(|f| match f.goal {
+                Goal::Band(m, ..) => format!("ln {}", m.name()),
+                Goal::Mode(m) => format!("share {}", m.label()),
+            })
+            .collect()
+    }
+}
+
+impl Feature {
+    /// ln P(met) of this feature at a latent mean and sd, on `n` held-out seeds.
+    fn log_p(&self, (mu, sd): (f64, f64), n: usize) -> f64 {
+        // The held-out mean scatters about the latent one by the seeds' standard error.
+        let s = (sd * sd + self.noise / n as f64).sqrt().max(1e-12);
+        match self.goal {
+            Goal::Band(_, lo, hi) => {
+                let h = t95(n - 1) * (self.noise / n as f64).sqrt();
+                if hi - lo > 2.0 * h {
+                    ln_between((lo + h - mu) / s, (hi - h - mu) / s)
+                } else {
+                    // A band narrower than the interval: the nearer its centre, the better.
+                    let z = (0.5 * (lo + hi) - mu) / s;
+                    -0.5 * z * z - 0.5 * (2.0 * std::f64::consts::PI).ln()
+                }
+            }
+            Goal::Mode(_) => ln_phi((mu - 0.5) / s),
+        }
+    }
+}
+
+/// One feature's process on every run of `evaluated`.
+fn fit_one(goal: Goal, free: &[FreeParam], evaluated: &[Evaluation]) -> Result<Feature> {
+    let mut points = Vec::new();
+    let mut ys = Vec::new();
+    let (mut within, mut dof) = (0.0, 0usize);
+    for e in evaluated {
+        let u: Vec<f64> = free
+            .iter()
+            .zip(&e.params)
+            .map(|(f, &v)| f.coord(v))
+            .collect();
+        let y: Vec<f64> = e.runs.iter().filter_map(|r| goal.of(r)).collect();
+        if y.len() > 1 {
+            let m = y.iter().sum::<f64>() / y.len() as f64;
+            within += y.iter().map(|v| (v - m).powi(2)).sum::<f64>();
+            dof += y.len() - 1;
+        }
+        for v in y {
+            points.push(u.clone());
+            ys.push(v);
+        }
+    }
+    if ys.len() < free.len() + 2 {
+        return Err(Error::invalid(
+            "search",
+            format!(
+                "the surrogate needs at least {} runs that measured every target, got {}",
+                free.len() + 2,
+                ys.len()
+            ),
+        ));
+    }
+    let n = ys.len() as f64;
+    let mean = ys.iter().sum::<f64>() / n;
+    let total = ys.iter().map(|v| (v - mean).powi(2)).sum::<f64>() / n;
+    // Without replicates the scatter is unknown: a small share of the spread keeps the
+    // correlation matrix of repeated points regular.
+    let noise = if dof > 0 {
+        within / dof as f64
+    } else {
+        1e-4 * total
+    };
+    let data = Dataset::new(matrix(&points), Array1::from(ys));
+    // egobox's nugget is the noise over the process variance, which the fit estimates: fit
+    // once on the data's spread, then again on the fitted variance.
+    let mut nugget = (noise / total.max(1e-300)).clamp(1e-10, 10.0);
+    let mut gp = None;
+    for _ in 0..2 {
+        let g = Gp::params(LinearMean(), SquaredExponentialCorr())
+            .nugget(nugget)
+            .fit(&data)
+            .map_err(gp_err)?;
+        nugget = (noise / g.variance().max(1e-300)).clamp(1e-10, 10.0);
+        gp = Some(g);
+    }
+    Ok(Feature {
+        goal,
+        gp: gp.expect("fitted"),
+        noise,
+    })
+}
+
+fn matrix(points: &[Vec<f64>]) -> Array2<f64> {
+    let d = points.first().map_or(0, Vec::len);
+    Array2::from_shape_fn((points.len(), d), |(i, j)| points[i][j])
+}
+
+fn gp_err(e: impl std::fmt::Display) -> Error {
+    Error::invalid("search", format!("the surrogate's Gaussian process: {e}"))
+}
+
+/// ln Φ(z), the standard normal's distribution function, accurate far into either tail
+/// (the complementary error function of Numerical Recipes, relative error below 1.2e-7).
+pub fn ln_phi(z: f64) -> f64 {
+    // Φ(z) = erfc(−z/√2) / 2.
+    let x = -z / std::f64::consts::SQRT_2;
+    let t = 1.0 / (1.0 + 0.5 * x.abs());
+    let ln_erfc_abs = t.ln() - x * x - 1.265_512_23
+        + t * (1.000_023_68
+            + t * (0.374_091_96
+                + t * (0.096_784_18
+                    + t * (-0.186_288_06
+                        + t * (0.278_868_07
+                            + t * (-1.135_203_98
+                                + t * (1.488_515_87 + t * (-0.822_152_23 + t * 0.170_872_77))))))));
+    if x >= 0.0 {
+        ln_erfc_abs - std::f64::consts::LN_2
+    } else {
+        // erfc(x) = 2 − erfc(|x|).
+        (1.0 - 0.5 * ln_erfc_abs.exp()).ln()
+    }
+}
+
+/// ln(Φ(b) − Φ(a)) for a ≤ b, without cancellation in either tail.
+pub fn ln_between(a: f64, b: f64) -> f64 {
+    if b <= a {
+        return f64::NEG_INFINITY;
+    }
+    if a >= 0.0 {
+        return ln_between(-b, -a);
+    }
+    let (la, lb) = (ln_phi(a), ln_phi(b));
+    if b <= 0.0 {
+        lb + (-(la - lb).exp()).ln_1p()
+    } else {
+        // 1 − Φ(a) − (1 − Φ(b)), both tails small.
+        (-(la.exp() + ln_phi(-b).exp())).ln_1p()
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_normal_tails_match_their_known_values() {
+        // Φ(0) = 1/2, Φ(1.6449) = 0.95, Φ(−1.6449) = 0.05, Φ(−10) = 7.6199e-24.
+        assert!((ln_phi(0.0) - 0.5f64.ln()).abs() < 1e-6);
+        assert!((ln_phi(1.644_854) - 0.95f64.ln()).abs() < 1e-6);
+        assert!((ln_phi(-1.644_854) - 0.05f64.ln()).abs() < 1e-6);
+        assert!((ln_phi(-10.0) - 7.619_853e-24f64.ln()).abs() < 1e-5);
+        // Φ(1) − Φ(−1) = 0.682689; far in the upper tail Φ(11) − Φ(10) = 7.6199e-24.
+        assert!((ln_between(-1.0, 1.0) - 0.682_689f64.ln()).abs() < 1e-6);
+        assert!((ln_between(10.0, 11.0) - 7.619_853e-24f64.ln()).abs() < 1e-4);
+        assert_eq!(ln_between(1.0, 1.0), f64::NEG_INFINITY);
+    }
+}
