@@ -18,9 +18,10 @@
 //! numerics and time them.
 //!
 //! Calibration: `io::lab` (dataset, named targets) + `calibration::campaign` (free
-//! parameters, seeds, budget) → `calibration` (argmin Nelder-Mead over an `Objective` that
-//! runs the tests its targets need on seeds in parallel and keeps every run in the
-//! `calibration::ledger`) → `calibration::report` (best config, history, summary, plots,
+//! parameters, seeds, budget) → `calibration` (a search over an `Objective` that runs the
+//! tests its targets need on seeds in parallel and keeps every run in the
+//! `calibration::ledger`: by default a sequential design on `calibration::surrogate`'s
+//! Gaussian processes, whose accepted sets are the `calibration::region`) → `calibration::report` (best config, history, summary, plots,
 //! `io::keyword` cards); `calibration::job` is one dataset end to end, `calibration::batch`
 //! many in shards with a merge and a baseline → `diagnose` (every run through the
 //! calibration's `Simulator`; every record and model curve read by `record`, the residuals

@@ -3,7 +3,9 @@
 
 use bpmcal::calibration::ledger::Ledger;
 use bpmcal::calibration::region::ACCEPT;
-use bpmcal::calibration::{self, search, Campaign, FreeParam, Key, RunSummary, Simulator};
+use bpmcal::calibration::{
+    self, search, Campaign, FreeParam, Key, RunSummary, Simulator, Strategy,
+};
 use bpmcal::diagnose::synthetic;
 use bpmcal::io::lab::Dataset;
 use bpmcal::measure::{Measure, Test};
@@ -170,7 +172,8 @@ fn a_target_out_of_reach_is_reported_not_met_with_the_reason() {
 #[test]
 fn an_interrupted_calibration_resumes_without_redoing_a_run_and_ends_the_same() {
     let ds = dataset(&scratch("resume-data"), [11.0, 12.0], [0.3, 0.36]);
-    let campaign = two_free();
+    let mut campaign = two_free();
+    campaign.max_simulations = 60;
     let full_calls = Arc::new(AtomicUsize::new(0));
     let full = calibrate(&ds, &campaign, standin(full_calls.clone()));
     let total = full_calls.load(Ordering::SeqCst);
@@ -379,7 +382,8 @@ fn recovers_the_bond_strength_of_a_small_real_disc_from_its_own_results() {
     campaign.max_seeds = 4;
     campaign.validation_seeds = vec![11, 12, 13, 14];
     campaign.max_simulations = 40;
-    campaign.design_points = 0;
+    campaign.strategy = Strategy::Steps;
+    campaign.design = Some(0);
     campaign.free = vec![FreeParam::log(Key::PbnS, 3.0, 40.0)];
     let o = calibration::calibrate(
         &ds,
@@ -658,7 +662,8 @@ fn the_design_finds_targets_far_from_the_start() {
     campaign.stall_evaluations = 8;
     let run = |design: usize| {
         let mut c = campaign.clone();
-        c.design_points = design;
+        c.strategy = Strategy::Steps;
+        c.design = Some(design);
         calibrate(&ds, &c, sim.clone())
     };
     let with = run(16);
@@ -805,7 +810,8 @@ fn a_real_rock_made_on_the_tiny_disc_is_met_by_its_calibration() {
     campaign.max_seeds = 4;
     campaign.validation_seeds = vec![11, 12, 13, 14];
     campaign.max_simulations = 30;
-    campaign.design_points = 0;
+    campaign.strategy = Strategy::Steps;
+    campaign.design = Some(0);
     campaign.stall_evaluations = 4;
     let template = Config::load(Path::new("tests/data/tiny_disc.toml")).unwrap();
     let out = scratch("real-rock");
@@ -919,7 +925,8 @@ fn design_free(keys: &[Key]) -> Campaign {
         .into_iter()
         .filter(|f| keys.contains(&f.key))
         .collect();
-    c.design_points = 0;
+    c.strategy = Strategy::Steps;
+    c.design = Some(0);
     c
 }
 
@@ -1252,7 +1259,8 @@ fn records_without_e_calibrate_the_strength_and_the_ramp() {
     campaign.max_seeds = 8;
     campaign.validation_seeds = (11..19).collect();
     campaign.max_simulations = 80;
-    campaign.design_points = 0;
+    campaign.strategy = Strategy::Steps;
+    campaign.design = Some(0);
     campaign.stall_evaluations = 4;
     let o = calibration::calibrate(
         &ds,
@@ -1277,7 +1285,7 @@ fn records_without_e_calibrate_the_strength_and_the_ramp() {
 }
 
 /// The surrogate's sequential design over the six default parameters meets a stand-in rock
-/// within sixty simulations, the same on a rerun; the sets its region accepts meet the bands
+/// within sixty simulations, the same on one thread; the sets its region accepts meet the bands
 /// on the stand-in itself at least as often as the region's threshold says, and MAXGAP, which
 /// the stand-in ignores, stays free in the region.
 #[test]
@@ -1295,17 +1303,21 @@ fn the_surrogate_meets_a_standin_rock_in_sixty_simulations_and_its_region_holds(
     let band = |x: f64| [0.95 * x, 1.05 * x];
     let ds = dataset(&scratch("surrogate"), band(s), band(d));
     let mut c = Campaign::default_for(PathBuf::from("calibration/trials/trial3.toml"));
-    c.strategy = calibration::Strategy::Surrogate;
-    c.design_points = 2 * (c.free.len() + 1);
     c.max_simulations = 60;
     let o = calibrate(&ds, &c, sim.clone());
     assert!(o.meets(), "stop {:?}, best {:?}", o.stop, o.best);
     assert!(o.simulations <= 60, "{} simulations", o.simulations);
-    let again = calibrate(&ds, &c, sim.clone());
+    // The same search on one thread as on the test's pool.
+    let one = rayon::ThreadPoolBuilder::new()
+        .num_threads(1)
+        .build()
+        .unwrap();
+    let again = one.install(|| calibrate(&ds, &c, sim.clone()));
     assert_eq!(
         again.best.params, o.best.params,
-        "the same search on a rerun"
+        "the same search on one thread"
     );
+    assert_eq!(again.simulations, o.simulations);
 
     let region = o.region.as_ref().expect("the surrogate's region");
     assert!(!region.accepted.is_empty());

@@ -632,7 +632,7 @@ fn dataset_cases() -> Vec<Case> {
     out
 }
 
-const CAMPAIGN: &str = "version = 1\ntemplate = \"tiny.toml\"\nseeds = [1]\nvalidation_seeds = [2, 3]\nmax_simulations = 8\ndesign_points = 0\n[[free]]\nkey = \"bond.pbn_s\"\nmin = 3.0\nmax = 30.0\nscale = \"log\"\n";
+const CAMPAIGN: &str = "version = 1\ntemplate = \"tiny.toml\"\nseeds = [1]\nvalidation_seeds = [2, 3]\nmax_simulations = 8\nstrategy = \"steps\"\ndesign_points = 0\n[[free]]\nkey = \"bond.pbn_s\"\nmin = 3.0\nmax = 30.0\nscale = \"log\"\n";
 
 /// A campaign `camp.toml` over the tiny disc; `calibrate ds --config camp.toml` must refuse it.
 fn campaign_case(name: &str, text: &str, names: &str, needles: &[&str]) -> Case {
@@ -902,7 +902,7 @@ fn a_calibration_killed_by_sigint_or_sigkill_resumes_to_the_same_result() {
     std::fs::write(
         &campaign,
         format!(
-            "version = 1\ntemplate = {:?}\nseeds = [1, 2]\nvalidation_seeds = [3, 4]\nmax_simulations = 32\nmax_seeds = 2\ndesign_points = 0\nstall_evaluations = 100\nwarm_start = false\n[[free]]\nkey = \"bond.strengths\"\nmin = 3.0\nmax = 30.0\nscale = \"log\"\n[[free]]\nkey = \"bond.sfa\"\nmin = 1.0\nmax = 1.6\n",
+            "version = 1\ntemplate = {:?}\nseeds = [1, 2]\nvalidation_seeds = [3, 4]\nmax_simulations = 32\nmax_seeds = 2\nstrategy = \"steps\"\ndesign_points = 0\nstall_evaluations = 100\nwarm_start = false\n[[free]]\nkey = \"bond.strengths\"\nmin = 3.0\nmax = 30.0\nscale = \"log\"\n[[free]]\nkey = \"bond.sfa\"\nmin = 1.0\nmax = 1.6\n",
             template.to_str().unwrap()
         ),
     )

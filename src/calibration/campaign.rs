@@ -324,13 +324,13 @@ pub const STRENGTHS: &[Key] = &[Key::PbnS, Key::PbsS, Key::Strengths];
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(rename_all = "kebab-case")]
 pub enum Strategy {
-    /// The design screened on one seed, steps of each target by the parameter that carries it,
-    /// then Nelder-Mead on the simulator.
-    #[default]
-    Steps,
     /// One sequential design: a Gaussian-process surrogate of every target, fitted on every
     /// run, places each next candidate where the met rule most probably holds.
+    #[default]
     Surrogate,
+    /// The design screened on one seed, steps of each target by the parameter that carries it,
+    /// then Nelder-Mead on the simulator.
+    Steps,
 }
 
 /// A calibration campaign: model template, free parameters, seeds, budget, weights.
@@ -358,26 +358,29 @@ pub struct Campaign {
     /// (default: 150).
     #[serde(default = "d_budget")]
     pub max_simulations: usize,
-    /// How candidates are chosen (default: `steps`).
+    /// How candidates are chosen (default: `surrogate`).
     #[serde(default)]
     pub strategy: Strategy,
     /// Points of the space-filling design (a Latin hypercube over the bounds, on the first
-    /// seed): with `steps`, those the local search starts from, 0 = start at the template;
-    /// with `surrogate`, the surrogate's first samples, beside the template on every search
-    /// seed (default: 64).
-    #[serde(default = "d_design")]
-    pub design_points: usize,
+    /// seed): with `surrogate`, its first samples beside the template on every search seed
+    /// (default: 2 (free + 1), two per coefficient of its linear trend); with `steps`, those
+    /// the local search starts from, 0 = start at the template (default: 64). Read it through
+    /// [`Campaign::design_points`].
+    #[serde(default, rename = "design_points")]
+    pub design: Option<usize>,
     /// Stop after this many candidates without an improvement beyond noise (default: 12).
+    /// With `steps` as with `surrogate`.
     #[serde(default = "d_stall")]
     pub stall_evaluations: usize,
-    /// Ratio update of the strengths toward the target before the simplex (default: true).
+    /// `steps` only: ratio update of the strengths toward the target before the simplex
+    /// (default: true).
     #[serde(default = "d_true")]
     pub warm_start: bool,
     /// Hold PBN to the lab's E when `[material]` gives one that is no target ([`ModulusTie`]);
     /// PBN then leaves the search (default: true).
     #[serde(default = "d_true")]
     pub pbn_from_e: bool,
-    /// Initial simplex step in normalised coordinates (default: 0.15).
+    /// `steps` only: initial simplex step in normalised coordinates (default: 0.15).
     #[serde(default = "d_step")]
     pub simplex_step: f64,
     /// Cost weights.
@@ -401,9 +404,6 @@ fn d_validation() -> Vec<u64> {
 }
 fn d_budget() -> usize {
     150
-}
-fn d_design() -> usize {
-    64
 }
 fn d_stall() -> usize {
     12
@@ -440,7 +440,7 @@ impl Campaign {
             validation_seeds: d_validation(),
             max_simulations: d_budget(),
             strategy: Strategy::default(),
-            design_points: d_design(),
+            design: None,
             stall_evaluations: d_stall(),
             warm_start: true,
             pbn_from_e: true,
@@ -469,6 +469,14 @@ impl Campaign {
             .filter(|s| !self.seeds.contains(s) && !searched.contains(s))
             .take(self.max_seeds.saturating_sub(self.validation_seeds.len()))
             .collect()
+    }
+
+    /// The design's points: as set, else the strategy's default.
+    pub fn design_points(&self) -> usize {
+        self.design.unwrap_or(match self.strategy {
+            Strategy::Surrogate => 2 * (self.free.len() + 1),
+            Strategy::Steps => 64,
+        })
     }
 
     /// The search's own budget: the whole budget less the held-out seeds' share.
@@ -531,11 +539,11 @@ impl Campaign {
         }
         let (least, what) = match self.strategy {
             Strategy::Steps => (
-                self.design_points + (self.free.len() + 3) * self.seeds.len(),
+                self.design_points() + (self.free.len() + 3) * self.seeds.len(),
                 "the design, the warm start, the initial simplex and the held-out seeds: at least design_points + (free + 3) x seeds + validation seeds",
             ),
             Strategy::Surrogate => (
-                self.design_points + 2 * self.seeds.len(),
+                self.design_points() + 2 * self.seeds.len(),
                 "the design, the template and one candidate on the search seeds, and the held-out seeds: at least design_points + 2 x seeds + validation seeds",
             ),
         };
@@ -546,13 +554,13 @@ impl Campaign {
                 format!("must allow {what} = {least}"),
             ));
         }
-        if self.strategy == Strategy::Surrogate && self.design_points < self.free.len() + 2 {
+        if self.strategy == Strategy::Surrogate && self.design_points() < self.free.len() + 2 {
             return Err(Error::invalid(
                 "design_points",
                 format!(
                     "the surrogate's linear trend needs at least free + 2 = {} design points, got {}",
                     self.free.len() + 2,
-                    self.design_points
+                    self.design_points()
                 ),
             ));
         }

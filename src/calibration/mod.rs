@@ -1,11 +1,12 @@
-//! The calibration driver: argmin's Nelder-Mead over the free bond parameters, in normalised
-//! bounded coordinates, against the named target ranges of a lab dataset, noise-aware.
+//! The calibration driver: a search over the free bond parameters, in normalised bounded
+//! coordinates, against the named target ranges of a lab dataset, noise-aware.
 //!
 //! Pipeline: `Campaign` (TOML) + `Dataset` → `objective::Objective` (argmin `CostFunction`
 //! over u ∈ [0, 1]^n) → each candidate runs the tests its targets need (`simulator`) on the
 //! same k seeds in parallel (common random numbers), results cached in the `ledger` → cost
-//! from the seed means → `search` with its stopping rules → `validation` on held-out seeds
-//! and sensitivities → `Outcome` → `report`; `job` is the whole command, shared by
+//! from the seed means → `search` (the `surrogate`'s sequential design, or steps and argmin's
+//! Nelder-Mead) with its stopping rules → `validation` on held-out seeds, sensitivities and
+//! the `region` of accepted sets → `Outcome` → `report`; `job` is the whole command, shared by
 //! `calibrate` and `batch` (many datasets, in shards, against a baseline).
 
 pub mod batch;

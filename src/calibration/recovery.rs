@@ -382,7 +382,7 @@ pub fn table(campaign: &Campaign, study: &Study) -> String {
     }
     let _ = write!(
         s,
-        "\n| rock | met | simulations | wall (s) | found {} | held-out means |\n|---|---|---|---|---|---|\n",
+        "\n| rock | met | simulations | wall (s) | found {} | held-out means | hidden set within the region's 5-95 % spread |\n|---|---|---|---|---|---|---|\n",
         fields.join(", ")
     );
     for (k, r) in study.rocks.iter().enumerate() {
@@ -393,9 +393,14 @@ pub fn table(campaign: &Campaign, study: &Study) -> String {
             .iter()
             .map(|t| t.measure.show(o.validation.stat(t.measure).0))
             .collect();
+        let within = match o.region.as_ref().map(|g| g.spans(&r.truth)) {
+            None => "no region (steps)".to_string(),
+            Some(None) => "no set accepted".to_string(),
+            Some(Some(yes)) => if yes { "yes" } else { "no" }.to_string(),
+        };
         let _ = writeln!(
             s,
-            "| {} | {} | {} | {:.0} | {} | {} |",
+            "| {} | {} | {} | {:.0} | {} | {} | {within} |",
             k + 1,
             if o.meets() { "yes" } else { "no" },
             o.simulations,

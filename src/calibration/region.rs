@@ -133,6 +133,13 @@ impl Region {
             .collect()
     }
 
+    /// Whether `set` lies within the 5-95 % spread of every parameter ([`Region::spread`]);
+    /// none where no set is accepted.
+    pub fn spans(&self, set: &[f64]) -> Option<bool> {
+        self.spread_or_none()
+            .map(|q| q.iter().zip(set).all(|(q, x)| (q[0]..=q[2]).contains(x)))
+    }
+
     /// The principal axes of the accepted sets, freest first (none below two sets).
     pub fn axes(&self) -> Vec<Axis> {
         let (n, d) = (self.coords.len(), self.names.len());
@@ -164,7 +171,7 @@ impl Region {
         let mut s = String::from("## Region of accepted sets\n\n");
         let _ = writeln!(
             s,
-            "The sets to which the search's last surrogate gives a probability of {ACCEPT} or more of meeting every target on the held-out seeds. Of {} points ranked (a Latin hypercube over the bounds and the candidates), {} lie inside; the highest probability is {:.2}.",
+            "The sets to which the search's last surrogate gives a probability of {ACCEPT} or more of meeting every target on the held-out seeds. Of {} points ranked (a Latin hypercube over the bounds and the candidates), {} lie inside; the highest probability is {:.3}. The surrogate is confident only near what was run: far from the candidates its spread keeps the probability below {ACCEPT}, so sets that meet may lie outside this region, and more candidates there would show them.",
             self.ranked, self.inside, self.best_p
         );
         if self.accepted.is_empty() {

@@ -147,6 +147,7 @@ pub fn summary_md(o: &Outcome) -> String {
     }
     s.push_str(&in_band_md(o));
     if let Some(r) = &o.region {
+        s.push('\n');
         s.push_str(&r.markdown());
     }
     if let Some(sens) = &o.sensitivity {

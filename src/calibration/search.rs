@@ -90,7 +90,7 @@ fn search_by_steps(
         .iter()
         .map(|f| f.coord(f.key.get(&obj.template)).clamp(0.0, 1.0))
         .collect();
-    let mut u0 = match campaign.design_points {
+    let mut u0 = match campaign.design_points() {
         0 => template,
         _ => design(&obj, campaign, template)?,
     };
@@ -167,7 +167,7 @@ fn search_by_steps(
 /// screened on the first seed; the points ranked best once scaled to the target strength (the
 /// cheap axis) screened again so scaled. The start: the best of all.
 fn design(obj: &Objective, campaign: &Campaign, template: Vec<f64>) -> Result<Vec<f64>> {
-    let mut points = latin_hypercube(campaign.design_points, obj.free.len(), obj.seeds[0]);
+    let mut points = latin_hypercube(campaign.design_points(), obj.free.len(), obj.seeds[0]);
     points.push(template);
     let mut screened = obj.screen(&points)?;
     let mut ranked: Vec<(f64, Vec<f64>)> = screened

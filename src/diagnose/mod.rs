@@ -30,7 +30,7 @@ pub mod report;
 mod steps;
 pub mod synthetic;
 
-use crate::calibration::{self, ledger::Ledger, Campaign, Key, Simulator};
+use crate::calibration::{self, ledger::Ledger, Campaign, Key, Simulator, Strategy};
 use crate::error::{Error, Result};
 use crate::io::config::Config;
 use crate::io::lab::Dataset;
@@ -260,7 +260,8 @@ pub fn default_campaign(ds: &Dataset) -> Result<(Campaign, Config)> {
         c.free = vec![calibration::FreeParam::log(Key::Strengths, 1.0, 60.0)];
         c.max_seeds = c.seeds.len();
         c.validation_seeds = vec![101, 102, 103, 104];
-        c.design_points = 0;
+        c.strategy = Strategy::Steps;
+        c.design = Some(0);
         c.max_simulations = 20;
         c.stall_evaluations = 4;
         c.check()?;

@@ -15,7 +15,8 @@
 //! specimen cut through (`Protocol::cut`; the Brazilian disc's split). With
 //! `until_split`, a protocol that can be cut stops once the platen has gone `post_split_mm`
 //! past the cut; otherwise the run stops once that average has stayed below `stop_fraction`
-//! of the peak for 5 samples. Either way it stops at `max_displacement_mm`.
+//! of the peak (or the protocol's higher share, `Protocol::stop_fraction`) for 5 samples.
+//! Either way it stops at `max_displacement_mm`.
 
 use crate::engine::packing::PackingStats;
 use crate::engine::world::World;
@@ -323,7 +324,6 @@ pub fn drive<T: Protocol>(
         0.0
     };
     let cuts = l.until_split && protocol.can_cut();
-    let stop_fraction = protocol.stop_fraction(l.stop_fraction);
     let mut curve: Vec<Sample> = Vec::new();
     let mut probes = Vec::new();
     let (mut peak, mut peak_index) = (0.0, 0usize);
@@ -369,7 +369,7 @@ pub fn drive<T: Protocol>(
             peak_index = curve.len() - 1;
             at_peak = AtPeak::of(w);
             below = 0;
-        } else if f < stop_fraction * peak {
+        } else if f < protocol.stop_fraction(l.stop_fraction) * peak {
             below += 1;
         } else {
             below = 0;

@@ -2,10 +2,11 @@
 //! on the first, then one candidate at a time where the surrogate ([`Surrogate`]), refitted
 //! on every run so far, gives the met rule its highest probability. That point is found on the
 //! surrogate: a seeded cloud of points ranked by it, the best few polished by argmin's
-//! Nelder-Mead. The search ends through the [`Gate`], and reports the [`Region`] of the sets
-//! the last surrogate accepts.
+//! Nelder-Mead. The search ends through the [`Gate`], or after `stall_evaluations` candidates
+//! without a cost better beyond its seed noise, and reports the [`Region`] of the sets the
+//! last surrogate accepts.
 
-use super::{latin_hypercube, Gate, Search};
+use super::{latin_hypercube, Gate, Search, StopReason};
 use crate::calibration::campaign::Campaign;
 use crate::calibration::objective::{Book, Evaluation, Objective};
 use crate::calibration::region::Region;
@@ -42,7 +43,7 @@ pub fn search(
     let template: Vec<f64> = (obj.free.iter())
         .map(|f| f.coord(f.key.get(&obj.template)).clamp(0.0, 1.0))
         .collect();
-    let mut design = latin_hypercube(campaign.design_points, d, obj.seeds[0]);
+    let mut design = latin_hypercube(campaign.design_points(), d, obj.seeds[0]);
     design.push(template.clone());
     let ended = |done: Search| finish(done, &obj, &book, held);
     // The design on the first seed, in one batch; the template on the others, so the
@@ -53,9 +54,21 @@ pub fn search(
     if let Some(done) = gate.spent(&book, obj.evaluate(&template).map(|_| ()))? {
         return ended(done);
     }
+    let (mut best_cost, mut best_at) = (f64::INFINITY, 0usize);
     for round in 1u64.. {
         if let Some(done) = gate.ended(&book)? {
             return ended(done);
+        }
+        let (best, evals) = (gate.best(&book), book.lock().expect("book").history.len());
+        if best.cost < best_cost - best.cost_noise.max(1e-3) {
+            (best_cost, best_at) = (best.cost, evals);
+        }
+        if evals - best_at >= campaign.stall_evaluations {
+            return ended(Search {
+                best,
+                stop: StopReason::NoImprovement,
+                region: None,
+            });
         }
         let s = Surrogate::fit(&obj.free, &obj.targets, &samples(&book), held)?;
         let cloud = latin_hypercube(CLOUD, d, obj.seeds[0].wrapping_add(round));
