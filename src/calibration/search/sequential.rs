@@ -77,7 +77,7 @@ pub fn search(
             return ended(done);
         }
     }
-    unreachable!("the rounds end at the budget")
+    unreachable!("the rounds end through the gate, the stall or the budget")
 }
 
 /// `done` with the region of the surrogate fitted on every run, found from a cloud over the
