@@ -85,11 +85,7 @@ fn search_by_steps(
     accept: &dyn Fn(&Evaluation) -> Result<bool>,
 ) -> Result<Search> {
     let book = obj.book.clone();
-    let template: Vec<f64> = obj
-        .free
-        .iter()
-        .map(|f| f.coord(f.key.get(&obj.template)).clamp(0.0, 1.0))
-        .collect();
+    let template = template_point(&obj);
     let mut u0 = match campaign.design_points() {
         0 => template,
         _ => design(&obj, campaign, template)?,
@@ -123,17 +119,13 @@ fn search_by_steps(
         .init(&mut problem, IterState::new())
         .map_err(argmin_err)?;
     state.update();
-    let mut best_cost = f64::INFINITY;
-    let mut best_at = 0usize;
+    let mut stall = Stall::new(campaign.stall_evaluations);
     let stop = loop {
         if let Some(done) = gate.ended(&book)? {
             return Ok(done);
         }
         let (best, evals) = (gate.best(&book), book.lock().expect("book").history.len());
-        if best.cost < best_cost - best.cost_noise.max(1e-3) {
-            best_cost = best.cost;
-            best_at = evals;
-        }
+        stall.see(&best, evals);
         // The best candidate, none met standing, is stepped toward the targets once: a
         // better point is stepped in turn, as in the warm start.
         match gate.polish(&best) {
@@ -142,7 +134,7 @@ fn search_by_steps(
             Err(Error::BudgetSpent) => break StopReason::Budget,
             Err(e) => return Err(e),
         }
-        if evals - best_at >= campaign.stall_evaluations {
+        if stall.stalled(evals) {
             break StopReason::NoImprovement;
         }
         let (s, _) = match solver.next_iter(&mut problem, state) {
@@ -197,6 +189,42 @@ fn simplex(u0: &[f64], h: f64) -> Vec<Vec<f64>> {
         simplex.push(v);
     }
     simplex
+}
+
+/// The template's normalised point, clamped into the bounds.
+fn template_point(obj: &Objective) -> Vec<f64> {
+    (obj.free.iter())
+        .map(|f| f.coord(f.key.get(&obj.template)).clamp(0.0, 1.0))
+        .collect()
+}
+
+/// The stop after `limit` candidates without a cost better beyond its seed noise.
+struct Stall {
+    cost: f64,
+    at: usize,
+    limit: usize,
+}
+
+impl Stall {
+    fn new(limit: usize) -> Stall {
+        Stall {
+            cost: f64::INFINITY,
+            at: 0,
+            limit,
+        }
+    }
+
+    /// Takes note of `best`, the best candidate after `evals` candidates.
+    fn see(&mut self, best: &Evaluation, evals: usize) {
+        if best.cost < self.cost - best.cost_noise.max(1e-3) {
+            (self.cost, self.at) = (best.cost, evals);
+        }
+    }
+
+    /// No better candidate for `limit` candidates, `evals` after the start.
+    fn stalled(&self, evals: usize) -> bool {
+        evals - self.at >= self.limit
+    }
 }
 
 /// The validation phase's gate, shared by the warm start and the local search: which

@@ -6,7 +6,7 @@
 //! without a cost better beyond its seed noise, and reports the [`Region`] of the sets the
 //! last surrogate accepts.
 
-use super::{latin_hypercube, Gate, Search, StopReason};
+use super::{latin_hypercube, template_point, Gate, Search, Stall, StopReason};
 use crate::calibration::campaign::Campaign;
 use crate::calibration::objective::{Book, Evaluation, Objective};
 use crate::calibration::region::Region;
@@ -40,9 +40,7 @@ pub fn search(
     let gate = Gate::new(&obj, accept, false);
     let held = campaign.validation_seeds.len();
     let d = obj.free.len();
-    let template: Vec<f64> = (obj.free.iter())
-        .map(|f| f.coord(f.key.get(&obj.template)).clamp(0.0, 1.0))
-        .collect();
+    let template = template_point(&obj);
     let mut design = latin_hypercube(campaign.design_points(), d, obj.seeds[0]);
     design.push(template.clone());
     let ended = |done: Search| finish(done, &obj, &book, held);
@@ -54,16 +52,14 @@ pub fn search(
     if let Some(done) = gate.spent(&book, obj.evaluate(&template).map(|_| ()))? {
         return ended(done);
     }
-    let (mut best_cost, mut best_at) = (f64::INFINITY, 0usize);
+    let mut stall = Stall::new(campaign.stall_evaluations);
     for round in 1u64.. {
         if let Some(done) = gate.ended(&book)? {
             return ended(done);
         }
         let (best, evals) = (gate.best(&book), book.lock().expect("book").history.len());
-        if best.cost < best_cost - best.cost_noise.max(1e-3) {
-            (best_cost, best_at) = (best.cost, evals);
-        }
-        if evals - best_at >= campaign.stall_evaluations {
+        stall.see(&best, evals);
+        if stall.stalled(evals) {
             return ended(Search {
                 best,
                 stop: StopReason::NoImprovement,
