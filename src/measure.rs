@@ -91,6 +91,11 @@ pub enum Measure {
     /// thickness scales and its diameter, to first order, does not.
     #[serde(rename = "ramp_modulus_gpa")]
     RampModulus,
+    /// The Brazilian record's displacement at peak along its ramp: from where the ramp line
+    /// over 45-75 % of its peak force meets zero force (`record::along_ramp`) [mm]. What comes
+    /// before the ramp (a held pre-load's travel, a toe, a late zero) is left out.
+    #[serde(rename = "ramp_peak_displacement_mm")]
+    RampPeakDisplacement,
     /// Tangent Young's modulus at 50 % of the compressive peak [GPa].
     #[serde(rename = "youngs_modulus_gpa")]
     YoungsModulus,
@@ -104,10 +109,11 @@ pub enum Measure {
 
 impl Measure {
     /// Every measure, Brazilian first.
-    pub const ALL: [Measure; 6] = [
+    pub const ALL: [Measure; 7] = [
         Measure::TensileStrength,
         Measure::PeakDisplacement,
         Measure::RampModulus,
+        Measure::RampPeakDisplacement,
         Measure::YoungsModulus,
         Measure::PoissonRatio,
         Measure::Ucs,
@@ -119,6 +125,7 @@ impl Measure {
             Measure::TensileStrength => "tensile_strength_mpa",
             Measure::PeakDisplacement => "peak_displacement_mm",
             Measure::RampModulus => "ramp_modulus_gpa",
+            Measure::RampPeakDisplacement => "ramp_peak_displacement_mm",
             Measure::YoungsModulus => "youngs_modulus_gpa",
             Measure::PoissonRatio => "poisson_ratio",
             Measure::Ucs => "ucs_mpa",
@@ -136,6 +143,7 @@ impl Measure {
             Measure::TensileStrength => "tensile strength",
             Measure::PeakDisplacement => "displacement at peak",
             Measure::RampModulus => "ramp stiffness / thickness",
+            Measure::RampPeakDisplacement => "displacement at peak along the ramp",
             Measure::YoungsModulus => "Young's modulus",
             Measure::PoissonRatio => "Poisson's ratio",
             Measure::Ucs => "UCS",
@@ -146,7 +154,7 @@ impl Measure {
     pub fn unit(self) -> &'static str {
         match self {
             Measure::TensileStrength | Measure::Ucs => "MPa",
-            Measure::PeakDisplacement => "mm",
+            Measure::PeakDisplacement | Measure::RampPeakDisplacement => "mm",
             Measure::YoungsModulus | Measure::RampModulus => "GPa",
             Measure::PoissonRatio => "",
         }
@@ -155,7 +163,7 @@ impl Measure {
     /// Decimals shown in reports.
     pub fn digits(self) -> usize {
         match self {
-            Measure::PeakDisplacement | Measure::PoissonRatio => 3,
+            Measure::PeakDisplacement | Measure::RampPeakDisplacement | Measure::PoissonRatio => 3,
             _ => 2,
         }
     }
@@ -163,9 +171,10 @@ impl Measure {
     /// The test that measures it.
     pub fn test(self) -> Test {
         match self {
-            Measure::TensileStrength | Measure::PeakDisplacement | Measure::RampModulus => {
-                Test::Brazil
-            }
+            Measure::TensileStrength
+            | Measure::PeakDisplacement
+            | Measure::RampModulus
+            | Measure::RampPeakDisplacement => Test::Brazil,
             _ => Test::Ucs,
         }
     }

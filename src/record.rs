@@ -318,6 +318,13 @@ pub fn peak_ramp(curve: &[(f64, f64)]) -> Result<Ramp, String> {
     huber(&on, window)
 }
 
+/// The displacement at peak along `ramp` (the curve's [`peak_ramp`]): from where its line
+/// meets zero force to the curve's peak [mm]. It does not depend on the record's zero, its
+/// pre-load or a seating before the ramp, so a record and a model curve compare as they are.
+pub fn along_ramp(curve: &[(f64, f64)], ramp: &Ramp) -> f64 {
+    curve[peak(curve)].0 - ramp.displacement_at(0.0)
+}
+
 /// Reads a model curve (from first contact, rising) as the lab record `lab` was read: from
 /// where it first reaches the lab's pre-load, its ramp over the lab ramp's forces, capped at
 /// `RAMP`'s top share of its own rise where its peak is the lower.

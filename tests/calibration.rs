@@ -1192,45 +1192,63 @@ fn stroke_only(truth: Config, specimens: usize) -> synthetic::Plan {
     }
 }
 
-/// Records give a ramp target, and the simulator reads its own curve as a record is read: 5
-/// real-like records (a pre-load of 15 % of the peak, noise, drops) of a rock at twice the
-/// template's SFP give each the ramp stiffness / thickness that the simulator reports for the
-/// same packing, within 3 %, and the records' range is the target.
+/// Records give ramp targets, and the simulator reads its own curve as a record is read: 5
+/// real-like records (a pre-load of 15 % of the peak, noise, drops; a held pre-load's travel
+/// on two, a late zero on one) of a rock at twice the template's SFP give each the ramp
+/// stiffness / thickness and the displacement at peak along the ramp that the simulator
+/// reports for the same packing, within three of the record's own standard errors (a ramp
+/// after a plateau has fewer points); the records' ranges are the targets, and the
+/// displacement from each record's zero, which holds the plateaus' travel, is none.
 #[test]
-fn records_give_a_ramp_target_that_the_simulator_reads_alike() {
+fn records_give_ramp_targets_that_the_simulator_reads_alike() {
     let mut truth = Config::load(Path::new("tests/data/tiny_disc.toml")).unwrap();
     truth.platen.sfp *= 2.0;
     let dir = scratch("ramp-target");
-    let plan = stroke_only(truth.clone(), 5);
+    let mut plan = stroke_only(truth.clone(), 5);
+    plan.records.plateaus = vec![0, 2];
+    plan.records.late_zero = Some(3);
     let ds = synthetic::write(&plan, &dir).unwrap();
-    let lab: Vec<f64> = ds
-        .specimens
-        .iter()
-        .map(|s| s.ramp_modulus_gpa.unwrap())
-        .collect();
-    let range = ds.targets.get(Measure::RampModulus).unwrap().range;
-    let lo = lab.iter().cloned().fold(f64::INFINITY, f64::min);
-    let hi = lab.iter().cloned().fold(0.0, f64::max);
-    assert_eq!(range, [lo, hi]);
-    for (i, k) in lab.iter().enumerate() {
+    assert!(ds.targets.get(Measure::PeakDisplacement).is_none());
+    let measures = [Measure::RampModulus, Measure::RampPeakDisplacement];
+    let lab = |s: &bpmcal::io::lab::Specimen| [s.ramp_modulus_gpa, s.ramp_peak_displacement_mm];
+    for (k, m) in measures.into_iter().enumerate() {
+        let v: Vec<f64> = ds.specimens.iter().map(|s| lab(s)[k].unwrap()).collect();
+        let lo = v.iter().cloned().fold(f64::INFINITY, f64::min);
+        let hi = v.iter().cloned().fold(0.0, f64::max);
+        assert_eq!(ds.targets.get(m).unwrap().range, [lo, hi], "{m:?}");
+    }
+    for (i, s) in ds.specimens.iter().enumerate() {
         // The packing seed `synthetic::write` gives specimen i.
         let mut c = truth.clone();
         c.seed = 1000 + 100 * plan.seed + i as u64;
         let model = calibration::simulator()(&c, &[Test::Brazil]);
-        let m = model.get(Measure::RampModulus).unwrap();
-        assert!(
-            (m / k - 1.0).abs() < 0.03,
-            "s{}: model {m:.4} GPa, record {k:.4}",
-            i + 1
-        );
+        // The record's own standard errors: its ramp's fit, and for the displacement the
+        // slope's error at the lever of the fit's centre force, beside two points' 2 µm.
+        let ramp = bpmcal::record::peak_ramp(s.curve.as_ref().unwrap()).unwrap();
+        let (k, se) = (ramp.stiffness_kn_mm, ramp.se_kn_mm);
+        let sd = [
+            se / s.thickness_mm,
+            ramp.centre.1 * se / (k * k) + 0.002 * 2f64.sqrt(),
+        ];
+        for (j, m) in measures.into_iter().enumerate() {
+            let (x, r) = (model.get(m).unwrap(), lab(s)[j].unwrap());
+            assert!(
+                (x - r).abs() < 3.0 * sd[j],
+                "s{} {m:?}: model {x:.4}, record {r:.4} ± {:.4}",
+                i + 1,
+                sd[j]
+            );
+        }
     }
     let _ = std::fs::remove_dir_all(&dir);
 }
 
 /// A rock made on the 30 mm small disc at twice the template's platen coupling SFP and 1.3
-/// times its strengths, given as 10 stroke-only real-like records (no E, one size): calibrated
-/// on its curves, strengths and SFP free, it meets the records' strength and ramp stiffness on
-/// 8 held-out seeds, and the report says that SFP carries the ramp and PBN would look the same.
+/// times its strengths, given as 10 stroke-only real-like records (no E, one size, a held
+/// pre-load's travel on 3): calibrated on its curves by the default search, strengths and SFP
+/// free, it meets the records' strength, ramp stiffness and displacement at peak along the
+/// ramp on 8 held-out seeds, and the report says that SFP carries the ramp and PBN would look
+/// the same.
 #[test]
 #[cfg_attr(
     not(feature = "physics"),
@@ -1243,12 +1261,9 @@ fn records_without_e_calibrate_the_strength_and_the_ramp() {
     truth.bond.pbn_s *= 1.3;
     truth.bond.pbs_s *= 1.3;
     let dir = scratch("curves-without-e");
-    let mut ds = synthetic::write(&stroke_only(truth, 10), &dir).unwrap();
-    // The records start at their pre-load: their displacement from zero is not the model's,
-    // and the user gives no range for it.
-    ds.targets
-        .ranges
-        .retain(|t| t.measure != Measure::PeakDisplacement);
+    let mut plan = stroke_only(truth, 10);
+    plan.records.plateaus = vec![1, 4, 7];
+    let ds = synthetic::write(&plan, &dir).unwrap();
     let sfp = template.platen.sfp;
     let mut campaign = Campaign::default_for(PathBuf::from("tests/data/small_disc.toml"));
     campaign.free = vec![
@@ -1259,9 +1274,6 @@ fn records_without_e_calibrate_the_strength_and_the_ramp() {
     campaign.max_seeds = 8;
     campaign.validation_seeds = (11..19).collect();
     campaign.max_simulations = 80;
-    campaign.strategy = Strategy::Steps;
-    campaign.design = Some(0);
-    campaign.stall_evaluations = 4;
     let o = calibration::calibrate(
         &ds,
         &campaign,
@@ -1272,7 +1284,11 @@ fn records_without_e_calibrate_the_strength_and_the_ramp() {
     )
     .unwrap();
     let summary = calibration::report::summary_md(&o);
-    for m in [Measure::TensileStrength, Measure::RampModulus] {
+    for m in [
+        Measure::TensileStrength,
+        Measure::RampModulus,
+        Measure::RampPeakDisplacement,
+    ] {
         let j = o.validation.judged.iter().find(|j| j.measure == m).unwrap();
         assert_eq!(
             j.verdict,

@@ -261,6 +261,10 @@ pub struct Weights {
     /// Ramp stiffness / thickness range, when a target (default: 1).
     #[serde(default = "w_one")]
     pub ramp_modulus_gpa: f64,
+    /// Displacement at peak along the ramp, when a target (default: 0.5, as the displacement
+    /// at peak).
+    #[serde(default = "w_half")]
+    pub ramp_peak_displacement_mm: f64,
     /// Young's modulus range, when a target (default: 1).
     #[serde(default = "w_one")]
     pub youngs_modulus_gpa: f64,
@@ -295,6 +299,7 @@ impl Weights {
             Measure::TensileStrength => self.tensile_strength_mpa,
             Measure::PeakDisplacement => self.peak_displacement_mm,
             Measure::RampModulus => self.ramp_modulus_gpa,
+            Measure::RampPeakDisplacement => self.ramp_peak_displacement_mm,
             Measure::YoungsModulus => self.youngs_modulus_gpa,
             Measure::PoissonRatio => self.poisson_ratio,
             Measure::Ucs => self.ucs_mpa,
@@ -308,6 +313,7 @@ impl Default for Weights {
             tensile_strength_mpa: 1.0,
             peak_displacement_mm: 0.5,
             ramp_modulus_gpa: 1.0,
+            ramp_peak_displacement_mm: 0.5,
             youngs_modulus_gpa: 1.0,
             poisson_ratio: 1.0,
             ucs_mpa: 1.0,

@@ -133,6 +133,7 @@ pub fn lab_scatter(d: &Dataset) -> Vec<Scatter> {
                     Measure::TensileStrength => s.tensile_strength_mpa,
                     Measure::PeakDisplacement => s.peak_displacement_mm,
                     Measure::RampModulus => s.ramp_modulus_gpa,
+                    Measure::RampPeakDisplacement => s.ramp_peak_displacement_mm,
                     _ => None,
                 })
                 .collect();

@@ -15,13 +15,16 @@ use std::fmt::Write as _;
 use std::path::Path;
 
 /// The measures a calibration's runs report: those of every test its targets need, the
-/// ramp's only where it is a target (a dataset of records).
+/// ramp's only where they are targets (a dataset of records).
 fn measured(o: &Outcome) -> Vec<Measure> {
     let tests = o.targets.tests();
     Measure::ALL
         .into_iter()
         .filter(|m| tests.contains(&m.test()))
-        .filter(|&m| m != Measure::RampModulus || o.targets.get(m).is_some())
+        .filter(|&m| {
+            let ramp = [Measure::RampModulus, Measure::RampPeakDisplacement];
+            !ramp.contains(&m) || o.targets.get(m).is_some()
+        })
         .collect()
 }
 
@@ -288,8 +291,8 @@ fn parameters_md(o: &Outcome) -> String {
     let _ = match o.strategy {
         Strategy::Steps => writeln!(s, "\nThe search: {} screenings on the first search seed (a Latin hypercube over the bounds and the template, then the best {} of them again with their strengths scaled to the target strength), then {} candidates.",
             o.screened.len(), super::search::RESCREENED, o.history.len()),
-        Strategy::Surrogate => writeln!(s, "\nThe search: {} screenings on the first search seed (a Latin hypercube over the bounds and the template), the template on every search seed (candidate 0), then {} candidates each placed where a Gaussian-process surrogate of every target, refitted on every run so far, gives the met rule its highest probability.",
-            o.screened.len(), o.history.len().saturating_sub(1)),
+        Strategy::Surrogate => writeln!(s, "\nThe search: {} screenings on the first search seed (a Latin hypercube over the bounds and the template), the template on every search seed (candidate 0), then {} each placed where a Gaussian-process surrogate of every target, refitted on every run so far, gives the met rule its highest probability.",
+            o.screened.len(), match o.history.len().saturating_sub(1) { 1 => "1 candidate".to_string(), n => format!("{n} candidates") }),
     };
     s
 }

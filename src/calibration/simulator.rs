@@ -127,6 +127,10 @@ pub fn watched(watch: Watch) -> Simulator {
                                 Measure::RampModulus,
                                 ramp.stiffness_kn_mm / (m.thickness / MM),
                             );
+                            s.values.insert(
+                                Measure::RampPeakDisplacement,
+                                record::along_ramp(&s.detail.curve, &ramp),
+                            );
                         }
                     }
                     Test::Ucs => {

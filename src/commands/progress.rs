@@ -56,6 +56,7 @@ pub fn candidate_line(e: &bpmcal::calibration::Evaluation) -> String {
         .map(|(m, (x, _))| match m {
             // A modulus that is not E: named.
             Measure::RampModulus => format!("ramp k/t {}", m.show(*x)),
+            Measure::RampPeakDisplacement => format!("u_ramp {}", m.show(*x)),
             _ => m.show(*x),
         })
         .collect();

@@ -33,8 +33,8 @@ pub mod synthetic;
 use crate::calibration::{self, ledger::Ledger, Campaign, Key, Simulator, Strategy};
 use crate::error::{Error, Result};
 use crate::io::config::Config;
-use crate::io::lab::Dataset;
-use crate::measure::{Measure, Test};
+use crate::io::lab::{self, Dataset, Source, Target};
+use crate::measure::Measure;
 use crate::record::Reading;
 pub use cause::{Cause, Finding, Gauge, Status};
 pub use evidence::displacement_at;
@@ -295,6 +295,24 @@ fn free_for_the_base(campaign: &mut Campaign, ds: &Dataset, pbn_set: bool) -> Re
     Ok(())
 }
 
+/// `ds` with the base calibration's targets only: the strength and the displacement at peak,
+/// from the specimens' rows where the dataset made the one along the ramp its target instead.
+fn base_targets(ds: &Dataset) -> Dataset {
+    let mut d = ds.clone();
+    let kept = [Measure::TensileStrength, Measure::PeakDisplacement];
+    d.targets.ranges.retain(|t| kept.contains(&t.measure));
+    if d.targets.get(Measure::PeakDisplacement).is_none() {
+        if let Some(range) = lab::span(&ds.specimens, |s| s.peak_displacement_mm) {
+            d.targets.ranges.push(Target {
+                measure: Measure::PeakDisplacement,
+                range,
+                source: Source::Specimens,
+            });
+        }
+    }
+    d
+}
+
 /// Diagnoses `ds`: see the module doc. `simulator` runs every simulation: the base
 /// calibration's candidates, the noise floor, the compression tests and the reruns.
 pub fn diagnose(
@@ -313,14 +331,10 @@ pub fn diagnose(
     campaign.pbn_from_e = false;
     let modulus = steps::modulus_from_e(ds, &mut template, &simulator, opts)?;
     free_for_the_base(&mut campaign, ds, modulus.is_some())?;
-    // 2. The base calibration, on the Brazilian strength and displacement: E has set PBN in
-    // step 1, and the compression values and the records' ramps are the residuals step 5
-    // tests, not ranges to fit away.
-    let mut brazilian = ds.clone();
-    brazilian
-        .targets
-        .ranges
-        .retain(|t| t.measure.test() == Test::Brazil && t.measure != Measure::RampModulus);
+    // 2. The base calibration, on the Brazilian strength and the displacement at peak from
+    // each record's zero: E has set PBN in step 1, and the compression values, the records'
+    // ramps and their seating are the residuals step 5 tests, not ranges to fit away.
+    let brazilian = base_targets(ds);
     let outcome = calibration::calibrate(
         &brazilian,
         &campaign,

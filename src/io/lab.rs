@@ -5,13 +5,16 @@
 //! `poisson_ratio`, `ucs_mpa`; `targets`, the names of those values a calibration must meet,
 //! within `tolerance`, default 0.1 = ±10 %; the others are informative), `[targets]`
 //! (optional ranges of any measure: `tensile_strength_mpa`, `peak_displacement_mm`,
-//! `youngs_modulus_gpa`, `poisson_ratio`, `ucs_mpa`; and `failure_mode`). `specimens.csv`:
+//! `ramp_modulus_gpa`, `ramp_peak_displacement_mm`, `youngs_modulus_gpa`, `poisson_ratio`,
+//! `ucs_mpa`; and `failure_mode`). `specimens.csv`:
 //! columns `id,diameter_mm,thickness_mm,curve` plus optional `loading_rate_kn_s`,
 //! `tensile_strength_mpa`, `peak_displacement_mm`, `failure_mode`; `curve` (may be empty) is a
 //! path relative to the dataset to a CSV with header `displacement_mm,force_kn` (at least 3
 //! points, displacement not decreasing up to the peak force, which is above 0). Ids are unique and non-empty,
 //! sizes in (0, 1000] mm, unknown columns refused. Brazilian targets not given in `[targets]`
-//! are derived from the specimens (range = min..max).
+//! are derived from the specimens (range = min..max): the strength; where two or more curves
+//! can be read, their ramp stiffness / thickness and displacement at peak along the ramp
+//! (`crate::record`), else the displacement at peak.
 
 use super::curve::{csv_err, read_curve};
 use crate::error::{Error, Result};
@@ -77,7 +80,10 @@ impl Material {
             Measure::YoungsModulus => self.youngs_modulus_gpa,
             Measure::PoissonRatio => self.poisson_ratio,
             Measure::Ucs => self.ucs_mpa,
-            Measure::TensileStrength | Measure::PeakDisplacement | Measure::RampModulus => None,
+            Measure::TensileStrength
+            | Measure::PeakDisplacement
+            | Measure::RampModulus
+            | Measure::RampPeakDisplacement => None,
         }
     }
 
@@ -93,6 +99,7 @@ struct TargetsFile {
     tensile_strength_mpa: Option<Vec<f64>>,
     peak_displacement_mm: Option<Vec<f64>>,
     ramp_modulus_gpa: Option<Vec<f64>>,
+    ramp_peak_displacement_mm: Option<Vec<f64>>,
     youngs_modulus_gpa: Option<Vec<f64>>,
     poisson_ratio: Option<Vec<f64>>,
     ucs_mpa: Option<Vec<f64>>,
@@ -105,6 +112,7 @@ impl TargetsFile {
             Measure::TensileStrength => self.tensile_strength_mpa.as_deref(),
             Measure::PeakDisplacement => self.peak_displacement_mm.as_deref(),
             Measure::RampModulus => self.ramp_modulus_gpa.as_deref(),
+            Measure::RampPeakDisplacement => self.ramp_peak_displacement_mm.as_deref(),
             Measure::YoungsModulus => self.youngs_modulus_gpa.as_deref(),
             Measure::PoissonRatio => self.poisson_ratio.as_deref(),
             Measure::Ucs => self.ucs_mpa.as_deref(),
@@ -211,6 +219,8 @@ pub struct Specimen {
     /// The curve's ramp stiffness (`record::peak_ramp`) over the thickness [GPa], where it
     /// can be read.
     pub ramp_modulus_gpa: Option<f64>,
+    /// The curve's displacement at peak along that ramp (`record::along_ramp`) [mm].
+    pub ramp_peak_displacement_mm: Option<f64>,
     /// Observed mode.
     pub failure_mode: Option<FailureMode>,
 }
@@ -439,10 +449,13 @@ fn specimen(dir: &Path, sfile: &Path, row: Row) -> Result<Specimen> {
         Some(s) => Some(mode(s, sfile, &key("failure_mode"))?),
         None => None,
     };
-    let ramp_modulus_gpa = curve
-        .as_deref()
-        .and_then(|c| record::peak_ramp(c).ok())
-        .map(|r| r.stiffness_kn_mm / row.thickness_mm);
+    let ramp = curve.as_deref().and_then(|c| {
+        let r = record::peak_ramp(c).ok()?;
+        Some((
+            r.stiffness_kn_mm / row.thickness_mm,
+            record::along_ramp(c, &r),
+        ))
+    });
     Ok(Specimen {
         id: row.id,
         diameter_mm: row.diameter_mm,
@@ -451,8 +464,20 @@ fn specimen(dir: &Path, sfile: &Path, row: Row) -> Result<Specimen> {
         loading_rate_kn_s: row.loading_rate_kn_s,
         tensile_strength_mpa: strength,
         peak_displacement_mm: row.peak_displacement_mm.or(peak.map(|p| p.0)),
-        ramp_modulus_gpa,
+        ramp_modulus_gpa: ramp.map(|r| r.0),
+        ramp_peak_displacement_mm: ramp.map(|r| r.1),
         failure_mode,
+    })
+}
+
+/// The range min..max of what `f` gives over `specimens`, where any does.
+pub fn span(specimens: &[Specimen], f: impl Fn(&Specimen) -> Option<f64>) -> Option<[f64; 2]> {
+    let v: Vec<f64> = specimens.iter().filter_map(f).collect();
+    (!v.is_empty()).then(|| {
+        [
+            v.iter().cloned().fold(f64::INFINITY, f64::min),
+            v.iter().cloned().fold(0.0, f64::max),
+        ]
     })
 }
 
@@ -499,15 +524,12 @@ fn targets(d: &DatasetFile, specimens: &[Specimen], file: &Path) -> Result<Targe
             return Err(Error::invalid(&key, format!("lists {name} twice")).in_file(file));
         }
     }
-    let span = |f: &dyn Fn(&Specimen) -> Option<f64>| {
-        let v: Vec<f64> = specimens.iter().filter_map(f).collect();
-        (!v.is_empty()).then(|| {
-            [
-                v.iter().cloned().fold(f64::INFINITY, f64::min),
-                v.iter().cloned().fold(0.0, f64::max),
-            ]
-        })
-    };
+    let span = |f: &dyn Fn(&Specimen) -> Option<f64>| span(specimens, f);
+    let records = specimens
+        .iter()
+        .filter(|s| s.ramp_modulus_gpa.is_some())
+        .count()
+        >= 2;
     let mut ranges = Vec::new();
     for m in Measure::ALL {
         let target = |range, source| Target {
@@ -532,17 +554,13 @@ fn targets(d: &DatasetFile, specimens: &[Specimen], file: &Path) -> Result<Targe
             ranges.push(target([v * (1.0 - tol), v * (1.0 + tol)], Source::Material));
         } else if let Some(r) = match m {
             Measure::TensileStrength => span(&|s| s.tensile_strength_mpa),
-            Measure::PeakDisplacement => span(&|s| s.peak_displacement_mm),
+            // Where records can be read, the displacement from a record's zero holds what
+            // comes before its ramp (a held pre-load's travel, a toe, a late zero): the one
+            // along the ramp is the target instead.
+            Measure::PeakDisplacement if !records => span(&|s| s.peak_displacement_mm),
             // Read off two or more records: one record's ramp is no range.
-            Measure::RampModulus
-                if specimens
-                    .iter()
-                    .filter(|s| s.ramp_modulus_gpa.is_some())
-                    .count()
-                    >= 2 =>
-            {
-                span(&|s| s.ramp_modulus_gpa)
-            }
+            Measure::RampModulus if records => span(&|s| s.ramp_modulus_gpa),
+            Measure::RampPeakDisplacement if records => span(&|s| s.ramp_peak_displacement_mm),
             _ => None,
         } {
             ranges.push(target(r, Source::Specimens));
