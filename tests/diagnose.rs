@@ -325,7 +325,8 @@ fn plateaus_on_seven_of_ten_records_are_named_seating_on_exactly_those_with_thei
 }
 
 /// The same records made at 2.9 times the model's SFP, a lab ramp about twice as stiff, behind
-/// the plateaus: seating named on those 7, and the coupling with it, SFP up, within 20 %.
+/// the plateaus: seating named on those 7, and the coupling with it, SFP up, within 20 %,
+/// resolved to 20 % by its rerun, the hidden SFP inside its interval.
 /// In the physics tier, beside the plateaus alone.
 #[test]
 #[cfg_attr(
@@ -365,6 +366,15 @@ fn a_stiffer_lab_ramp_behind_plateaus_is_named_seating_and_coupling_with_sfp_up(
         g.error_after < g.error_before && g.held_out.unwrap().gain > 0.0,
         "{g:?}"
     );
+    // At 2.9 times, the ramp still moves with SFP: the rerun resolves it, and the hidden SFP
+    // lies in its interval.
+    let r = g
+        .resolution
+        .as_ref()
+        .expect("the coupling says how closely");
+    assert!(r.resolved(), "{r:?}");
+    let [lo, hi] = r.interval.unwrap();
+    assert!(lo <= k && k <= hi, "SFP {k:.2} outside {r:?}");
 }
 
 /// The case on the 50 mm granite set (docs/diagnose.md): 10 stroke-only real-like
@@ -412,7 +422,14 @@ fn fifty_mm_stroke_only_records_name_the_coupling_and_the_plateaus() {
         (sfp / hidden - 1.0).abs() <= 0.2,
         "SFP {sfp:.2} against {hidden:.2}"
     );
-    assert!(c.gain.unwrap().held_out.unwrap().gain > 0.0);
+    let g = c.gain.unwrap();
+    assert!(g.held_out.unwrap().gain > 0.0);
+    let r = g.resolution.expect("the coupling says how closely");
+    let [lo, hi] = r.interval.expect("an interval");
+    assert!(
+        lo <= hidden && hidden <= hi,
+        "SFP {hidden:.2} outside {r:?}"
+    );
     let note = &d
         .causes
         .iter()
@@ -535,8 +552,9 @@ fn a_record_made_by_the_model_itself_reads_as_its_curve_within_its_noise() {
 /// A lab whose platen coupling is stiffer than the model's (real-like records made at a drawn
 /// 2-5 times the template's SFP): the model is the softer one, and the cause names its
 /// coupling with SFP up, measured on the rerun, which brings the model's ramp to the lab's
-/// within the noise. Its SFP is not asserted to 20 %: above about 3 times the template's, the
-/// tiny disc's ramp no longer moves with SFP beyond its noise (docs/diagnose.md).
+/// within the noise. Its size is within 20 % of the hidden SFP where the reruns resolve it
+/// to 20 %; where they do not (above about 3 times the template's, the tiny disc's ramp
+/// hardly moves with SFP), the report says so, and the hidden SFP lies in the interval given.
 /// In the physics tier: tier 1 keeps the stroke-only records of a stiffer lab, SFP up.
 #[test]
 #[cfg_attr(
@@ -557,6 +575,30 @@ fn a_stiffer_lab_coupling_is_named_coupling_with_sfp_up() {
     assert_eq!(g.measured_by, "rerun");
     assert!(g.error_after < g.error_before, "gain {g:?}");
     assert!(g.held_out.unwrap().gain > 0.0, "held out {g:?}");
+    let (_, template) =
+        Campaign::load(Path::new("tests/data/diagnose_tiny_campaign.toml")).unwrap();
+    let synthetic::Effect::Coupling(k) = synthetic::Effect::at(Some(Cause::Coupling), u, 3.3, 0.9)
+    else {
+        unreachable!("a coupling's effect")
+    };
+    let hidden = template.platen.sfp * k;
+    let r = g
+        .resolution
+        .as_ref()
+        .expect("the coupling's reruns say how closely");
+    let sfp = d.extension_params[0].1;
+    if r.resolved() {
+        assert!(
+            (sfp / hidden - 1.0).abs() < 0.2,
+            "SFP {sfp:.3}, hidden {hidden:.3}: {r:?}"
+        );
+    } else {
+        let said = diagnose::report::summary_md(&d);
+        assert!(said.contains("not resolved"), "{said}");
+        if let Some([lo, hi]) = r.interval {
+            assert!(lo <= hidden && hidden <= hi, "hidden {hidden:.3}: {r:?}");
+        }
+    }
     let after = d
         .causes_after
         .iter()
@@ -781,6 +823,10 @@ fn diagnose_on_a_stand_in_names_each_test_system_cause_and_its_size() {
         summary(&stiff)
     );
     assert_eq!(stiff.gain.as_ref().unwrap().measured_by, "rerun");
+    let r = stiff.gain.as_ref().unwrap().resolution.as_ref().unwrap();
+    assert!(r.resolved(), "{r:?}");
+    let [lo, hi] = r.interval.unwrap();
+    assert!(lo <= 2.0 && 2.0 <= hi, "{r:?}");
 
     // Ramps that scatter from specimen to specimen (±30 % of the stand-in's compliance), with
     // no common level: nothing named, and the reason said.

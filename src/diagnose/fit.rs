@@ -482,6 +482,14 @@ pub fn signed_level(d: &[Residual], per_force: bool) -> f64 {
     wls(d, shape, tau2).first().copied().unwrap_or(0.0)
 }
 
+/// The signed level of `d` (a common level, as [`signed_level`] takes it) and its standard
+/// error, with the lab scatter fitted about that level.
+pub fn signed_level_se(d: &[Residual]) -> (f64, f64) {
+    let tau2 = fit(d, Model::scattered(Shape::Level { signed: true })).tau2;
+    let info: f64 = d.iter().map(|p| 1.0 / (p.var + tau2)).sum();
+    (signed_level(d, false), info.sqrt().recip())
+}
+
 /// The model's own platen coupling off the lab's: the residuals (lab − model ramp
 /// compliances [mm/kN], or peak displacements over their force) share a level a of either
 /// sign, which the coupling takes up. Its compliance `c_p` [mm/kN] scales as 1 / SFP, so

@@ -141,6 +141,32 @@ pub struct Gain {
     pub held_out: Option<fit::HeldOut>,
     /// Units of the errors.
     pub units: &'static str,
+    /// How closely the reruns pin the extension's size, where the law can tell.
+    pub resolution: Option<Resolution>,
+}
+
+/// How closely an extension's parameter is known from its last rerun: where the residual's
+/// level would be zero, given how fast it moves with the parameter and its own error.
+#[derive(Clone, Debug, Serialize)]
+pub struct Resolution {
+    /// The parameter.
+    pub param: String,
+    /// Its value on the last rerun.
+    pub value: f64,
+    /// Its 90 % interval; `None` where the residual does not move with the parameter.
+    pub interval: Option<[f64; 2]>,
+}
+
+impl Resolution {
+    /// The share of its value within which a parameter's interval must lie to be resolved.
+    pub const WITHIN: f64 = 0.2;
+
+    /// The interval lies within [`Self::WITHIN`] of the value.
+    pub fn resolved(&self) -> bool {
+        self.interval.is_some_and(|[lo, hi]| {
+            lo >= self.value * (1.0 - Self::WITHIN) && hi <= self.value * (1.0 + Self::WITHIN)
+        })
+    }
 }
 
 /// A named cause and its extension (`Diagnosis::also`: those after the first, each fitted on

@@ -49,6 +49,8 @@ pub fn json(d: &Diagnosis) -> serde_json::Value {
             "criterion_delta": g.criterion_delta,
             "measured_by": g.measured_by,
             "units": g.units,
+            "held_out": g.held_out,
+            "resolution": g.resolution,
         })),
         "modulus": d.modulus,
         "compression": d.compression,
@@ -92,8 +94,22 @@ fn gain(g: &super::Gain) -> String {
             )
         },
     );
+    let pinned = g.resolution.as_ref().map_or(String::new(), |r| match r.interval {
+        Some([lo, hi]) if r.resolved() => format!(
+            " `{}` {:.3}, its 90 % interval {lo:.3}-{hi:.3} from the last rerun: resolved within {:.0} %.",
+            r.param, r.value, 100.0 * super::Resolution::WITHIN
+        ),
+        Some([lo, hi]) => format!(
+            " `{}` {:.3}, its 90 % interval {lo:.3}-{hi:.3} from the last rerun: not resolved within {:.0} %; the data move too little with it there.",
+            r.param, r.value, 100.0 * super::Resolution::WITHIN
+        ),
+        None => format!(
+            " `{}` {:.3} is not resolved: the data do not move with it there.",
+            r.param, r.value
+        ),
+    });
     format!(
-        "Its extension takes the error from {:.4} to {:.4} ({}, {}); ΔAIC {:.1}; {held}.",
+        "Its extension takes the error from {:.4} to {:.4} ({}, {}); ΔAIC {:.1}; {held}.{pinned}",
         g.error_before, g.error_after, g.units, g.measured_by, g.criterion_delta
     )
 }

@@ -127,6 +127,9 @@ fn apply(
     if scale != 1.0 {
         params.push((STRENGTH_SCALE.to_string(), scale));
     }
+    let resolution = after.as_deref().and_then(|latest| {
+        law.resolution((&next, &Evidence::new(ev.ctx, latest, next.platen.sfp)))
+    });
     let (after, error_after, units) = match after {
         None => (None, Some(fit.rms_after), law.units(ev)),
         Some(runs) => {
@@ -157,6 +160,7 @@ fn apply(
                 measured_by: gauge.label(),
                 held_out: fit.held_out,
                 units,
+                resolution,
             }),
         },
         after,

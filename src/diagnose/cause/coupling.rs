@@ -8,9 +8,13 @@
 use super::{param, Law};
 use crate::diagnose::evidence::{peak_force, Evidence, Readings, Sims};
 use crate::diagnose::fit::{self, Fit, Residual};
+use crate::diagnose::Resolution;
 use crate::io::config::Config;
 use crate::math::mean_sd;
 use crate::record::Reading;
+
+/// The standard normal's 95 % quantile: a two-sided 90 % interval.
+const Z90: f64 = 1.645;
 
 /// LS-DYNA's SFP of the platen coupling.
 pub(super) const SFP: &str = "platen.sfp";
@@ -146,6 +150,27 @@ impl Law for Coupling {
             };
             let s2 = (s0.ln() + t * (s1 / s0).ln()).exp().clamp(lo, hi);
             vec![(SFP.to_string(), s2)]
+        })
+    }
+
+    /// Where the ramps' level would be zero in ln SFP, and its 90 % interval: the model's ramp
+    /// compliance is its bonds' plus its platen contacts' c_p / SFP, so the level moves with
+    /// ln SFP at the platen contacts' share φ of it (read on the latest runs), and the level's
+    /// standard error over φ is that of ln SFP. Where φ is small, the ramp hardly moves with
+    /// SFP and the interval is wide; without ramps the law cannot tell.
+    fn resolution(&self, (config, ev): (&Config, &Evidence)) -> Option<Resolution> {
+        let (d, false) = data(ev)? else { return None };
+        let (a, se) = fit::signed_level_se(d);
+        let phi = mean_sd(&d.iter().map(|p| p.x).collect::<Vec<_>>()).0;
+        let s = config.platen.sfp;
+        let interval = (phi > 0.0).then(|| {
+            let (at, half) = (s.ln() - a / phi, Z90 * se / phi);
+            [(at - half).exp(), (at + half).exp()]
+        });
+        Some(Resolution {
+            param: SFP.to_string(),
+            value: s,
+            interval: interval.filter(|[lo, hi]| lo.is_finite() && hi.is_finite()),
         })
     }
 }

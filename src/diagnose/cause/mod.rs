@@ -226,6 +226,12 @@ pub(crate) trait Law: Sync {
     ) -> Option<Vec<(String, f64)>> {
         None
     }
+
+    /// How closely the runs of `config` with the extension, read as `ev`, pin its size;
+    /// `None`: the law cannot tell.
+    fn resolution(&self, _run: (&Config, &Evidence)) -> Option<super::Resolution> {
+        None
+    }
 }
 
 /// The value of parameter `key` in `params`.
