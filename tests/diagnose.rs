@@ -166,6 +166,8 @@ macro_rules! named {
             if $cause != "none" {
                 let g = d.gain.as_ref().expect("a named cause has a measured gain");
                 assert!(g.error_after < g.error_before, "gain {g:?}");
+                // Held out where its values can be (a single UCS cannot).
+                assert!(g.held_out.is_none_or(|h| h.gain > 0.0), "held out {g:?}");
                 assert!(!d.extension_params.is_empty() || $cause == "ucs_bts_ratio");
             } else {
                 assert!(
@@ -197,6 +199,7 @@ fn a_hidden_series_spring_on_the_tiny_disc_is_named_compliance() {
     );
     let g = d.gain.as_ref().expect("a named cause has a measured gain");
     assert!(g.error_after < g.error_before, "gain {g:?}");
+    spring_matches(&d, u);
 }
 
 /// Real-like records on the tiny disc (a pre-load of 15 % of the peak, 30-130 points at
@@ -241,6 +244,30 @@ fn a_series_spring_in_real_like_records_on_the_tiny_disc_is_named_compliance() {
         "magnitude {u:.2}: {}",
         summary(&d)
     );
+    spring_matches(&d, u);
+}
+
+/// The series spring a diagnosis named against the one hidden at magnitude `u`: within 20 %,
+/// with a held-out gain > 0.
+fn spring_matches(d: &Diagnosis, u: f64) {
+    let synthetic::Effect::Compliance(hidden) =
+        synthetic::Effect::at(Some(Cause::Compliance), u, 3.3, 0.9)
+    else {
+        unreachable!("a series spring's effect")
+    };
+    let c = d
+        .extension_params
+        .iter()
+        .find(|p| p.0 == "test_system.compliance_mm_per_kn")
+        .expect("the spring's compliance")
+        .1;
+    assert!(
+        (c / hidden - 1.0).abs() <= 0.2,
+        "{c:.4} mm/kN against the hidden {hidden:.4}: {}",
+        summary(d)
+    );
+    let g = d.gain.as_ref().expect("a named cause has a measured gain");
+    assert!(g.held_out.unwrap().gain > 0.0, "held out {g:?}");
 }
 
 /// The seating a diagnosis read on each carrier, against what the records hid: the same
