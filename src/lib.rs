@@ -18,7 +18,7 @@
 //! numerics and time them.
 //!
 //! Calibration: `io::lab` (dataset, named targets) + `calibration::campaign` (free
-//! parameters, seeds, budget) → `calibration` (a search over an `Objective` that runs the
+//! parameters, seeds, budget; `calibration::tie` holds PBN to a lab's E) → `calibration` (a search over an `Objective` that runs the
 //! tests its targets need on seeds in parallel and keeps every run in the
 //! `calibration::ledger`: by default a sequential design on `calibration::surrogate`'s
 //! Gaussian processes, whose accepted sets are the `calibration::region`) → `calibration::report` (best config, history, summary, plots,

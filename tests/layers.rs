@@ -123,18 +123,21 @@ fn an_upward_import_is_caught() {
 /// intervals (`Evaluation::judged`, `Validation::judged`): they recompute none.
 #[test]
 fn the_report_reads_the_verdicts_met_made_once() {
-    let src = Path::new(env!("CARGO_MANIFEST_DIR")).join("src/calibration/report.rs");
-    let code: String = std::fs::read_to_string(src)
-        .unwrap()
-        .lines()
-        .map(|l| l.split("//").next().unwrap_or_default())
-        .collect();
-    let calls: Vec<&str> = ["met::verdict", "met::interval", "met::judge", "objective::"]
-        .into_iter()
-        .filter(|c| code.contains(c))
-        .collect();
-    assert!(
-        calls.is_empty(),
-        "calibration/report.rs recomputes through {calls:?}"
-    );
+    let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("src/calibration/report");
+    let mut files = 0;
+    for entry in std::fs::read_dir(&dir).unwrap() {
+        let path = entry.unwrap().path();
+        let code: String = std::fs::read_to_string(&path)
+            .unwrap()
+            .lines()
+            .map(|l| l.split("//").next().unwrap_or_default())
+            .collect();
+        let calls: Vec<&str> = ["met::verdict", "met::interval", "met::judge", "objective::"]
+            .into_iter()
+            .filter(|c| code.contains(c))
+            .collect();
+        assert!(calls.is_empty(), "{path:?} recomputes through {calls:?}");
+        files += 1;
+    }
+    assert!(files >= 2, "the report's files in {dir:?}");
 }

@@ -21,18 +21,20 @@ pub mod report;
 pub mod search;
 pub mod simulator;
 pub mod surrogate;
+pub mod tie;
 pub mod validation;
 
 use crate::error::{Error, Result};
 use crate::io::config::Config;
 use crate::io::lab::{Dataset, Targets};
 use crate::measure::{Measure, Test};
-pub use campaign::{default_free, Campaign, FreeParam, Key, ModulusTie, Scale, Strategy, Weights};
+pub use campaign::{default_free, Campaign, FreeParam, Key, Scale, Strategy, Weights};
 use ledger::Ledger;
 pub use objective::{score, Book, Evaluation, Objective};
 pub use search::{search, StopReason};
 pub use simulator::{simulator, watched, Detail, RunSummary, Simulator, Watch};
 use std::sync::{Arc, Mutex};
+pub use tie::ModulusTie;
 pub use validation::{sensitivities, validate, Sensitivity, Validation};
 
 /// Everything a calibration produced.

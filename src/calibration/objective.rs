@@ -14,10 +14,11 @@
 //! is run on more seeds, up to the campaign's `max_seeds`, so that its verdict is taken on
 //! them all.
 
-use super::campaign::{FreeParam, ModulusTie, Weights};
+use super::campaign::{FreeParam, Weights};
 use super::ledger::{self, Ledger};
 use super::met::{self, Judged, Verdict};
 use super::simulator::{RunSummary, Simulator};
+use super::tie::ModulusTie;
 use crate::error::{Error, Result};
 use crate::io::config::Config;
 use crate::io::lab::{Target, Targets};

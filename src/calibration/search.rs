@@ -15,7 +15,7 @@
 
 mod sequential;
 
-use super::campaign::{Campaign, Key, Strategy, STRENGTHS};
+use super::campaign::{coords, Campaign, Key, Strategy, STRENGTHS};
 use super::objective::{score, Book, Evaluation, Objective};
 use crate::error::{Error, Result};
 use crate::io::config::Config;
@@ -257,9 +257,7 @@ impl<'a> Gate<'a> {
             return Ok(None);
         }
         self.polished.borrow_mut().push(e.index);
-        let u: Vec<f64> = (self.probe.free.iter().zip(&e.params))
-            .map(|(f, &v)| f.coord(v))
-            .collect();
+        let u = coords(&self.probe.free, &e.params);
         match step(&self.probe, e, &u, Some(BRANCH_SLOPE)) {
             Some(v) => self.probe.evaluate(&v).map(Some),
             None => Ok(None),

@@ -7,7 +7,7 @@
 //! scaling laws a bonded network follows (disc strength proportional to the bond strengths,
 //! E to PBN) are the linear trend, and the kernel carries what they leave.
 
-use super::campaign::FreeParam;
+use super::campaign::{coords, FreeParam};
 use super::met::t95;
 use super::objective::Evaluation;
 use super::simulator::RunSummary;
@@ -155,11 +155,7 @@ fn fit_one(goal: Goal, free: &[FreeParam], evaluated: &[Evaluation]) -> Result<F
     let mut ys = Vec::new();
     let (mut within, mut dof) = (0.0, 0usize);
     for e in evaluated {
-        let u: Vec<f64> = free
-            .iter()
-            .zip(&e.params)
-            .map(|(f, &v)| f.coord(v))
-            .collect();
+        let u = coords(free, &e.params);
         let y: Vec<f64> = e.runs.iter().filter_map(|r| goal.of(r)).collect();
         if y.len() > 1 {
             let m = y.iter().sum::<f64>() / y.len() as f64;

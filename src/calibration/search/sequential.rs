@@ -7,7 +7,7 @@
 //! last surrogate accepts.
 
 use super::{latin_hypercube, template_point, Gate, Search, Stall, StopReason};
-use crate::calibration::campaign::Campaign;
+use crate::calibration::campaign::{coords, Campaign};
 use crate::calibration::objective::{Book, Evaluation, Objective};
 use crate::calibration::region::Region;
 use crate::calibration::surrogate::Surrogate;
@@ -109,13 +109,7 @@ fn samples(book: &Arc<Mutex<Book>>) -> Vec<Evaluation> {
 fn candidates(obj: &Objective, book: &Arc<Mutex<Book>>) -> Vec<Vec<f64>> {
     let b = book.lock().expect("book");
     (b.history.iter())
-        .map(|e| {
-            obj.free
-                .iter()
-                .zip(&e.params)
-                .map(|(f, &v)| f.coord(v))
-                .collect()
-        })
+        .map(|e| coords(&obj.free, &e.params))
         .collect()
 }
 

@@ -18,6 +18,10 @@
 
 use serde::Serialize;
 
+mod held_out;
+use held_out::held_out;
+pub use held_out::HeldOut;
+
 /// ΔAIC below which a cause is supported.
 pub const SUPPORT: f64 = -5.0;
 
@@ -45,22 +49,6 @@ impl Residual {
             df: f64::INFINITY,
         }
     }
-}
-
-/// The gain of an extension on specimens held out from its fit (leave-one-out).
-#[derive(Clone, Copy, Debug, Serialize)]
-pub struct HeldOut {
-    /// Mean held-out deviance gain per specimen, 2 (ln p_extension − ln p_model): > 0 when
-    /// the extension predicts a specimen it has not seen the better.
-    pub gain: f64,
-    /// Its standard error over the specimens.
-    pub se: f64,
-    /// RMS held-out error of the model alone's mean prediction, in the residuals' units.
-    pub rms_before: f64,
-    /// RMS held-out error of the extension's mean prediction.
-    pub rms_after: f64,
-    /// Specimens held out, one at a time.
-    pub n: usize,
 }
 
 /// A fitted extension.
@@ -409,67 +397,6 @@ pub fn compare(d: &[Residual], null: Model, alt: Model, keys: &[&str]) -> Fit {
     }
 }
 
-/// The most degrees of freedom a mixture's carriers' part predicts with: a carrier's effect
-/// (a record's own seating travel, set by its ends and its machine's pre-load, not by the
-/// rock) is told by the others in its scale, not in its value, so the prediction keeps a
-/// heavy tail however many carriers there are.
-const CARRIER_DF: f64 = 2.0;
-
-/// `model` fitted to `rest` to predict a residual it has not seen: Student's t with as many
-/// degrees of freedom as values informed each part, less its mean's parameters (the
-/// predictive of a Gaussian whose variance is estimated; a mixture's carriers are the values
-/// in its carriers' part).
-fn predictive(rest: &[Residual], model: Model) -> Fitted {
-    let mut f = fit(rest, model);
-    let n = rest.len() as f64;
-    let own = match model.shape {
-        Shape::Zero | Shape::Mixture => 0.0,
-        Shape::Trend => 2.0,
-        _ => 1.0,
-    };
-    let tau = if model.scatter { 1.0 } else { 0.0 };
-    let carriers = f.resp.iter().sum::<f64>();
-    f.df_cap = if model.scatter || model.shape == Shape::Mixture {
-        (
-            (n - own - tau).max(1.0),
-            (carriers - 1.0).clamp(1.0, CARRIER_DF),
-        )
-    } else {
-        (f64::INFINITY, f64::INFINITY)
-    };
-    f
-}
-
-/// Leave-one-out over the residuals: each predicted by `null` and by `alt` fitted to the
-/// others (at least 3 in all).
-fn held_out(d: &[Residual], null: Model, alt: Model) -> Option<HeldOut> {
-    if d.len() < 3 {
-        return None;
-    }
-    let (mut gains, mut e0, mut e1) = (vec![], vec![], vec![]);
-    for i in 0..d.len() {
-        let rest: Vec<Residual> = d
-            .iter()
-            .enumerate()
-            .filter(|&(j, _)| j != i)
-            .map(|(_, p)| *p)
-            .collect();
-        let (f0, f1) = (predictive(&rest, null), predictive(&rest, alt));
-        let p = &d[i];
-        gains.push(2.0 * (f1.ln_p(alt.shape, p) - f0.ln_p(null.shape, p)));
-        e0.push(p.r - f0.mean(null.shape, p.x));
-        e1.push(p.r - f1.mean(alt.shape, p.x));
-    }
-    let (gain, sd) = crate::math::mean_sd(&gains);
-    Some(HeldOut {
-        gain,
-        se: sd / (gains.len() as f64).sqrt(),
-        rms_before: rms(e0.into_iter()),
-        rms_after: rms(e1.into_iter()),
-        n: d.len(),
-    })
-}
-
 /// The weighted level a of the residuals, of either sign, at the lab scatter the model alone
 /// fits them with: r = a, or r = a x with `per_force`.
 pub fn signed_level(d: &[Residual], per_force: bool) -> f64 {
@@ -619,166 +546,4 @@ pub fn scatter(d: &[Residual], key: &str) -> Fit {
 }
 
 #[cfg(test)]
-mod tests {
-    use super::*;
-
-    fn data(f: impl Fn(f64) -> f64, var: f64) -> Vec<Residual> {
-        (1..=10)
-            .map(|k| {
-                let x = k as f64;
-                Residual::known(x, f(x), var)
-            })
-            .collect()
-    }
-
-    fn zero() -> Model {
-        Model::scattered(Shape::Zero)
-    }
-
-    #[test]
-    fn the_coupling_takes_a_level_of_either_sign_into_its_sfp() {
-        let at = |r: f64| Residual::known(5.0, r, 1e-4);
-        // The lab's ramp compliance is 0.05 mm/kN below the model's, whose coupling gives 0.1.
-        let (f, bound) = coupling(&[at(-0.05), at(-0.048), at(-0.052)], 0.1, 1.0, false, "sfp");
-        assert!(f.delta_aic < SUPPORT && f.holds_out() && !bound, "{f:?}");
-        assert!((f.params[0].1 - 2.0).abs() < 1e-9, "{f:?}");
-        // A lab 0.05 mm/kN softer: a coupling of 0.15 mm/kN, SFP 0.1 / 0.15 of the model's.
-        let (g, _) = coupling(&[at(0.05), at(0.048), at(0.052)], 0.1, 1.0, false, "sfp");
-        assert!(g.delta_aic < SUPPORT, "{g:?}");
-        assert!((g.params[0].1 - 2.0 / 3.0).abs() < 1e-9, "{g:?}");
-        // More than the coupling holds: SFP stops at ten times, or at a tenth, and says so.
-        let (h, bound) = coupling(&[at(-0.2)], 0.1, 1.5, false, "sfp");
-        assert_eq!((h.params[0].1, bound), (15.0, true));
-        let (i, bound) = coupling(&[at(5.0)], 0.1, 1.5, false, "sfp");
-        assert!((i.params[0].1 - 0.15).abs() < 1e-12 && bound, "{i:?}");
-        // Nothing to take up: SFP kept, the parameter charged.
-        let (j, _) = coupling(&[at(0.0), at(0.0), at(0.0)], 0.1, 1.5, false, "sfp");
-        assert_eq!(j.params[0].1, 1.5);
-        assert!((j.delta_aic - 2.0).abs() < 1e-9, "{j:?}");
-    }
-
-    #[test]
-    fn a_series_spring_is_found_and_charged_one_parameter() {
-        let spring = Model::scattered(Shape::Proportional { signed: false });
-        let fit = compare(&data(|x| 0.02 * x, 1e-4), zero(), spring, &["c"]);
-        assert!((fit.params[0].1 - 0.02).abs() < 1e-12);
-        assert!(fit.delta_aic < -30.0 && fit.holds_out(), "{fit:?}");
-        assert!(fit.held_out.unwrap().rms_after < 1e-9, "{fit:?}");
-        let none = compare(&data(|_| 0.0, 1e-4), zero(), spring, &["c"]);
-        assert_eq!(
-            none.delta_aic, 2.0,
-            "nothing to explain costs its parameter"
-        );
-    }
-
-    #[test]
-    fn the_specimens_own_scatter_is_charged_before_a_level_is_supported() {
-        // ±0.1 from specimen to specimen, a level of 0.02 and a seed noise of 0.01: without
-        // the lab's scatter in the likelihood the level would look 20 standard errors strong.
-        let d = data(|x| 0.02 + if x as i64 % 2 == 0 { 0.1 } else { -0.1 }, 1e-4);
-        let level = Model::scattered(Shape::Level { signed: false });
-        let f = compare(&d, zero(), level, &["a"]);
-        assert!(f.delta_aic > SUPPORT, "{f:?}");
-        assert!(
-            (f.scatter.0 - 0.1).abs() < 0.02,
-            "the scatter it charged: {f:?}"
-        );
-        let naive = compare(
-            &d,
-            Model {
-                scatter: false,
-                ..zero()
-            },
-            Model {
-                scatter: false,
-                ..level
-            },
-            &["a"],
-        );
-        assert!(naive.delta_aic < -30.0, "{naive:?}");
-        // The same level alone, with the noise: supported.
-        let g = compare(
-            &data(|x| 0.1 + 0.005 * (x % 3.0 - 1.0), 1e-4),
-            zero(),
-            level,
-            &["a"],
-        );
-        assert!(g.delta_aic < SUPPORT && g.holds_out(), "{g:?}");
-    }
-
-    #[test]
-    fn a_mixture_names_its_carriers_and_each_ones_own_effect() {
-        // Curves 2, 5 and 6 of 8 seat by 0.3-1.1 mm; the rest read within 0.01 mm.
-        let travel = [0.0, 0.3, 0.0, 0.0, 0.7, 1.1, 0.0, 0.0];
-        let d: Vec<Residual> = travel
-            .iter()
-            .enumerate()
-            .map(|(i, &t)| Residual::known(1.0, t + 0.01 * (i as f64 - 3.5) / 3.5, 1e-4))
-            .collect();
-        let m = compare(&d, zero(), Model::scattered(Shape::Mixture), &["u"]);
-        assert_eq!(m.carriers.as_deref(), Some(&[1, 4, 5][..]), "{m:?}");
-        for &i in &[1, 4, 5] {
-            assert!((m.effects[i] - d[i].r).abs() < 0.01, "{m:?}");
-        }
-        assert!(m.delta_aic < -20.0 && m.holds_out(), "{m:?}");
-        let common = compare(
-            &d,
-            zero(),
-            Model::scattered(Shape::Level { signed: false }),
-            &["u"],
-        );
-        assert!(
-            m.delta_aic < common.delta_aic,
-            "mixture {m:?}, common {common:?}"
-        );
-        // Nothing: no support.
-        let clean = data(|x| 0.005 * (x % 3.0 - 1.0), 1e-4);
-        assert!(
-            compare(&clean, zero(), Model::scattered(Shape::Mixture), &["u"]).delta_aic > SUPPORT
-        );
-    }
-
-    #[test]
-    fn an_extension_that_fits_in_sample_only_loses_on_held_out_specimens() {
-        // Two of four specimens carry 0.3 and 3 at a noise of 0.001: in-sample the mixture
-        // fits them as a group of their own, but each, held out, is predicted from the other
-        // alone, ten times off.
-        let d: Vec<Residual> = [0.0, 0.001, 0.3, 3.0]
-            .iter()
-            .map(|&r| Residual::known(1.0, r, 1e-6))
-            .collect();
-        let m = compare(&d, zero(), Model::scattered(Shape::Mixture), &["u"]);
-        assert!(m.delta_aic < SUPPORT, "{m:?}");
-        let h = m.held_out.unwrap();
-        assert!(h.gain <= 0.0 && !m.holds_out(), "{m:?}");
-    }
-
-    #[test]
-    fn a_trend_is_told_from_scatter() {
-        let trendy = data(|x| 0.05 * x, 1e-4);
-        let t = trend(&trendy, "b");
-        assert!(
-            t.delta_aic < SUPPORT && (t.params[0].1 - 0.05).abs() < 1e-9,
-            "{t:?}"
-        );
-        assert!(t.delta_aic < scatter(&trendy, "tau").delta_aic);
-        // Scatter without trend: alternating ±0.1, noise sd 0.01.
-        let noisy = data(|x| if x as i64 % 2 == 0 { 0.1 } else { -0.1 }, 1e-4);
-        let s = scatter(&noisy, "tau");
-        assert!(s.delta_aic < SUPPORT && s.holds_out(), "{s:?}");
-        assert!((s.params[0].1 - 0.1).abs() < 0.02, "τ {:?}", s.params);
-        let t = trend(&noisy, "b");
-        assert!(s.delta_aic < t.delta_aic, "a scatter, not a trend: {t:?}");
-        // Within the noise: nothing supported.
-        let clean = data(|x| if x as i64 % 2 == 0 { 0.01 } else { -0.01 }, 1e-4);
-        assert!(scatter(&clean, "tau").delta_aic > SUPPORT);
-        assert!(trend(&clean, "b").delta_aic > SUPPORT);
-    }
-
-    #[test]
-    fn a_ratio_beyond_its_noise_is_supported() {
-        let at = |r: f64| Residual::known(0.0, r, 0.01);
-        assert!(ratio(at(0.5), "k").delta_aic < SUPPORT);
-        assert!(ratio(at(0.05), "k").delta_aic > SUPPORT);
-    }
-}
+mod tests;

@@ -1,0 +1,154 @@
+//! What a calibration misses, in plain statements: each target the best set's seeds do not
+//! meet, the mode, failed or unfinished runs, what the held-out seeds miss, and where the
+//! strength and displacement ranges pull against each other.
+
+use super::short;
+use crate::calibration::met::Verdict;
+use crate::calibration::Outcome;
+use crate::measure::Measure;
+use crate::protocols::failure::FailureMode;
+
+/// Where the strength and displacement ranges pull against each other, what the search saw.
+fn pulled_apart(o: &Outcome) -> Option<String> {
+    let (Some([slo, _]), Some([_, dhi])) = (
+        o.targets.range(Measure::TensileStrength),
+        o.targets.range(Measure::PeakDisplacement),
+    ) else {
+        return None;
+    };
+    let strong: Vec<f64> = o
+        .history
+        .iter()
+        .filter(|c| c.strength().0 >= slo)
+        .map(|c| c.displacement().0)
+        .collect();
+    let early: Vec<f64> = o
+        .history
+        .iter()
+        .filter(|c| c.displacement().0 <= dhi)
+        .map(|c| c.strength().0)
+        .collect();
+    if !strong.is_empty() && !early.is_empty() && strong.iter().all(|d| *d > dhi) {
+        let system: Vec<&str> = o
+            .free
+            .iter()
+            .filter(|f| f.key.test_system())
+            .map(|f| f.key.name())
+            .collect();
+        return Some(format!(
+            "strength and displacement pulled against each other on what the search covered ({} candidates after {} design screenings on one seed over the bounds): every candidate reaching {} MPa had its peak at {:.2} mm or more, and every candidate peaking by {} mm reached at most {:.2} MPa; {}",
+            o.history.len(),
+            o.screened.len(),
+            short(slo),
+            strong.iter().cloned().fold(f64::INFINITY, f64::min),
+            short(dhi),
+            early.iter().cloned().fold(0.0, f64::max),
+            if system.is_empty() {
+                "no test-system parameter (platen.sfp, test_system.compliance_mm_per_kn) was free".to_string()
+            } else {
+                format!("the test system was free through {}", system.join(", "))
+            }
+        ));
+    }
+    None
+}
+
+/// The held-out seeds' misses of a set its own seeds met.
+fn unmet_held_out(o: &Outcome) -> Vec<String> {
+    let (e, v) = (&o.best, &o.validation);
+    let mut out = Vec::new();
+    for j in &v.judged {
+        if j.verdict != Verdict::Met {
+            let (m, (a, b)) = (j.measure, j.interval);
+            out.push(format!(
+                "on the {} held-out seeds, {} {}: its 90 % interval {}-{} is not inside the band its own seeds met (sd {} there, against {} on its seeds)",
+                v.seeds.len(),
+                m.label(),
+                m.show(v.stat(m).0),
+                m.show(a),
+                m.show(b),
+                m.show(v.stat(m).1),
+                m.show(e.stat(m).1),
+            ));
+        }
+    }
+    if let Some(m) = o.targets.failure_mode {
+        let modes = v
+            .runs
+            .iter()
+            .filter(|r| r.error.is_none())
+            .map(|r| r.failure_mode);
+        let n = v.runs.iter().filter(|r| r.failure_mode == m).count();
+        if FailureMode::most_frequent(modes) != Some(m) {
+            out.push(format!(
+                "on the {} held-out seeds, {} is not the most frequent mode ({n} of {})",
+                v.seeds.len(),
+                m.label(),
+                v.runs.len()
+            ));
+        }
+    }
+    out
+}
+
+/// Plain statements of the targets the best set misses.
+pub fn unmet(o: &Outcome) -> Vec<String> {
+    let mut out = Vec::new();
+    let e = &o.best;
+    for (t, j) in o.targets.ranges.iter().zip(&e.judged) {
+        if j.verdict != Verdict::Met {
+            let (m, v) = (t.measure, j.verdict);
+            let (a, b) = j.interval;
+            out.push(format!(
+                "{} {}: its 90 % interval {}-{} over {} seeds is {} {}-{}{}",
+                m.label(),
+                m.show(e.stat(m).0),
+                m.show(a),
+                m.show(b),
+                j.seeds,
+                if v == Verdict::Missed {
+                    "outside"
+                } else {
+                    "not inside"
+                },
+                short(t.range[0]),
+                short(t.range[1]),
+                if m.unit().is_empty() {
+                    String::new()
+                } else {
+                    format!(" {}", m.unit())
+                }
+            ));
+        }
+    }
+    out.extend(pulled_apart(o));
+    if let Some(m) = o.targets.failure_mode {
+        if e.mode != m {
+            let bad = e.runs.iter().filter(|r| r.failure_mode != m).count();
+            out.push(format!(
+                "the most frequent mode is {}, not {}: {bad} of {} seeds failed in another mode",
+                e.mode.label(),
+                m.label(),
+                e.runs.len(),
+            ));
+        }
+    }
+    for r in e.runs.iter().filter_map(|r| r.error.as_ref()) {
+        out.push(format!("a run failed: {r}"));
+    }
+    let unfinished = e
+        .runs
+        .iter()
+        .filter(|r| r.error.is_none() && !r.post_peak)
+        .count();
+    if unfinished > 0 {
+        out.push(format!(
+            "{unfinished} of {} seeds never passed their peak within the displacement limit",
+            e.runs.len()
+        ));
+    }
+    if !o.validation.meets_targets && e.meets {
+        out.extend(unmet_held_out(o));
+    }
+    out
+}
