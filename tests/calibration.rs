@@ -1369,3 +1369,28 @@ fn the_surrogate_meets_a_standin_rock_in_sixty_simulations_and_its_region_holds(
     let q = region.spread()[k];
     assert!(q[2] - q[0] > 0.6 * 1.55, "MAXGAP's 5-95 % {q:?}");
 }
+
+/// The default campaign frees PBS where Poisson's ratio is a target, once, and not where it
+/// is informative (the shipped granite).
+#[test]
+fn the_default_campaign_frees_pbs_where_poisson_is_a_target() {
+    use bpmcal::calibration::job;
+    let pbs = |c: &Campaign| c.free.iter().filter(|f| f.key == Key::Pbs).count();
+    let (granite, _) = job::campaign(None, Path::new("lab_data/gemencheh_granite")).unwrap();
+    assert_eq!(pbs(&granite), 0);
+    let dir = scratch("nu-target");
+    std::fs::create_dir_all(&dir).unwrap();
+    let toml = std::fs::read_to_string("lab_data/gemencheh_granite/dataset.toml")
+        .unwrap()
+        .replace(
+            "ucs_mpa = 87.96",
+            "ucs_mpa = 87.96\ntargets = [\"poisson_ratio\"]",
+        );
+    std::fs::write(dir.join("dataset.toml"), toml).unwrap();
+    let (nu, _) = job::campaign(None, &dir).unwrap();
+    assert_eq!(pbs(&nu), 1);
+    assert_eq!(nu.free.len(), granite.free.len() + 1);
+    let ds = Dataset::load(&dir).unwrap();
+    assert_eq!(pbs(&nu.clone().for_targets(&ds.targets)), 1);
+    let _ = std::fs::remove_dir_all(&dir);
+}

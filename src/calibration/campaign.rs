@@ -3,6 +3,7 @@
 
 use crate::error::{Error, Result};
 use crate::io::config::Config;
+use crate::io::lab::Targets;
 use crate::measure::Measure;
 use crate::model::Model;
 use serde::{Deserialize, Serialize};
@@ -400,6 +401,17 @@ impl Campaign {
         }
     }
 
+    /// The campaign for targets `t`: where Poisson's ratio is one, PBS joins the free
+    /// parameters (`PBS_FREE`), since in a parallel-bond network ν follows the bonds' shear to
+    /// normal stiffness ratio and a fixed PBS fixes it (`protocols::ucs::affine_poisson`).
+    pub fn for_targets(mut self, t: &Targets) -> Campaign {
+        let free = self.free.iter().any(|f| f.key == Key::Pbs);
+        if t.get(Measure::PoissonRatio).is_some() && !free {
+            self.free.push(PBS_FREE);
+        }
+        self
+    }
+
     /// The seeds added in turn to an open candidate: those after the largest search seed that
     /// are not held out.
     pub fn more_seeds(&self) -> Vec<u64> {
@@ -548,6 +560,15 @@ impl Campaign {
         Ok(())
     }
 }
+
+/// PBS's bounds where Poisson's ratio is a target: from near 0, where the affine ν reaches
+/// its 1/4, to 0.5, twice the study's 0.25.
+pub const PBS_FREE: FreeParam = FreeParam {
+    key: Key::Pbs,
+    min: 0.02,
+    max: 0.5,
+    scale: Scale::Log,
+};
 
 /// The five study parameters with bounds around the study's trials, and the platen coupling's
 /// SFP as the test system's freedom (README documents them).

@@ -26,11 +26,20 @@ pub fn trial3() -> Result<Config> {
     Config::from_toml(TRIAL3, Path::new(TRIAL3_PATH))
 }
 
-/// The campaign at `path`, or the default one (trial 3, the five study parameters free).
-pub fn campaign(path: Option<&Path>) -> Result<(Campaign, Config)> {
+/// The default campaign and its template: trial 3, the five study parameters and SFP free.
+pub fn default_campaign() -> Result<(Campaign, Config)> {
+    Ok((Campaign::default_for(PathBuf::from(TRIAL3_PATH)), trial3()?))
+}
+
+/// The campaign at `path`, or the default one for the dataset in `lab_dir`, with PBS free
+/// where Poisson's ratio is a target ([`Campaign::for_targets`]).
+pub fn campaign(path: Option<&Path>, lab_dir: &Path) -> Result<(Campaign, Config)> {
     match path {
         Some(p) => Campaign::load(p),
-        None => Ok((Campaign::default_for(PathBuf::from(TRIAL3_PATH)), trial3()?)),
+        None => {
+            let (c, template) = default_campaign()?;
+            Ok((c.for_targets(&Dataset::load(lab_dir)?.targets), template))
+        }
     }
 }
 

@@ -8,7 +8,7 @@ pub type Args = DatasetArgs;
 /// Runs `calibrate` with its arguments.
 pub fn run(a: Args) -> Result<ExitCode> {
     use bpmcal::calibration::{job, report};
-    let (campaign, template) = job::campaign(a.config.as_deref())?;
+    let (campaign, template) = job::campaign(a.config.as_deref(), &a.lab_dir)?;
     let dir = a.out_dir("");
     let (pb, hooks) = progress::calibration(campaign.max_simulations as u64);
     let outcome = job::run(&a.lab_dir, &campaign, &template, &dir, a.resume, &hooks)?;

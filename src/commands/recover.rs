@@ -46,7 +46,7 @@ pub fn run(a: Args) -> Result<ExitCode> {
             "need 1 <= rocks <= draws",
         ));
     }
-    let (campaign, template) = job::campaign(a.config.as_deref())?;
+    let (campaign, template) = job::campaign(a.config.as_deref(), &a.reference)?;
     let reference = bpmcal::io::lab::Dataset::load(&a.reference)?;
     let plan = recovery::Plan {
         rocks: a.rocks,

@@ -281,7 +281,7 @@ fn curves_show_test_system(ds: &Dataset) -> bool {
 /// come near, and a search that freed SFA and MAXGAP too would absorb what the causes look for.
 /// Without such curves nothing else measures the test system: `calibrate`'s campaign.
 pub fn default_campaign(ds: &Dataset) -> Result<(Campaign, Config)> {
-    let (mut c, template) = calibration::job::campaign(None)?;
+    let (mut c, template) = calibration::job::default_campaign()?;
     if curves_show_test_system(ds) {
         c.free = vec![calibration::FreeParam::log(Key::Strengths, 1.0, 60.0)];
         c.max_seeds = c.seeds.len();

@@ -226,16 +226,17 @@ pub fn run(
     let mut rows = Vec::new();
     for entry in entries.iter().filter(|e| shard.holds(&e.name)) {
         let t = std::time::Instant::now();
-        let calibrated = job::campaign(entry.campaign.as_deref()).and_then(|(c, template)| {
-            job::run(
-                &entry.dir,
-                &c,
-                &template,
-                &out.join(&entry.name),
-                resume,
-                &hooks(&entry.name),
-            )
-        });
+        let calibrated =
+            job::campaign(entry.campaign.as_deref(), &entry.dir).and_then(|(c, template)| {
+                job::run(
+                    &entry.dir,
+                    &c,
+                    &template,
+                    &out.join(&entry.name),
+                    resume,
+                    &hooks(&entry.name),
+                )
+            });
         let row = match calibrated {
             Ok(o) => Row::of(entry, &o),
             Err(e) => Row::failed(entry, &e, t.elapsed().as_secs_f64()),
