@@ -37,7 +37,7 @@ pub fn search(
     accept: &dyn Fn(&Evaluation) -> Result<bool>,
 ) -> Result<Search> {
     let book = obj.book.clone();
-    let gate = Gate::new(&obj, accept, false);
+    let gate = Gate::new(accept, None);
     let held = campaign.validation_seeds.len();
     let d = obj.free.len();
     let template = template_point(&obj);
