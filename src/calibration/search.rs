@@ -105,22 +105,22 @@ impl Stall {
     }
 }
 
+/// A strategy's step of a candidate toward the targets: the moved point's evaluation, or
+/// `None` where it does not move.
+type Stepper<'a> = &'a dyn Fn(&Evaluation) -> Result<Option<Evaluation>>;
+
 /// The validation phase's gate, shared by the strategies: which candidates were stepped
 /// toward the targets, which failed on the held-out seeds, and the check that ends the search.
 struct Gate<'a> {
     accept: &'a dyn Fn(&Evaluation) -> Result<bool>,
-    /// The strategy's step of a candidate toward the targets before it is held out: the moved
-    /// point's evaluation, or `None` where it does not move; `None`: the strategy has none.
-    stepper: Option<&'a dyn Fn(&Evaluation) -> Result<Option<Evaluation>>>,
+    /// The strategy's step before a candidate is held out; `None`: the strategy has none.
+    stepper: Option<Stepper<'a>>,
     rejected: std::cell::RefCell<Vec<usize>>,
     polished: std::cell::RefCell<Vec<usize>>,
 }
 
 impl<'a> Gate<'a> {
-    fn new(
-        accept: &'a dyn Fn(&Evaluation) -> Result<bool>,
-        stepper: Option<&'a dyn Fn(&Evaluation) -> Result<Option<Evaluation>>>,
-    ) -> Self {
+    fn new(accept: &'a dyn Fn(&Evaluation) -> Result<bool>, stepper: Option<Stepper<'a>>) -> Self {
         Gate {
             accept,
             stepper,
