@@ -251,7 +251,7 @@ fn poisson_bound(o: &Outcome) -> Option<String> {
     let a = o.best_config.bond.pbs;
     let bound = crate::protocols::ucs::affine_poisson(a);
     let reach = if lab >= 0.25 {
-        "above the affine estimate at any PBS"
+        "at or above the most the affine estimate reaches; a network that relaxes non-affinely can go above its estimate at a small PBS, so only runs tell"
     } else if lab > bound {
         "above it: a smaller PBS raises it (free `bond.pbs`)"
     } else {
