@@ -53,6 +53,7 @@ pub fn candidate_line(e: &bpmcal::calibration::Evaluation) -> String {
     let values: Vec<String> = e
         .stats
         .iter()
+        .filter(|(m, _)| e.judged.iter().any(|j| j.measure == **m))
         .map(|(m, (x, _))| match m {
             // A modulus that is not E: named.
             Measure::RampModulus => format!("ramp k/t {}", m.show(*x)),
