@@ -122,15 +122,15 @@ pub fn watched(watch: Watch) -> Simulator {
                             .collect();
                         s.detail.indentation_mm = r.platen_indentation_at_peak / MM;
                         // Its ramp over the same shares of its peak as a record's.
+                        // Read as a record is read (`io::lab`): a ramp that does not rise,
+                        // or a peak before its foot, is no reading.
                         if let Ok(ramp) = record::peak_ramp(&s.detail.curve) {
-                            s.values.insert(
-                                Measure::RampModulus,
-                                ramp.stiffness_kn_mm / (m.thickness / MM),
-                            );
-                            s.values.insert(
-                                Measure::RampPeakDisplacement,
-                                record::along_ramp(&s.detail.curve, &ramp),
-                            );
+                            let k = ramp.stiffness_kn_mm / (m.thickness / MM);
+                            let u = record::along_ramp(&s.detail.curve, &ramp);
+                            if k > 0.0 && u > 0.0 && k.is_finite() && u.is_finite() {
+                                s.values.insert(Measure::RampModulus, k);
+                                s.values.insert(Measure::RampPeakDisplacement, u);
+                            }
                         }
                     }
                     Test::Ucs => {

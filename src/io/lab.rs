@@ -449,12 +449,14 @@ fn specimen(dir: &Path, sfile: &Path, row: Row) -> Result<Specimen> {
         Some(s) => Some(mode(s, sfile, &key("failure_mode"))?),
         None => None,
     };
+    // A ramp that does not rise, or a peak before its foot, is no reading.
     let ramp = curve.as_deref().and_then(|c| {
         let r = record::peak_ramp(c).ok()?;
-        Some((
+        let (k, u) = (
             r.stiffness_kn_mm / row.thickness_mm,
             record::along_ramp(c, &r),
-        ))
+        );
+        (k > 0.0 && u > 0.0 && k.is_finite() && u.is_finite()).then_some((k, u))
     });
     Ok(Specimen {
         id: row.id,
