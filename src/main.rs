@@ -31,9 +31,10 @@ enum Command {
     /// first break and at the peak, against Hondros's solution.
     Field(commands::field::Args),
 
-    /// Calibrate PBN, PBN_S, PBS_S, SFA, MAXGAP against a lab dataset (Nelder-Mead, noise-aware).
-    /// Default campaign: trial 3 as template, the five and the platen coupling SFP free, PBN set
-    /// from E where the lab gives it.
+    /// Calibrate PBN, PBN_S, PBS_S, SFA, MAXGAP against a lab dataset (a sequential design on
+    /// Gaussian processes of every target, noise-aware). Default campaign: trial 3 as template,
+    /// the five and the platen coupling SFP free, PBN set from E where the lab gives it, PBS
+    /// free where Poisson's ratio is a target.
     Calibrate(commands::calibrate::Args),
 
     /// The recovery study: rocks made by bpmcal at parameter sets drawn over the campaign's

@@ -1,4 +1,5 @@
-//! Calibrate PBN, PBN_S, PBS_S, SFA, MAXGAP against a lab dataset (Nelder-Mead, noise-aware).
+//! Calibrate PBN, PBN_S, PBS_S, SFA, MAXGAP against a lab dataset (the `calibration` search,
+//! noise-aware).
 
 use super::*;
 
