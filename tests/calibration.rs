@@ -1376,7 +1376,8 @@ fn the_surrogate_meets_a_standin_rock_in_sixty_simulations_and_its_region_holds(
 fn the_default_campaign_frees_pbs_where_poisson_is_a_target() {
     use bpmcal::calibration::job;
     let pbs = |c: &Campaign| c.free.iter().filter(|f| f.key == Key::Pbs).count();
-    let (granite, _) = job::campaign(None, Path::new("lab_data/gemencheh_granite")).unwrap();
+    let granite_ds = Dataset::load(Path::new("lab_data/gemencheh_granite")).unwrap();
+    let (granite, _) = job::campaign(None, &granite_ds).unwrap();
     assert_eq!(pbs(&granite), 0);
     let dir = scratch("nu-target");
     std::fs::create_dir_all(&dir).unwrap();
@@ -1387,10 +1388,10 @@ fn the_default_campaign_frees_pbs_where_poisson_is_a_target() {
             "ucs_mpa = 87.96\ntargets = [\"poisson_ratio\"]",
         );
     std::fs::write(dir.join("dataset.toml"), toml).unwrap();
-    let (nu, _) = job::campaign(None, &dir).unwrap();
+    let ds = Dataset::load(&dir).unwrap();
+    let (nu, _) = job::campaign(None, &ds).unwrap();
     assert_eq!(pbs(&nu), 1);
     assert_eq!(nu.free.len(), granite.free.len() + 1);
-    let ds = Dataset::load(&dir).unwrap();
     assert_eq!(pbs(&nu.clone().for_targets(&ds.targets)), 1);
     let _ = std::fs::remove_dir_all(&dir);
 }

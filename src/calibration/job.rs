@@ -31,14 +31,14 @@ pub fn default_campaign() -> Result<(Campaign, Config)> {
     Ok((Campaign::default_for(PathBuf::from(TRIAL3_PATH)), trial3()?))
 }
 
-/// The campaign at `path`, or the default one for the dataset in `lab_dir`, with PBS free
-/// where Poisson's ratio is a target ([`Campaign::for_targets`]).
-pub fn campaign(path: Option<&Path>, lab_dir: &Path) -> Result<(Campaign, Config)> {
+/// The campaign at `path`, or the default one for `dataset`, with PBS free where Poisson's
+/// ratio is a target ([`Campaign::for_targets`]).
+pub fn campaign(path: Option<&Path>, dataset: &Dataset) -> Result<(Campaign, Config)> {
     match path {
         Some(p) => Campaign::load(p),
         None => {
             let (c, template) = default_campaign()?;
-            Ok((c.for_targets(&Dataset::load(lab_dir)?.targets), template))
+            Ok((c.for_targets(&dataset.targets), template))
         }
     }
 }
@@ -67,21 +67,19 @@ impl Hooks {
     }
 }
 
-/// Calibrates the dataset in `lab_dir` with `campaign` and its `template` (from
-/// [`campaign`]), keeping its ledger in `out` (replayed with `resume`) and writing every report
-/// there.
+/// Calibrates `dataset` with `campaign` and its `template` (from [`campaign`]), keeping its
+/// ledger in `out` (replayed with `resume`) and writing every report there.
 pub fn run(
-    lab_dir: &Path,
+    dataset: &Dataset,
     campaign: &Campaign,
     template: &Config,
     out: &Path,
     resume: bool,
     hooks: &Hooks,
 ) -> Result<Outcome> {
-    let dataset = Dataset::load(lab_dir)?;
     let ledger = Ledger::open(&ledger_path(out), resume)?;
     let outcome = calibrate(
-        &dataset,
+        dataset,
         campaign,
         template,
         watched(hooks.watch.clone()),

@@ -9,10 +9,11 @@ pub type Args = DatasetArgs;
 /// Runs `calibrate` with its arguments.
 pub fn run(a: Args) -> Result<ExitCode> {
     use bpmcal::calibration::{job, report};
-    let (campaign, template) = job::campaign(a.config.as_deref(), &a.lab_dir)?;
+    let dataset = bpmcal::io::lab::Dataset::load(&a.lab_dir)?;
+    let (campaign, template) = job::campaign(a.config.as_deref(), &dataset)?;
     let dir = a.out_dir("");
     let (pb, hooks) = progress::calibration(campaign.max_simulations as u64);
-    let outcome = job::run(&a.lab_dir, &campaign, &template, &dir, a.resume, &hooks)?;
+    let outcome = job::run(&dataset, &campaign, &template, &dir, a.resume, &hooks)?;
     pb.finish_and_clear();
     if a.resume {
         eprintln!(

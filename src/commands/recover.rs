@@ -46,8 +46,8 @@ pub fn run(a: Args) -> Result<ExitCode> {
             "need 1 <= rocks <= draws",
         ));
     }
-    let (campaign, template) = job::campaign(a.config.as_deref(), &a.reference)?;
     let reference = bpmcal::io::lab::Dataset::load(&a.reference)?;
+    let (campaign, template) = job::campaign(a.config.as_deref(), &reference)?;
     let plan = recovery::Plan {
         rocks: a.rocks,
         draws: a.draws,

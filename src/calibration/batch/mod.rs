@@ -12,6 +12,7 @@ use super::ledger::fnv1a;
 use super::Outcome;
 use crate::error::{Error, Result};
 use crate::io::files::write_atomic;
+use crate::io::lab::Dataset;
 use serde::{Deserialize, Serialize};
 use std::collections::BTreeMap;
 use std::fmt::Write as _;
@@ -226,17 +227,17 @@ pub fn run(
     let mut rows = Vec::new();
     for entry in entries.iter().filter(|e| shard.holds(&e.name)) {
         let t = std::time::Instant::now();
-        let calibrated =
-            job::campaign(entry.campaign.as_deref(), &entry.dir).and_then(|(c, template)| {
-                job::run(
-                    &entry.dir,
-                    &c,
-                    &template,
-                    &out.join(&entry.name),
-                    resume,
-                    &hooks(&entry.name),
-                )
-            });
+        let calibrated = Dataset::load(&entry.dir).and_then(|dataset| {
+            let (c, template) = job::campaign(entry.campaign.as_deref(), &dataset)?;
+            job::run(
+                &dataset,
+                &c,
+                &template,
+                &out.join(&entry.name),
+                resume,
+                &hooks(&entry.name),
+            )
+        });
         let row = match calibrated {
             Ok(o) => Row::of(entry, &o),
             Err(e) => Row::failed(entry, &e, t.elapsed().as_secs_f64()),
