@@ -325,6 +325,15 @@ pub fn along_ramp(curve: &[(f64, f64)], ramp: &Ramp) -> f64 {
     curve[peak(curve)].0 - ramp.displacement_at(0.0)
 }
 
+/// A curve's ramp stiffness [kN/mm] ([`peak_ramp`]) and its displacement at peak along that
+/// ramp [mm] ([`along_ramp`]), read alike on a lab record and on a model curve; `None` where
+/// the ramp cannot be read, does not rise, or meets zero force past the peak.
+pub fn ramp_reading(curve: &[(f64, f64)]) -> Option<(f64, f64)> {
+    let ramp = peak_ramp(curve).ok()?;
+    let (k, u) = (ramp.stiffness_kn_mm, along_ramp(curve, &ramp));
+    (k > 0.0 && u > 0.0 && k.is_finite() && u.is_finite()).then_some((k, u))
+}
+
 /// Reads a model curve (from first contact, rising) as the lab record `lab` was read: from
 /// where it first reaches the lab's pre-load, its ramp over the lab ramp's forces, capped at
 /// `RAMP`'s top share of its own rise where its peak is the lower.

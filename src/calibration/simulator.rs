@@ -121,16 +121,11 @@ pub fn watched(watch: Watch) -> Simulator {
                             .map(|p| (p.displacement / MM, p.force() / 1e3))
                             .collect();
                         s.detail.indentation_mm = r.platen_indentation_at_peak / MM;
-                        // Its ramp over the same shares of its peak as a record's.
-                        // Read as a record is read (`io::lab`): a ramp that does not rise,
-                        // or a peak before its foot, is no reading.
-                        if let Ok(ramp) = record::peak_ramp(&s.detail.curve) {
-                            let k = ramp.stiffness_kn_mm / (m.thickness / MM);
-                            let u = record::along_ramp(&s.detail.curve, &ramp);
-                            if k > 0.0 && u > 0.0 && k.is_finite() && u.is_finite() {
-                                s.values.insert(Measure::RampModulus, k);
-                                s.values.insert(Measure::RampPeakDisplacement, u);
-                            }
+                        // Its ramp read as a record's is (`io::lab`).
+                        if let Some((k, u)) = record::ramp_reading(&s.detail.curve) {
+                            s.values
+                                .insert(Measure::RampModulus, k / (m.thickness / MM));
+                            s.values.insert(Measure::RampPeakDisplacement, u);
                         }
                     }
                     Test::Ucs => {

@@ -449,15 +449,7 @@ fn specimen(dir: &Path, sfile: &Path, row: Row) -> Result<Specimen> {
         Some(s) => Some(mode(s, sfile, &key("failure_mode"))?),
         None => None,
     };
-    // A ramp that does not rise, or a peak before its foot, is no reading.
-    let ramp = curve.as_deref().and_then(|c| {
-        let r = record::peak_ramp(c).ok()?;
-        let (k, u) = (
-            r.stiffness_kn_mm / row.thickness_mm,
-            record::along_ramp(c, &r),
-        );
-        (k > 0.0 && u > 0.0 && k.is_finite() && u.is_finite()).then_some((k, u))
-    });
+    let ramp = curve.as_deref().and_then(record::ramp_reading);
     Ok(Specimen {
         id: row.id,
         diameter_mm: row.diameter_mm,
@@ -466,7 +458,7 @@ fn specimen(dir: &Path, sfile: &Path, row: Row) -> Result<Specimen> {
         loading_rate_kn_s: row.loading_rate_kn_s,
         tensile_strength_mpa: strength,
         peak_displacement_mm: row.peak_displacement_mm.or(peak.map(|p| p.0)),
-        ramp_modulus_gpa: ramp.map(|r| r.0),
+        ramp_modulus_gpa: ramp.map(|r| r.0 / row.thickness_mm),
         ramp_peak_displacement_mm: ramp.map(|r| r.1),
         failure_mode,
     })

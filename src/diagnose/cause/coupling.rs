@@ -35,6 +35,12 @@ fn data<'e>(ev: &'e Evidence) -> Option<(&'e [Residual], bool)> {
     }
 }
 
+/// The share of the model's ramp compliance its platen contacts take: the mean of the ramp
+/// ratios' covariate over `d`.
+fn platen_share(d: &[Residual]) -> f64 {
+    mean_sd(&d.iter().map(|p| p.x).collect::<Vec<_>>()).0
+}
+
 /// The model's platen coupling compliance [mm/kN]: its indentation at the peak over the peak
 /// force, the mean over every disc and seed.
 fn compliance(sims: &[Sims]) -> f64 {
@@ -69,8 +75,7 @@ impl Law for Coupling {
             data(ev).ok_or("needs 3 curves or 3 specimens with peak displacements")?;
         let c_p = compliance(ev.sims);
         let stiffer = fit::signed_level(d, per_force) < 0.0;
-        // The share of the model's ramp compliance its platen contacts take, where ramps show it.
-        let phi = mean_sd(&d.iter().map(|p| p.x).collect::<Vec<_>>()).0;
+        let phi = platen_share(d);
         let (f, bound) = if per_force {
             fit::coupling(d, c_p, ev.sfp, true, SFP)
         } else {
@@ -161,7 +166,7 @@ impl Law for Coupling {
     fn resolution(&self, (config, ev): (&Config, &Evidence)) -> Option<Resolution> {
         let (d, false) = data(ev)? else { return None };
         let (a, se) = fit::signed_level_se(d);
-        let phi = mean_sd(&d.iter().map(|p| p.x).collect::<Vec<_>>()).0;
+        let phi = platen_share(d);
         let s = config.platen.sfp;
         let interval = (phi > 0.0).then(|| {
             let (at, half) = (s.ln() - a / phi, Z90 * se / phi);
