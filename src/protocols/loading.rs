@@ -245,6 +245,16 @@ fn feasible(model: &Model, w: &World) -> Result<()> {
     Ok(())
 }
 
+/// The time the platens take to reach their elastic speed: a linear ramp over `ramp` of
+/// travel takes twice that travel over the speed.
+fn ramp_time(l: &crate::model::LoadingParams) -> Real {
+    if l.ramp > 0.0 {
+        2.0 * l.ramp / l.elastic_velocity
+    } else {
+        0.0
+    }
+}
+
 /// The platens' closing speed at time `t`: the elastic speed after a linear ramp over
 /// `t_ramp`, eased to the test speed over [`SLOW_DOWN`] of travel from `slowed`.
 fn platen_speed(
@@ -318,12 +328,9 @@ pub fn drive<T: Protocol>(
     let mut slowed: Option<Real> = None;
     let mut every = per_sample(l.elastic_velocity);
     let mut since = 0u64;
-    let t_ramp = if l.ramp > 0.0 {
-        2.0 * l.ramp / l.elastic_velocity
-    } else {
-        0.0
-    };
+    let t_ramp = ramp_time(l);
     let cuts = l.until_split && protocol.can_cut();
+    let stop_fraction = protocol.stop_fraction(l.stop_fraction);
     let mut curve: Vec<Sample> = Vec::new();
     let mut probes = Vec::new();
     let (mut peak, mut peak_index) = (0.0, 0usize);
@@ -369,7 +376,7 @@ pub fn drive<T: Protocol>(
             peak_index = curve.len() - 1;
             at_peak = AtPeak::of(w);
             below = 0;
-        } else if f < protocol.stop_fraction(l.stop_fraction) * peak {
+        } else if f < stop_fraction * peak {
             below += 1;
         } else {
             below = 0;
