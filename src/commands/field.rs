@@ -43,8 +43,7 @@ fn field(path: &Path, seeds: u64, out: Option<PathBuf>, json: bool) -> Result<()
     )?;
     results::field_svg(&dir.join("peak.svg"), "At the peak", &peak)?;
     let value = serde_json::json!({ "seeds": measured, "elastic": elastic, "peak": peak });
-    let text = serde_json::to_string_pretty(&value).expect("json");
-    bpmcal::io::files::write_atomic(&dir.join("field.json"), text.as_bytes())?;
+    bpmcal::io::files::write_json_atomic(&dir.join("field.json"), &value)?;
     if json {
         println!("{value}");
     } else {

@@ -50,8 +50,7 @@ fn paper(
         let table = paper::readings_table(&ranked, seeds);
         output::write_atomic(&dir.join("readings.md"), table.as_bytes())?;
         let j = serde_json::json!({ "seeds": seeds, "readings": ranked });
-        let text = serde_json::to_string_pretty(&j).expect("json");
-        output::write_atomic(&dir.join("readings.json"), text.as_bytes())?;
+        output::write_json_atomic(&dir.join("readings.json"), &j)?;
         paper::readings_svg(&dir.join("readings.svg"), &ranked)?;
         if json {
             println!("{j}");
@@ -67,8 +66,7 @@ fn paper(
     paper::trials_svg(&dir.join("trials.svg"), &outcomes)?;
     output::write_atomic(&dir.join("paper.md"), table.as_bytes())?;
     let j = serde_json::json!({ "trials": outcomes });
-    let text = serde_json::to_string_pretty(&j).expect("json");
-    output::write_atomic(&dir.join("paper.json"), text.as_bytes())?;
+    output::write_json_atomic(&dir.join("paper.json"), &j)?;
     if json {
         println!("{j}");
     } else {

@@ -5,7 +5,7 @@
 
 use super::{Diagnosis, Status};
 use crate::error::Result;
-use crate::io::files::{svg_err, write_atomic, write_svg, xy_svg};
+use crate::io::files::{svg_err, write_atomic, write_json_atomic, write_svg, xy_svg};
 use plotters::prelude::*;
 use serde_json::json;
 use std::fmt::Write as _;
@@ -311,12 +311,7 @@ fn causes_md(d: &Diagnosis) -> String {
 /// Writes every output into `dir`.
 pub fn write(dir: &Path, d: &Diagnosis) -> Result<()> {
     write_atomic(&dir.join("summary.md"), summary_md(d).as_bytes())?;
-    write_atomic(
-        &dir.join("diagnosis.json"),
-        serde_json::to_string_pretty(&json(d))
-            .expect("json")
-            .as_bytes(),
-    )?;
+    write_json_atomic(&dir.join("diagnosis.json"), &json(d))?;
     write_atomic(
         &dir.join("calibrated.toml"),
         format!(

@@ -4,7 +4,9 @@ use super::{cracks_csv, vtk, with_record};
 use crate::engine::laws::bond::Mode;
 use crate::engine::world::World;
 use crate::error::Result;
-use crate::io::files::{curves_svg, draw_legend, svg_err, write_atomic, write_svg};
+use crate::io::files::{
+    curves_svg, draw_legend, svg_err, write_atomic, write_json_atomic, write_svg,
+};
 use crate::math::{Real, MM};
 use crate::protocols::brazil::Measurements;
 use plotters::prelude::*;
@@ -264,8 +266,7 @@ pub fn cracks_svg(path: &Path, w: &World, m: &Measurements, title: &str) -> Resu
 pub fn write_run(dir: &Path, w: &World, m: &Measurements, title: &str) -> Result<()> {
     write_atomic(&dir.join("curve.csv"), curve_csv(m).as_bytes())?;
     write_atomic(&dir.join("cracks.csv"), cracks_csv(w).as_bytes())?;
-    let json = serde_json::to_string_pretty(&summary_json(m)).expect("json");
-    write_atomic(&dir.join("summary.json"), json.as_bytes())?;
+    write_json_atomic(&dir.join("summary.json"), &summary_json(m))?;
     write_atomic(&dir.join("summary.md"), summary_md(m, title).as_bytes())?;
     curves_svg(
         &dir.join("curve.svg"),

@@ -3,7 +3,7 @@
 use super::{cracks_csv, vtk, with_record};
 use crate::engine::world::World;
 use crate::error::Result;
-use crate::io::files::{write_atomic, xy_svg};
+use crate::io::files::{write_atomic, write_json_atomic, xy_svg};
 use crate::math::{GPA, MM};
 use crate::protocols::ucs::Compression;
 use serde_json::json;
@@ -114,8 +114,7 @@ pub fn summary_md(m: &Compression, title: &str) -> String {
 pub fn write_run(dir: &Path, w: &World, m: &Compression, title: &str) -> Result<()> {
     write_atomic(&dir.join("curve.csv"), curve_csv(m).as_bytes())?;
     write_atomic(&dir.join("cracks.csv"), cracks_csv(w).as_bytes())?;
-    let json = serde_json::to_string_pretty(&summary_json(m)).expect("json");
-    write_atomic(&dir.join("summary.json"), json.as_bytes())?;
+    write_json_atomic(&dir.join("summary.json"), &summary_json(m))?;
     write_atomic(&dir.join("summary.md"), summary_md(m, title).as_bytes())?;
     let stress = m.stress_mpa();
     let axial = m

@@ -11,7 +11,7 @@ use super::job::{self, Hooks};
 use super::ledger::fnv1a;
 use super::Outcome;
 use crate::error::{Error, Result};
-use crate::io::files::write_atomic;
+use crate::io::files::{write_atomic, write_json_atomic};
 use crate::io::lab::Dataset;
 use serde::{Deserialize, Serialize};
 use std::collections::BTreeMap;
@@ -527,8 +527,7 @@ pub fn markdown(s: &Summary, regressions: Option<&[Regression]>) -> String {
 
 /// Writes `batch.json`, `batch.csv` and `batch.md` into `out`, each atomically.
 pub fn write(out: &Path, s: &Summary, regressions: Option<&[Regression]>) -> Result<()> {
-    let json = serde_json::to_string_pretty(s).expect("json");
-    write_atomic(&summary_path(out), json.as_bytes())?;
+    write_json_atomic(&summary_path(out), s)?;
     write_atomic(&out.join("batch.csv"), csv(s).as_bytes())?;
     write_atomic(&out.join("batch.md"), markdown(s, regressions).as_bytes())
 }

@@ -4,7 +4,7 @@
 use crate::calibration::campaign::coords;
 use crate::calibration::{Key, Outcome, Strategy};
 use crate::error::Result;
-use crate::io::files::{self, write_atomic};
+use crate::io::files::{self, write_atomic, write_json_atomic};
 use crate::io::lab::Source;
 use crate::measure::Measure;
 use crate::protocols::brazil::Measurements;
@@ -422,12 +422,7 @@ pub fn write(dir: &Path, o: &Outcome, best_run: Option<&Measurements>) -> Result
         &dir.join("lsdyna.k"),
         crate::protocols::brazil::deck(&o.best_config)?.as_bytes(),
     )?;
-    write_atomic(
-        &dir.join("outcome.json"),
-        serde_json::to_string_pretty(&outcome_json(o))
-            .expect("json")
-            .as_bytes(),
-    )?;
+    write_json_atomic(&dir.join("outcome.json"), &outcome_json(o))?;
     let conv: Vec<(f64, f64)> = {
         let mut best = f64::INFINITY;
         o.history
