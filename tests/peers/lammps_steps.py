@@ -1,9 +1,9 @@
 # LAMMPS bpm/rotational on bpmcal's own specimen, for a fixed number of steps: the throughput anchor.
 # usage: venv/bin/python lammps_steps.py PACKING BONDS STEPS DT OUT_JSON
 #   PACKING: x y z r [m] per line (bpmcal export), loading axis y; BONDS: i j per line (0-based).
-# LAMMPS carries exactly bpmcal's bond list (an explicit Bonds section), one bond type with
-# bpmcal's parallel-bond recipe (R = min radius, A, I, J; kn = E A / L0 via `normalize yes`),
-# the time step bpmcal chose for the same specimen, Hooke contacts, two plane platens normal
+# LAMMPS carries exactly bpmcal's bond list (an explicit Bonds section) with one bond type: a
+# parallel-bond recipe on the mean of the pairs' smaller radii (A, I, J; kn = E A / r0 by
+# `normalize yes`; stiffnesses for a throughput anchor, not a calibrated model), the time step bpmcal chose for the same specimen, Hooke contacts, two plane platens normal
 # to y (the top one moving at 0.25 m/s) and Cundall damping 0.7, one MPI rank. The bonds are
 # made unbreakable in the timed window (strengths 1 GPa; the failure test still runs), so both
 # codes carry every bond throughout: this measures a step, not a test. Setup is not timed.
