@@ -4,7 +4,7 @@
 use bpmcal::calibration::ledger::Ledger;
 use bpmcal::calibration::region::ACCEPT;
 use bpmcal::calibration::{
-    self, search, Campaign, FreeParam, Key, RunSummary, Simulator, Strategy,
+    self, search, Campaign, FreeParam, Key, RunSummary, SeedScatter, Simulator, Strategy,
 };
 use bpmcal::diagnose::synthetic;
 use bpmcal::io::lab::Dataset;
@@ -1338,36 +1338,145 @@ fn the_surrogate_meets_a_standin_rock_in_sixty_simulations_and_its_region_holds(
     let region = o.region.as_ref().expect("the surrogate's region");
     assert!(!region.accepted.is_empty());
     let meets = |set: &[f64]| {
-        let mut cfg = template();
-        for (f, &v) in o.free.iter().zip(set) {
-            f.key.set(&mut cfg, v);
-        }
-        let runs: Vec<RunSummary> = (101..=108)
-            .map(|seed| {
-                cfg.seed = seed;
-                sim(&cfg, &[Test::Brazil])
-            })
-            .collect();
+        let runs = held_out(&sim, &o.free, set);
         let mean = |m: Measure| runs.iter().map(|r| r.get(m).unwrap()).sum::<f64>() / 8.0;
         let inside = |x: f64, b: [f64; 2]| (b[0]..=b[1]).contains(&x);
         inside(mean(Measure::TensileStrength), band(s))
             && inside(mean(Measure::PeakDisplacement), band(d))
-            && runs
-                .iter()
-                .filter(|r| r.failure_mode == FailureMode::CentralMultiple)
-                .count()
-                > 4
+            && mostly_multiple(&runs)
     };
-    // Each accepted set meets with a probability of ACCEPT or more: so should their share.
+    holds(region, meets);
+    let k = o.free.iter().position(|f| f.key == Key::Maxgap).unwrap();
+    let q = region.spread()[k];
+    assert!(q[2] - q[0] > 0.6 * 1.55, "MAXGAP's 5-95 % {q:?}");
+}
+
+/// A stand-in whose displacement at peak scatters over the seeds by 1 % at MAXGAP = -0.05 mm
+/// and by 21 % at -1.6 mm, its means (those of [`standin`]) not depending on MAXGAP.
+fn scattered() -> Simulator {
+    let base = standin(Arc::new(AtomicUsize::new(0)));
+    Arc::new(move |c: &Config, tests: &[Test]| {
+        let mut r = base(c, tests);
+        let w = 0.01 + 0.2 * ((-0.05 - c.bond.maxgap) / 1.55).clamp(0.0, 1.0);
+        // Its own per-seed sequence in [-1, 1], independent of the strength's.
+        let e = ((c.seed * 104_729) % 17) as f64 / 8.0 - 1.0;
+        let d = r.values[&Measure::PeakDisplacement] / seed_noise(c.seed);
+        r.values
+            .insert(Measure::PeakDisplacement, d * (1.0 + w * e));
+        r
+    })
+}
+
+/// Where the seed scatter differs over the parameters, the surrogate follows it: the sets its
+/// region accepts meet the met rule itself (the 90 % interval of the mean of eight held-out
+/// seeds inside each band, the mode on most of them) on the stand-in at least as often as the
+/// region's threshold says, which a scatter pooled over the whole box does not give.
+#[test]
+fn the_surrogate_follows_a_seed_scatter_that_differs_over_the_parameters() {
+    let sim = scattered();
+    let mut truth = template();
+    (
+        truth.bond.pbn,
+        truth.bond.pbn_s,
+        truth.bond.pbs_s,
+        truth.bond.sfa,
+        truth.bond.maxgap,
+    ) = (12.0, 40.0, 30.0, 1.2, -0.1);
+    let r = sim(&truth, &[Test::Brazil]);
+    let (s, d) = (r.strength(), r.displacement());
+    let band = |x: f64| [0.95 * x, 1.05 * x];
+    let ds = dataset(&scratch("scattered"), band(s), band(d));
+    let mut c = Campaign::default_for(PathBuf::from("calibration/trials/trial3.toml"));
+    c.max_simulations = 80;
+    c.scatter = SeedScatter::Local;
+    let o = calibrate(&ds, &c, sim.clone());
+    let region = o.region.as_ref().expect("the surrogate's region");
+    assert!(o.meets(), "stop {:?}, best {:?}", o.stop, o.best);
+    assert!(!region.accepted.is_empty());
+    let meets = |set: &[f64]| {
+        let runs = held_out(&sim, &o.free, set);
+        let inside = |m: Measure, b: [f64; 2]| {
+            let v: Vec<f64> = runs.iter().map(|r| r.get(m).unwrap()).collect();
+            let (lo, hi) = calibration::met::interval(&v);
+            b[0] <= lo && hi <= b[1]
+        };
+        inside(Measure::TensileStrength, band(s))
+            && inside(Measure::PeakDisplacement, band(d))
+            && mostly_multiple(&runs)
+    };
+    holds(region, meets);
+}
+
+/// The runs of a set of the `free` parameters on the held-out seeds 101-108.
+fn held_out(sim: &Simulator, free: &[FreeParam], set: &[f64]) -> Vec<RunSummary> {
+    let mut cfg = template();
+    for (f, &v) in free.iter().zip(set) {
+        f.key.set(&mut cfg, v);
+    }
+    (101..=108)
+        .map(|seed| {
+            cfg.seed = seed;
+            sim(&cfg, &[Test::Brazil])
+        })
+        .collect()
+}
+
+/// More than half of `runs` fail `central-multiple`.
+fn mostly_multiple(runs: &[RunSummary]) -> bool {
+    let n = (runs.iter())
+        .filter(|r| r.failure_mode == FailureMode::CentralMultiple)
+        .count();
+    2 * n > runs.len()
+}
+
+/// Each set `region` accepts meets with a probability of ACCEPT or more: so should their
+/// share that `meets`.
+fn holds(region: &calibration::region::Region, meets: impl Fn(&[f64]) -> bool) {
     let held = region.accepted.iter().filter(|a| meets(&a.0)).count();
     assert!(
         held as f64 >= ACCEPT * region.accepted.len() as f64,
         "{held} of {} accepted sets meet",
         region.accepted.len()
     );
-    let k = o.free.iter().position(|f| f.key == Key::Maxgap).unwrap();
-    let q = region.spread()[k];
-    assert!(q[2] - q[0] > 0.6 * 1.55, "MAXGAP's 5-95 % {q:?}");
+}
+
+/// The shipped variants of the main job's campaign are the documented one
+/// (`calibration/gemencheh_granite.toml`, itself the default campaign) but for what they say
+/// they change: the quasi-static one its template's platen speed (0.125 m/s), the
+/// local-scatter one its reading of the seed scatter.
+#[test]
+fn the_shipped_variants_of_the_main_campaign_differ_from_it_only_where_they_say() {
+    use bpmcal::calibration::job;
+    let load = |p: &str| Campaign::load(Path::new(p)).unwrap();
+    // Campaigns compared as JSON, the template's path and the design's size left out.
+    let json = |c: &Campaign| {
+        let mut v = serde_json::to_value(c).unwrap();
+        v.as_object_mut().unwrap().remove("template");
+        v.as_object_mut().unwrap().remove("design_points");
+        v
+    };
+    let (default, trial3) = job::default_campaign().unwrap();
+    let (main, main_template) = load("calibration/gemencheh_granite.toml");
+    assert_eq!(json(&main), json(&default));
+    assert_eq!(main_template, trial3);
+    // The default's 2 (free + 1) design points once PBN leaves the search for E.
+    assert_eq!(main.design_points(), 2 * (default.free.len() - 1 + 1));
+    let design = |c: &Campaign| c.design_points();
+
+    let (slow, slow_template) = load("calibration/quasi_static/gemencheh_granite.toml");
+    assert_eq!(json(&slow), json(&main));
+    assert_eq!(design(&slow), design(&main));
+    let mut expected = trial3.clone();
+    expected.loading.velocity_m_s = 0.125;
+    assert_eq!(slow_template, expected);
+
+    let (local, local_template) = load("calibration/gemencheh_granite_local_scatter.toml");
+    assert_eq!(local.scatter, SeedScatter::Local);
+    let mut expected = main.clone();
+    expected.scatter = SeedScatter::Local;
+    assert_eq!(json(&local), json(&expected));
+    assert_eq!(design(&local), design(&main));
+    assert_eq!(local_template, trial3);
 }
 
 /// The default campaign frees PBS where Poisson's ratio is a target, once, and not where it

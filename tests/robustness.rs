@@ -685,6 +685,8 @@ fn campaign_cases() -> Vec<Case> {
         ("camp-max-seeds", CAMPAIGN.replace("design_points = 0", "design_points = 0\nmax_seeds = 0"), "camp.toml", vec!["max_seeds", "at least"]),
         ("camp-free-sfp", free("[[free]]\nkey = \"platen.sfpp\"\nmin = 1.0\nmax = 2.0\n"), "camp.toml", vec!["unknown variant", "platen.sfpp", "platen.sfp"]),
         ("camp-step-zero", CAMPAIGN.replace("[[free]]", "simplex_step = 0.0\n[[free]]"), "camp.toml", vec!["simplex_step", "(0, 0.5]"]),
+        ("camp-scatter-steps", CAMPAIGN.replace("[[free]]", "scatter = \"local\"\n[[free]]"), "camp.toml", vec!["scatter", "surrogate", "pooled"]),
+        ("camp-scatter-unknown", CAMPAIGN.replace("[[free]]", "scatter = \"wide\"\n[[free]]"), "camp.toml", vec!["unknown variant", "wide", "local"]),
         ("camp-weight-negative", format!("{CAMPAIGN}[weights]\ntensile_strength_mpa = -1.0\n"), "camp.toml", vec!["weights.tensile_strength_mpa", ">= 0"]),
         ("camp-weight-nan", format!("{CAMPAIGN}[weights]\nfailure_mode = nan\n"), "camp.toml", vec!["weights.failure_mode", ">= 0"]),
         ("camp-weight-unknown", format!("{CAMPAIGN}[weights]\nstrength = 1.0\n"), "camp.toml", vec!["unknown field", "strength"]),

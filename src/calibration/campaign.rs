@@ -284,6 +284,18 @@ pub enum Strategy {
     Steps,
 }
 
+/// How the surrogate reads the seed scatter of a band's measure.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum SeedScatter {
+    /// One variance, pooled over the points run on more than one seed.
+    #[default]
+    Pooled,
+    /// A variance that differs over the parameters: a process on its logarithm, where enough
+    /// points were run on more than one seed (the pooled one until then).
+    Local,
+}
+
 /// A calibration campaign: model template, free parameters, seeds, budget, weights.
 #[derive(Clone, Debug, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
@@ -312,6 +324,9 @@ pub struct Campaign {
     /// How candidates are chosen (default: `surrogate`).
     #[serde(default)]
     pub strategy: Strategy,
+    /// `surrogate` only: how its seed scatter is read (default: `pooled`).
+    #[serde(default)]
+    pub scatter: SeedScatter,
     /// Points of the space-filling design (a Latin hypercube over the bounds, on the first
     /// seed): with `surrogate`, its first samples beside the template on every search seed
     /// (default: 2 (free + 1), two per coefficient of its linear trend); with `steps`, those
@@ -391,6 +406,7 @@ impl Campaign {
             validation_seeds: d_validation(),
             max_simulations: d_budget(),
             strategy: Strategy::default(),
+            scatter: SeedScatter::default(),
             design: None,
             stall_evaluations: d_stall(),
             warm_start: true,
@@ -524,6 +540,12 @@ impl Campaign {
                     self.free.len() + 2,
                     self.design_points()
                 ),
+            ));
+        }
+        if self.strategy == Strategy::Steps && self.scatter == SeedScatter::Local {
+            return Err(Error::invalid(
+                "scatter",
+                "\"local\" is the surrogate's reading; strategy = \"steps\" has none (use \"pooled\")",
             ));
         }
         if !(self.simplex_step > 0.0 && self.simplex_step <= 0.5) {

@@ -28,7 +28,7 @@ use crate::error::{Error, Result};
 use crate::io::config::Config;
 use crate::io::lab::{Dataset, Targets};
 use crate::measure::{Measure, Test};
-pub use campaign::{default_free, Campaign, FreeParam, Key, Scale, Strategy, Weights};
+pub use campaign::{default_free, Campaign, FreeParam, Key, Scale, SeedScatter, Strategy, Weights};
 use ledger::Ledger;
 pub use objective::{score, Book, Evaluation, Objective};
 pub use search::{search, StopReason};

@@ -6,8 +6,14 @@
 //! The measures are taken in logarithms and the strengths and moduli lie on log axes, so the
 //! scaling laws a bonded network follows (disc strength proportional to the bond strengths,
 //! E to PBN) are the linear trend, and the kernel carries what they leave.
+//!
+//! The seed scatter of a band's measure differs over the parameters (a disc that peaks at its
+//! first crack on one seed and at a later one on the next scatters its displacement at peak
+//! far more than one that always peaks at the first). So where enough points were run on
+//! two or more seeds, a second process, with a constant mean, carries ln of the scatter's
+//! variance, and the met rule is judged with the scatter it predicts at each point.
 
-use super::campaign::{coords, FreeParam};
+use super::campaign::{coords, FreeParam, SeedScatter};
 use super::met::t95;
 use super::objective::Evaluation;
 use super::simulator::RunSummary;
@@ -16,12 +22,12 @@ use crate::io::lab::Targets;
 use crate::measure::Measure;
 use crate::protocols::failure::FailureMode;
 use egobox_gp::correlation_models::SquaredExponentialCorr;
-use egobox_gp::mean_models::LinearMean;
+use egobox_gp::mean_models::{ConstantMean, LinearMean, RegressionModel};
 use egobox_gp::GaussianProcess;
 use linfa::prelude::{Dataset, Fit};
 use ndarray::{Array1, Array2};
 
-type Gp = GaussianProcess<f64, LinearMean, SquaredExponentialCorr>;
+type Gp<M = LinearMean> = GaussianProcess<f64, M, SquaredExponentialCorr>;
 
 /// What one feature must do for the met rule to hold.
 #[derive(Clone, Copy, Debug)]
@@ -51,6 +57,9 @@ struct Feature {
     gp: Gp,
     /// The seed scatter's variance, pooled over the points run on more than one seed.
     noise: f64,
+    /// ln of the seed scatter's variance over the parameters, where enough points were run
+    /// on more than one seed (bands only).
+    scatter: Option<Gp<ConstantMean>>,
 }
 
 /// The processes of every target, fitted on the runs of the candidates so far.
@@ -64,12 +73,14 @@ pub struct Surrogate {
 pub type Prediction = Vec<(f64, f64)>;
 
 impl Surrogate {
-    /// Fits one process per target on the runs of `evaluated` (points of `free`), the met
-    /// rule to be judged on `held` seeds. An error where the runs are too few to fit.
+    /// Fits one process per target on the runs of `evaluated` (points of `free`), the seed
+    /// scatter read as `scatter`, the met rule to be judged on `held` seeds. An error where
+    /// the runs are too few to fit.
     pub fn fit(
         free: &[FreeParam],
         targets: &Targets,
         evaluated: &[Evaluation],
+        scatter: SeedScatter,
         held: usize,
     ) -> Result<Surrogate> {
         let mut goals: Vec<Goal> = (targets.ranges.iter())
@@ -78,7 +89,7 @@ impl Surrogate {
         goals.extend(targets.failure_mode.map(Goal::Mode));
         let features = goals
             .into_iter()
-            .map(|g| fit_one(g, free, evaluated))
+            .map(|g| fit_one(g, free, evaluated, scatter))
             .collect::<Result<_>>()?;
         Ok(Surrogate {
             features,
@@ -103,17 +114,28 @@ impl Surrogate {
     /// mean of the held-out seeds lies inside the band less its own 90 % interval; for the
     /// mode, that its share on them is above one half; the features taken as independent.
     pub fn log_p(&self, points: &[Vec<f64>]) -> Result<Vec<f64>> {
+        let noise = self.noise(points)?;
         Ok(self
             .predict(points)?
             .iter()
-            .map(|p| {
-                self.features
-                    .iter()
-                    .zip(p)
-                    .map(|(f, &x)| f.log_p(x, self.held))
+            .enumerate()
+            .map(|(i, p)| {
+                (self.features.iter().zip(p).zip(&noise))
+                    .map(|((f, &x), v)| f.log_p(x, v[i], self.held))
                     .sum()
             })
             .collect())
+    }
+
+    /// Per feature, the seed scatter's variance at each of `points`.
+    pub fn noise(&self, points: &[Vec<f64>]) -> Result<Vec<Vec<f64>>> {
+        let x = matrix(points);
+        (self.features.iter())
+            .map(|f| match &f.scatter {
+                Some(gp) => Ok(gp.predict(&x).map_err(gp_err)?.mapv(f64::exp).to_vec()),
+                None => Ok(vec![f.noise; points.len()]),
+            })
+            .collect()
     }
 
     /// The targets' labels, in the order of a prediction.
@@ -129,13 +151,14 @@ impl Surrogate {
 }
 
 impl Feature {
-    /// ln P(met) of this feature at a latent mean and sd, on `n` held-out seeds.
-    fn log_p(&self, (mu, sd): (f64, f64), n: usize) -> f64 {
+    /// ln P(met) of this feature at a latent mean and sd and a seed scatter's variance
+    /// `noise`, on `n` held-out seeds.
+    fn log_p(&self, (mu, sd): (f64, f64), noise: f64, n: usize) -> f64 {
         // The held-out mean scatters about the latent one by the seeds' standard error.
-        let s = (sd * sd + self.noise / n as f64).sqrt().max(1e-12);
+        let s = (sd * sd + noise / n as f64).sqrt().max(1e-12);
         match self.goal {
             Goal::Band(_, lo, hi) => {
-                let h = t95(n - 1) * (self.noise / n as f64).sqrt();
+                let h = t95(n - 1) * (noise / n as f64).sqrt();
                 if hi - lo > 2.0 * h {
                     ln_between((lo + h - mu) / s, (hi - h - mu) / s)
                 } else {
@@ -149,18 +172,25 @@ impl Feature {
     }
 }
 
-/// One feature's process on every run of `evaluated`.
-fn fit_one(goal: Goal, free: &[FreeParam], evaluated: &[Evaluation]) -> Result<Feature> {
+/// One feature's process on every run of `evaluated`, and its scatter's.
+fn fit_one(
+    goal: Goal,
+    free: &[FreeParam],
+    evaluated: &[Evaluation],
+    scatter: SeedScatter,
+) -> Result<Feature> {
     let mut points = Vec::new();
     let mut ys = Vec::new();
-    let (mut within, mut dof) = (0.0, 0usize);
+    // Per point run on two or more seeds: the point, its sum of squares about its mean, and
+    // its degrees of freedom.
+    let mut replicated = Vec::new();
     for e in evaluated {
         let u = coords(free, &e.params);
         let y: Vec<f64> = e.runs.iter().filter_map(|r| goal.of(r)).collect();
         if y.len() > 1 {
             let m = y.iter().sum::<f64>() / y.len() as f64;
-            within += y.iter().map(|v| (v - m).powi(2)).sum::<f64>();
-            dof += y.len() - 1;
+            let ss = y.iter().map(|v| (v - m).powi(2)).sum::<f64>();
+            replicated.push((u.clone(), ss, y.len() - 1));
         }
         for v in y {
             points.push(u.clone());
@@ -180,31 +210,104 @@ fn fit_one(goal: Goal, free: &[FreeParam], evaluated: &[Evaluation]) -> Result<F
     let n = ys.len() as f64;
     let mean = ys.iter().sum::<f64>() / n;
     let total = ys.iter().map(|v| (v - mean).powi(2)).sum::<f64>() / n;
+    let dof: usize = replicated.iter().map(|r| r.2).sum();
     // Without replicates the scatter is unknown: a small share of the spread keeps the
     // correlation matrix of repeated points regular.
     let noise = if dof > 0 {
-        within / dof as f64
+        replicated.iter().map(|r| r.1).sum::<f64>() / dof as f64
     } else {
         1e-4 * total
     };
-    let data = Dataset::new(matrix(&points), Array1::from(ys));
+    let gp = fit_gp(LinearMean(), &points, ys, noise)?;
+    let local = matches!(goal, Goal::Band(..)) && scatter == SeedScatter::Local;
+    // From three such points on (fewer give no spread over the parameters).
+    let scatter = if local && replicated.len() >= 3 {
+        Some(fit_scatter(&replicated, noise)?)
+    } else {
+        None
+    };
+    Ok(Feature {
+        goal,
+        gp,
+        noise,
+        scatter,
+    })
+}
+
+/// A process on `ys` at `points` whose observations carry the variance `noise`.
+fn fit_gp<M: RegressionModel<f64>>(
+    mean: M,
+    points: &[Vec<f64>],
+    ys: Vec<f64>,
+    noise: f64,
+) -> Result<Gp<M>> {
+    let n = ys.len() as f64;
+    let m = ys.iter().sum::<f64>() / n;
+    let total = ys.iter().map(|v| (v - m).powi(2)).sum::<f64>() / n;
+    let data = Dataset::new(matrix(points), Array1::from(ys));
     // egobox's nugget is the noise over the process variance, which the fit estimates: fit
     // once on the data's spread, then again on the fitted variance.
     let mut nugget = (noise / total.max(1e-300)).clamp(1e-10, 10.0);
     let mut gp = None;
     for _ in 0..2 {
-        let g = Gp::params(LinearMean(), SquaredExponentialCorr())
+        let g = Gp::<M>::params(mean, SquaredExponentialCorr())
             .nugget(nugget)
             .fit(&data)
             .map_err(gp_err)?;
         nugget = (noise / g.variance().max(1e-300)).clamp(1e-10, 10.0);
         gp = Some(g);
     }
-    Ok(Feature {
-        goal,
-        gp: gp.expect("fitted"),
-        noise,
-    })
+    Ok(gp.expect("fitted"))
+}
+
+/// The process of ln σ² over the points `replicated` (point, sum of squares, dof k). For
+/// normal runs the sample variance s² scatters as ln s² = ln σ² + ψ(k/2) + ln(2/k) + e, e of
+/// mean 0 and variance ψ'(k/2): the offset is taken off each point and the mean of the
+/// variances is the process's noise. s² is floored at 1e-4 of the pooled variance `pooled`
+/// (identical runs).
+fn fit_scatter(replicated: &[(Vec<f64>, f64, usize)], pooled: f64) -> Result<Gp<ConstantMean>> {
+    let points: Vec<Vec<f64>> = replicated.iter().map(|r| r.0.clone()).collect();
+    let zs = (replicated.iter())
+        .map(|&(_, ss, k)| {
+            let h = 0.5 * k as f64;
+            (ss / k as f64).max(1e-4 * pooled).ln() - digamma(h) + h.ln()
+        })
+        .collect();
+    let noise = (replicated.iter())
+        .map(|r| trigamma(0.5 * r.2 as f64))
+        .sum::<f64>()
+        / replicated.len() as f64;
+    fit_gp(ConstantMean(), &points, zs, noise)
+}
+
+/// ψ(x) for x a positive multiple of 1/2: ψ(1) = −γ, ψ(1/2) = −γ − 2 ln 2, ψ(x + 1) = ψ(x) + 1/x.
+fn digamma(x: f64) -> f64 {
+    const GAMMA: f64 = 0.577_215_664_901_532_9;
+    let (mut at, mut v) = if (x - x.round()).abs() < 1e-9 {
+        (1.0, -GAMMA)
+    } else {
+        (0.5, -GAMMA - 2.0 * std::f64::consts::LN_2)
+    };
+    while at < x - 1e-9 {
+        v += 1.0 / at;
+        at += 1.0;
+    }
+    v
+}
+
+/// ψ'(x) for x a positive multiple of 1/2: ψ'(1) = π²/6, ψ'(1/2) = π²/2, ψ'(x + 1) = ψ'(x) − 1/x².
+fn trigamma(x: f64) -> f64 {
+    let pi2 = std::f64::consts::PI.powi(2);
+    let (mut at, mut v) = if (x - x.round()).abs() < 1e-9 {
+        (1.0, pi2 / 6.0)
+    } else {
+        (0.5, pi2 / 2.0)
+    };
+    while at < x - 1e-9 {
+        v -= 1.0 / (at * at);
+        at += 1.0;
+    }
+    v
 }
 
 fn matrix(points: &[Vec<f64>]) -> Array2<f64> {
@@ -270,5 +373,17 @@ mod tests {
         assert!((ln_between(-1.0, 1.0) - 0.682_689f64.ln()).abs() < 1e-6);
         assert!((ln_between(10.0, 11.0) - 7.619_853e-24f64.ln()).abs() < 1e-4);
         assert_eq!(ln_between(1.0, 1.0), f64::NEG_INFINITY);
+    }
+
+    #[test]
+    fn the_polygammas_match_their_known_values() {
+        // ψ(1) = −γ, ψ(3/2) = 2 − γ − 2 ln 2, ψ(4) = 11/6 − γ; ψ'(1) = π²/6, ψ'(3/2) = π²/2 − 4.
+        let g = 0.577_215_664_901_532_9;
+        assert!((digamma(1.0) + g).abs() < 1e-12);
+        assert!((digamma(1.5) - (2.0 - g - 2.0 * 2f64.ln())).abs() < 1e-12);
+        assert!((digamma(4.0) - (11.0 / 6.0 - g)).abs() < 1e-12);
+        let pi2 = std::f64::consts::PI.powi(2);
+        assert!((trigamma(1.0) - pi2 / 6.0).abs() < 1e-12);
+        assert!((trigamma(1.5) - (pi2 / 2.0 - 4.0)).abs() < 1e-12);
     }
 }

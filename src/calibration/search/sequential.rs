@@ -7,7 +7,7 @@
 //! last surrogate accepts.
 
 use super::{latin_hypercube, template_point, Gate, Search, Stall, StopReason};
-use crate::calibration::campaign::{coords, Campaign};
+use crate::calibration::campaign::{coords, Campaign, SeedScatter};
 use crate::calibration::objective::{Book, Evaluation, Objective};
 use crate::calibration::region::Region;
 use crate::calibration::surrogate::Surrogate;
@@ -43,7 +43,7 @@ pub fn search(
     let template = template_point(&obj);
     let mut design = latin_hypercube(campaign.design_points(), d, obj.seeds[0]);
     design.push(template.clone());
-    let ended = |done: Search| finish(done, &obj, &book, held);
+    let ended = |done: Search| finish(done, &obj, &book, campaign.scatter, held);
     // The design on the first seed, in one batch; the template on the others, so the
     // surrogate starts with the seeds' scatter.
     if let Some(done) = gate.spent(&book, obj.screen(&design).map(|_| ()))? {
@@ -66,7 +66,13 @@ pub fn search(
                 region: None,
             });
         }
-        let s = Surrogate::fit(&obj.free, &obj.targets, &samples(&book), held)?;
+        let s = Surrogate::fit(
+            &obj.free,
+            &obj.targets,
+            &samples(&book),
+            campaign.scatter,
+            held,
+        )?;
         let cloud = latin_hypercube(CLOUD, d, obj.seeds[0].wrapping_add(round));
         let u = next(&s, &cloud, &candidates(&obj, &book))?;
         if let Some(done) = gate.spent(&book, obj.evaluate(&u).map(|_| ()))? {
@@ -82,9 +88,10 @@ fn finish(
     mut done: Search,
     obj: &Objective,
     book: &Arc<Mutex<Book>>,
+    scatter: SeedScatter,
     held: usize,
 ) -> Result<Search> {
-    let s = Surrogate::fit(&obj.free, &obj.targets, &samples(book), held)?;
+    let s = Surrogate::fit(&obj.free, &obj.targets, &samples(book), scatter, held)?;
     let seed = obj.seeds[0].wrapping_add(u64::MAX / 2);
     let mut ranked = latin_hypercube(REGION_CLOUD, obj.free.len(), seed);
     ranked.push(next(&s, &ranked, &[])?);
