@@ -11,6 +11,7 @@
 
 pub mod batch;
 pub mod campaign;
+pub mod free;
 pub mod job;
 pub mod ledger;
 pub mod met;
@@ -28,7 +29,8 @@ use crate::error::{Error, Result};
 use crate::io::config::Config;
 use crate::io::lab::{Dataset, Targets};
 use crate::measure::{Measure, Test};
-pub use campaign::{default_free, Campaign, FreeParam, Key, Scale, SeedScatter, Strategy, Weights};
+pub use campaign::{Campaign, SeedScatter, Strategy, Weights};
+pub use free::{default_free, FreeParam, Key, Scale};
 use ledger::Ledger;
 pub use objective::{score, Book, Evaluation, Objective};
 pub use search::{search, StopReason};

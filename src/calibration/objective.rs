@@ -14,7 +14,8 @@
 //! is run on more seeds, up to the campaign's `max_seeds`, so that its verdict is taken on
 //! them all.
 
-use super::campaign::{FreeParam, Weights};
+use super::campaign::Weights;
+use super::free::FreeParam;
 use super::ledger::{self, Ledger};
 use super::met::{self, Judged, Verdict};
 use super::simulator::{RunSummary, Simulator};

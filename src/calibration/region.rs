@@ -2,7 +2,7 @@
 //! search's surrogate sees it: their spread per parameter, the combinations the data leave
 //! free (the principal axes of the accepted sets), and a pair plot of them.
 
-use super::campaign::FreeParam;
+use super::free::FreeParam;
 use super::surrogate::Surrogate;
 use crate::error::Result;
 use crate::io::files::{svg_err, write_svg};

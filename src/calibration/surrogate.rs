@@ -13,7 +13,8 @@
 //! two or more seeds, a second process, with a constant mean, carries ln of the scatter's
 //! variance, and the met rule is judged with the scatter it predicts at each point.
 
-use super::campaign::{coords, FreeParam, SeedScatter};
+use super::campaign::SeedScatter;
+use super::free::{coords, FreeParam};
 use super::met::t95;
 use super::objective::Evaluation;
 use super::simulator::RunSummary;
@@ -207,16 +208,13 @@ fn fit_one(
             ),
         ));
     }
-    let n = ys.len() as f64;
-    let mean = ys.iter().sum::<f64>() / n;
-    let total = ys.iter().map(|v| (v - mean).powi(2)).sum::<f64>() / n;
     let dof: usize = replicated.iter().map(|r| r.2).sum();
     // Without replicates the scatter is unknown: a small share of the spread keeps the
     // correlation matrix of repeated points regular.
     let noise = if dof > 0 {
         replicated.iter().map(|r| r.1).sum::<f64>() / dof as f64
     } else {
-        1e-4 * total
+        1e-4 * spread(&ys)
     };
     let gp = fit_gp(LinearMean(), &points, ys, noise)?;
     let local = matches!(goal, Goal::Band(..)) && scatter == SeedScatter::Local;
@@ -241,9 +239,7 @@ fn fit_gp<M: RegressionModel<f64>>(
     ys: Vec<f64>,
     noise: f64,
 ) -> Result<Gp<M>> {
-    let n = ys.len() as f64;
-    let m = ys.iter().sum::<f64>() / n;
-    let total = ys.iter().map(|v| (v - m).powi(2)).sum::<f64>() / n;
+    let total = spread(&ys);
     let data = Dataset::new(matrix(points), Array1::from(ys));
     // egobox's nugget is the noise over the process variance, which the fit estimates: fit
     // once on the data's spread, then again on the fitted variance.
@@ -258,6 +254,13 @@ fn fit_gp<M: RegressionModel<f64>>(
         gp = Some(g);
     }
     Ok(gp.expect("fitted"))
+}
+
+/// The variance of `ys` about their mean (over n).
+fn spread(ys: &[f64]) -> f64 {
+    let n = ys.len() as f64;
+    let mean = ys.iter().sum::<f64>() / n;
+    ys.iter().map(|v| (v - mean).powi(2)).sum::<f64>() / n
 }
 
 /// The process of ln σ² over the points `replicated` (point, sum of squares, dof k). For

@@ -1,7 +1,7 @@
 //! What a calibration can claim: the best set rerun on held-out seeds, and how strongly each
 //! free parameter moves each targeted measure.
 
-use super::campaign::FreeParam;
+use super::free::FreeParam;
 use super::met::Judged;
 use super::objective::{judged, score, stats, Evaluation, Objective, Stats};
 use super::simulator::RunSummary;

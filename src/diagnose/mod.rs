@@ -377,7 +377,7 @@ pub fn diagnose(
     let strengths_free = campaign
         .free
         .iter()
-        .any(|f| calibration::campaign::STRENGTHS.contains(&f.key));
+        .any(|f| calibration::free::STRENGTHS.contains(&f.key));
     let (sims, strength_scale) =
         steps::runs_at_the_specimens_strength(&mut base, runner, strengths_free)?;
     let (compression, ucs_spread) = steps::compression(ds, &simulator, &base, opts, &sims)?;

@@ -1,7 +1,7 @@
 //! Calibration reports: the best config, history CSV, markdown summary, plots, LS-DYNA cards
 //! and the public JSON object of `calibrate --json`.
 
-use crate::calibration::campaign::coords;
+use crate::calibration::free::coords;
 use crate::calibration::{Key, Outcome, Strategy};
 use crate::error::Result;
 use crate::io::files::{self, write_atomic, write_json_atomic};

@@ -7,7 +7,8 @@
 //! last surrogate accepts.
 
 use super::{latin_hypercube, template_point, Gate, Search, Stall, StopReason};
-use crate::calibration::campaign::{coords, Campaign, SeedScatter};
+use crate::calibration::campaign::{Campaign, SeedScatter};
+use crate::calibration::free::coords;
 use crate::calibration::objective::{Book, Evaluation, Objective};
 use crate::calibration::region::Region;
 use crate::calibration::surrogate::Surrogate;

@@ -9,7 +9,8 @@
 //! noise.
 
 use super::{argmin_err, latin_hypercube, template_point, Gate, Search, Stall, StopReason};
-use crate::calibration::campaign::{coords, Campaign, Key, STRENGTHS};
+use crate::calibration::campaign::Campaign;
+use crate::calibration::free::{coords, Key, STRENGTHS};
 use crate::calibration::objective::{score, Evaluation, Objective};
 use crate::error::{Error, Result};
 use crate::io::config::Config;
