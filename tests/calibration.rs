@@ -1388,7 +1388,7 @@ fn the_surrogate_follows_a_seed_scatter_that_differs_over_the_parameters() {
     let ds = dataset(&scratch("scattered"), band(s), band(d));
     let mut c = Campaign::default_for(PathBuf::from("calibration/trials/trial3.toml"));
     c.max_simulations = 80;
-    c.scatter = SeedScatter::Local;
+    c.scatter = Some(SeedScatter::Local);
     let o = calibrate(&ds, &c, sim.clone());
     let region = o.region.as_ref().expect("the surrogate's region");
     assert!(o.meets(), "stop {:?}, best {:?}", o.stop, o.best);
@@ -1443,16 +1443,19 @@ fn holds(region: &calibration::region::Region, meets: impl Fn(&[f64]) -> bool) {
 /// The shipped variants of the main job's campaign are the documented one
 /// (`calibration/gemencheh_granite.toml`, itself the default campaign) but for what they say
 /// they change: the quasi-static one its template's platen speed (0.125 m/s), the
-/// local-scatter one its reading of the seed scatter.
+/// pooled-scatter one its reading of the seed scatter.
 #[test]
 fn the_shipped_variants_of_the_main_campaign_differ_from_it_only_where_they_say() {
     use bpmcal::calibration::job;
     let load = |p: &str| Campaign::load(Path::new(p)).unwrap();
-    // Campaigns compared as JSON, the template's path and the design's size left out.
+    // Campaigns compared as JSON, the template's path and the design's size left out, the
+    // seed scatter as read.
     let json = |c: &Campaign| {
         let mut v = serde_json::to_value(c).unwrap();
-        v.as_object_mut().unwrap().remove("template");
-        v.as_object_mut().unwrap().remove("design_points");
+        let o = v.as_object_mut().unwrap();
+        o.remove("template");
+        o.remove("design_points");
+        o.insert("scatter".into(), serde_json::to_value(c.scatter()).unwrap());
         v
     };
     let (default, trial3) = job::default_campaign().unwrap();
@@ -1470,13 +1473,14 @@ fn the_shipped_variants_of_the_main_campaign_differ_from_it_only_where_they_say(
     expected.loading.velocity_m_s = 0.125;
     assert_eq!(slow_template, expected);
 
-    let (local, local_template) = load("calibration/gemencheh_granite_local_scatter.toml");
-    assert_eq!(local.scatter, SeedScatter::Local);
+    assert_eq!(main.scatter(), SeedScatter::Local);
+    let (pooled, pooled_template) = load("calibration/gemencheh_granite_pooled_scatter.toml");
+    assert_eq!(pooled.scatter(), SeedScatter::Pooled);
     let mut expected = main.clone();
-    expected.scatter = SeedScatter::Local;
-    assert_eq!(json(&local), json(&expected));
-    assert_eq!(design(&local), design(&main));
-    assert_eq!(local_template, trial3);
+    expected.scatter = Some(SeedScatter::Pooled);
+    assert_eq!(json(&pooled), json(&expected));
+    assert_eq!(design(&pooled), design(&main));
+    assert_eq!(pooled_template, trial3);
 }
 
 /// The default campaign frees PBS where Poisson's ratio is a target, once, and not where it

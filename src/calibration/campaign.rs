@@ -103,10 +103,10 @@ pub enum Strategy {
 #[serde(rename_all = "kebab-case")]
 pub enum SeedScatter {
     /// One variance, pooled over the points run on more than one seed.
-    #[default]
     Pooled,
     /// A variance that differs over the parameters: a process on its logarithm, where enough
     /// points were run on more than one seed (the pooled one until then).
+    #[default]
     Local,
 }
 
@@ -138,9 +138,10 @@ pub struct Campaign {
     /// How candidates are chosen (default: `surrogate`).
     #[serde(default)]
     pub strategy: Strategy,
-    /// `surrogate` only: how its seed scatter is read (default: `pooled`).
-    #[serde(default)]
-    pub scatter: SeedScatter,
+    /// `surrogate` only: how its seed scatter is read (default: `local`); read it through
+    /// [`Campaign::scatter`].
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub scatter: Option<SeedScatter>,
     /// Points of the space-filling design (a Latin hypercube over the bounds, on the first
     /// seed): with `surrogate`, its first samples beside the template on every search seed
     /// (default: 2 (free + 1), two per coefficient of its linear trend); with `steps`, those
@@ -220,7 +221,7 @@ impl Campaign {
             validation_seeds: d_validation(),
             max_simulations: d_budget(),
             strategy: Strategy::default(),
-            scatter: SeedScatter::default(),
+            scatter: None,
             design: None,
             stall_evaluations: d_stall(),
             warm_start: true,
@@ -269,6 +270,11 @@ impl Campaign {
             Strategy::Surrogate => 2 * (self.free.len() + 1),
             Strategy::Steps => 64,
         })
+    }
+
+    /// How the surrogate reads the seed scatter: as set, else `local`.
+    pub fn scatter(&self) -> SeedScatter {
+        self.scatter.unwrap_or_default()
     }
 
     /// The search's own budget: the whole budget less the held-out seeds' share.
@@ -356,7 +362,7 @@ impl Campaign {
                 ),
             ));
         }
-        if self.strategy == Strategy::Steps && self.scatter == SeedScatter::Local {
+        if self.strategy == Strategy::Steps && self.scatter == Some(SeedScatter::Local) {
             return Err(Error::invalid(
                 "scatter",
                 "\"local\" is the surrogate's reading; strategy = \"steps\" has none (use \"pooled\")",

@@ -20,6 +20,7 @@ pub mod recovery;
 pub mod region;
 pub mod report;
 pub mod search;
+pub mod seed_effects;
 pub mod simulator;
 pub mod surrogate;
 pub mod tie;

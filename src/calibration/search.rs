@@ -142,22 +142,34 @@ impl<'a> Gate<'a> {
         step(e)
     }
 
-    /// The best-ranked candidate met on its seeds and not yet tried on the held-out ones. It
-    /// is first stepped toward the centres and the target mode, and the moved point
-    /// evaluated: of the two, the better one met goes on, stepped in turn until a step moves
-    /// nothing or the budget is spent.
-    fn held(&self, book: &Arc<Mutex<Book>>) -> Result<Option<Evaluation>> {
+    /// The best-ranked candidate met on its seeds, not yet tried on the held-out ones and
+    /// `worth` trying there. It is first stepped toward the centres and the target mode, and
+    /// the moved point evaluated: of the two, the better one met goes on, stepped in turn
+    /// until a step moves nothing or the budget is spent.
+    fn held(
+        &self,
+        book: &Arc<Mutex<Book>>,
+        worth: &dyn Fn(&Evaluation) -> Result<bool>,
+    ) -> Result<Option<Evaluation>> {
         loop {
-            let pending = {
+            let mut pending: Vec<Evaluation> = {
                 let b = book.lock().expect("book");
                 let r = self.rejected.borrow();
                 b.history
                     .iter()
                     .filter(|e| standing(e, &r))
-                    .min_by(|a, c| a.cost.total_cmp(&c.cost))
                     .cloned()
+                    .collect()
             };
-            let Some(e) = pending else {
+            pending.sort_by(|a, c| a.cost.total_cmp(&c.cost));
+            let mut next = None;
+            for e in pending {
+                if worth(&e)? {
+                    next = Some(e);
+                    break;
+                }
+            }
+            let Some(e) = next else {
                 return Ok(None);
             };
             if self.polish(&e)?.is_some() {
@@ -171,9 +183,18 @@ impl<'a> Gate<'a> {
     }
 
     /// The search's end once a candidate holds on the held-out seeds too, or once trying
-    /// one has spent the budget.
+    /// one has spent the budget; every candidate met on its seeds is worth trying.
     fn ended(&self, book: &Arc<Mutex<Book>>) -> Result<Option<Search>> {
-        match self.held(book) {
+        self.ended_where(book, &|_| Ok(true))
+    }
+
+    /// [`Gate::ended`], trying only the candidates `worth` it.
+    fn ended_where(
+        &self,
+        book: &Arc<Mutex<Book>>,
+        worth: &dyn Fn(&Evaluation) -> Result<bool>,
+    ) -> Result<Option<Search>> {
+        match self.held(book, worth) {
             Ok(Some(best)) => Ok(Some(Search {
                 best,
                 stop: StopReason::TargetsMet,
@@ -224,5 +245,56 @@ fn argmin_err(e: argmin::core::Error) -> Error {
     match e.downcast::<Error>() {
         Ok(err) => err,
         Err(other) => Error::invalid("calibration", other.to_string()),
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::calibration::ledger::Ledger;
+    use crate::protocols::failure::FailureMode;
+    use std::cell::RefCell;
+
+    /// A candidate met on its seeds, ranked by `cost`.
+    fn met(index: usize, cost: f64) -> Evaluation {
+        Evaluation {
+            index,
+            params: vec![index as f64],
+            runs: Vec::new(),
+            stats: Default::default(),
+            mode: FailureMode::CentralMultiple,
+            cost,
+            cost_noise: 0.0,
+            meets: true,
+            judged: Vec::new(),
+        }
+    }
+
+    /// The gate holds out the best-ranked candidate worth it, passing over a better-ranked
+    /// one that is not, and holds out none that fails; asked to try every one (the stall), it
+    /// tries the best of those still standing.
+    #[test]
+    fn the_gate_holds_out_only_the_candidates_worth_it() {
+        let book = Arc::new(Mutex::new(Book {
+            ledger: Ledger::memory(),
+            history: vec![met(0, 0.1), met(1, 0.2), met(2, 0.3)],
+            used: Default::default(),
+            fresh: 0,
+            budget: None,
+            reserve: 0,
+            screened: Vec::new(),
+        }));
+        let tried = RefCell::new(Vec::new());
+        let accept = |e: &Evaluation| {
+            tried.borrow_mut().push(e.index);
+            Ok(e.index == 0)
+        };
+        let gate = Gate::new(&accept, None);
+        let worth = |e: &Evaluation| Ok(e.index == 1);
+        assert!(gate.ended_where(&book, &worth).unwrap().is_none());
+        assert_eq!(*tried.borrow(), vec![1]);
+        let done = gate.ended(&book).unwrap().expect("held out");
+        assert_eq!(done.best.index, 0);
+        assert_eq!(*tried.borrow(), vec![1, 0]);
     }
 }

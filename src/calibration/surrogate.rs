@@ -1,11 +1,17 @@
 //! The search's surrogate: one Gaussian process per target over the normalised free
-//! parameters, fitted on every run so far (each seed a sample, the pooled seed scatter its
-//! noise), and from it the probability that the met rule holds at a point.
+//! parameters, fitted on every run so far (each seed a sample less its packing's own effect,
+//! the pooled seed scatter its noise), and from it the probability that the met rule holds at
+//! a point.
 //!
 //! The processes are egobox-gp's kriging with a linear mean and a squared-exponential kernel.
 //! The measures are taken in logarithms and the strengths and moduli lie on log axes, so the
 //! scaling laws a bonded network follows (disc strength proportional to the bond strengths,
 //! E to PBN) are the linear trend, and the kernel carries what they leave.
+//!
+//! A seed is a packing, and its effect carries over from one parameter set to the next
+//! ([`SeedEffects`]): a band's runs are taken less their seeds' effects, so a point run on the
+//! first seed only reads as if on all, and the held-out mean's spread adds the variance of the
+//! search seeds' mean effect, which more candidates on those seeds do not remove.
 //!
 //! The seed scatter of a band's measure differs over the parameters (a disc that peaks at its
 //! first crack on one seed and at a later one on the next scatters its displacement at peak
@@ -17,6 +23,7 @@ use super::campaign::SeedScatter;
 use super::free::{coords, FreeParam};
 use super::met::t95;
 use super::objective::Evaluation;
+use super::seed_effects::SeedEffects;
 use super::simulator::RunSummary;
 use crate::error::{Error, Result};
 use crate::io::lab::Targets;
@@ -61,6 +68,8 @@ struct Feature {
     /// ln of the seed scatter's variance over the parameters, where enough points were run
     /// on more than one seed (bands only).
     scatter: Option<Gp<ConstantMean>>,
+    /// The variance of the search seeds' mean effect ([`SeedEffects::anchor`]).
+    anchor: f64,
 }
 
 /// The processes of every target, fitted on the runs of the candidates so far.
@@ -155,8 +164,9 @@ impl Feature {
     /// ln P(met) of this feature at a latent mean and sd and a seed scatter's variance
     /// `noise`, on `n` held-out seeds.
     fn log_p(&self, (mu, sd): (f64, f64), noise: f64, n: usize) -> f64 {
-        // The held-out mean scatters about the latent one by the seeds' standard error.
-        let s = (sd * sd + noise / n as f64).sqrt().max(1e-12);
+        // The held-out mean scatters about the latent one by the seeds' standard error, and
+        // the latent one, read off the search's seeds, may sit off by their mean effect.
+        let s = (sd * sd + self.anchor + noise / n as f64).sqrt().max(1e-12);
         match self.goal {
             Goal::Band(_, lo, hi) => {
                 let h = t95(n - 1) * (noise / n as f64).sqrt();
@@ -180,22 +190,32 @@ fn fit_one(
     evaluated: &[Evaluation],
     scatter: SeedScatter,
 ) -> Result<Feature> {
+    // Per point its runs' values by seed place; a band's values less their seeds' effects.
+    let table: Vec<Vec<Option<f64>>> = (evaluated.iter())
+        .map(|e| e.runs.iter().map(|r| goal.of(r)).collect())
+        .collect();
+    let effects = match goal {
+        Goal::Band(..) => SeedEffects::fit(&table),
+        Goal::Mode(_) => SeedEffects::none(),
+    };
     let mut points = Vec::new();
     let mut ys = Vec::new();
     // Per point run on two or more seeds: the point, its sum of squares about its mean, and
-    // its degrees of freedom.
+    // its degrees of freedom (of the runs as they are: a fresh seed brings its own effect).
     let mut replicated = Vec::new();
-    for e in evaluated {
+    for (e, row) in evaluated.iter().zip(&table) {
         let u = coords(free, &e.params);
-        let y: Vec<f64> = e.runs.iter().filter_map(|r| goal.of(r)).collect();
+        let y: Vec<f64> = row.iter().flatten().copied().collect();
         if y.len() > 1 {
             let m = y.iter().sum::<f64>() / y.len() as f64;
             let ss = y.iter().map(|v| (v - m).powi(2)).sum::<f64>();
             replicated.push((u.clone(), ss, y.len() - 1));
         }
-        for v in y {
-            points.push(u.clone());
-            ys.push(v);
+        for (k, v) in row.iter().enumerate() {
+            if let Some(v) = v {
+                points.push(u.clone());
+                ys.push(v - effects.of(k));
+            }
         }
     }
     if ys.len() < free.len() + 2 {
@@ -229,6 +249,7 @@ fn fit_one(
         gp,
         noise,
         scatter,
+        anchor: effects.anchor,
     })
 }
 

@@ -293,8 +293,8 @@ fn parameters_md(o: &Outcome) -> String {
     let _ = match o.strategy {
         Strategy::Steps => writeln!(s, "\nThe search: {} screenings on the first search seed (a Latin hypercube over the bounds and the template, then the best {} of them again with their strengths scaled to the target strength), then {} candidates.",
             o.screened.len(), super::search::RESCREENED, o.history.len()),
-        Strategy::Surrogate => writeln!(s, "\nThe search: {} screenings on the first search seed (a Latin hypercube over the bounds and the template), the template on every search seed (candidate 0), then {} each placed where a Gaussian-process surrogate of every target, refitted on every run so far, gives the met rule its highest probability.",
-            o.screened.len(), match o.history.len().saturating_sub(1) { 1 => "1 candidate".to_string(), n => format!("{n} candidates") }),
+        Strategy::Surrogate => writeln!(s, "\nThe search: {} screenings on the first search seed (a Latin hypercube over the bounds and the template), the template on every search seed (candidate 0), then {} each placed where a Gaussian-process surrogate of every target, refitted on every run so far (each less its seed's own effect), gives the met rule its highest probability; a candidate met on its seeds went on to the held-out seeds where that surrogate gave it a probability of {} or more (at the stall, the best one regardless).",
+            o.screened.len(), match o.history.len().saturating_sub(1) { 1 => "1 candidate".to_string(), n => format!("{n} candidates") }, crate::calibration::region::ACCEPT),
     };
     s
 }

@@ -2,15 +2,17 @@
 //! on the first, then one candidate at a time where the surrogate ([`Surrogate`]), refitted
 //! on every run so far, gives the met rule its highest probability. That point is found on the
 //! surrogate: a seeded cloud of points ranked by it, the best few polished by argmin's
-//! Nelder-Mead. The search ends through the [`Gate`], or after `stall_evaluations` candidates
-//! without a cost better beyond its seed noise, and reports the [`Region`] of the sets the
-//! last surrogate accepts.
+//! Nelder-Mead. A candidate met on its seeds goes on to the held-out seeds only where the
+//! surrogate, fitted on its runs too, puts it in the region (p ≥ [`ACCEPT`]); at the stall the
+//! best such candidate goes on regardless. The search ends through the [`Gate`], or after
+//! `stall_evaluations` candidates without a cost better beyond its seed noise, and reports the
+//! [`Region`] of the sets the last surrogate accepts.
 
 use super::{latin_hypercube, template_point, Gate, Search, Stall, StopReason};
 use crate::calibration::campaign::{Campaign, SeedScatter};
 use crate::calibration::free::coords;
 use crate::calibration::objective::{Book, Evaluation, Objective};
-use crate::calibration::region::Region;
+use crate::calibration::region::{Region, ACCEPT};
 use crate::calibration::surrogate::Surrogate;
 use crate::error::Result;
 use argmin::core::{CostFunction, Executor};
@@ -44,7 +46,7 @@ pub fn search(
     let template = template_point(&obj);
     let mut design = latin_hypercube(campaign.design_points(), d, obj.seeds[0]);
     design.push(template.clone());
-    let ended = |done: Search| finish(done, &obj, &book, campaign.scatter, held);
+    let ended = |done: Search| finish(done, &obj, &book, campaign.scatter(), held);
     // The design on the first seed, in one batch; the template on the others, so the
     // surrogate starts with the seeds' scatter.
     if let Some(done) = gate.spent(&book, obj.screen(&design).map(|_| ()))? {
@@ -55,25 +57,34 @@ pub fn search(
     }
     let mut stall = Stall::new(campaign.stall_evaluations);
     for round in 1u64.. {
-        if let Some(done) = gate.ended(&book)? {
+        let s = Surrogate::fit(
+            &obj.free,
+            &obj.targets,
+            &samples(&book),
+            campaign.scatter(),
+            held,
+        )?;
+        // A candidate met on its seeds is held out where this surrogate, fitted on its runs
+        // too, puts it in the region: the held-out seeds more likely meet than not.
+        let worth = |e: &Evaluation| -> Result<bool> {
+            Ok(s.log_p(&[coords(&obj.free, &e.params)])?[0] >= ACCEPT.ln())
+        };
+        if let Some(done) = gate.ended_where(&book, &worth)? {
             return ended(done);
         }
         let (best, evals) = (gate.best(&book), book.lock().expect("book").history.len());
         stall.see(&best, evals);
         if stall.stalled(evals) {
+            // Stalled: the best candidate met on its seeds is tried whatever the surrogate says.
+            if let Some(done) = gate.ended(&book)? {
+                return ended(done);
+            }
             return ended(Search {
-                best,
+                best: gate.best(&book),
                 stop: StopReason::NoImprovement,
                 region: None,
             });
         }
-        let s = Surrogate::fit(
-            &obj.free,
-            &obj.targets,
-            &samples(&book),
-            campaign.scatter,
-            held,
-        )?;
         let cloud = latin_hypercube(CLOUD, d, obj.seeds[0].wrapping_add(round));
         let u = next(&s, &cloud, &candidates(&obj, &book))?;
         if let Some(done) = gate.spent(&book, obj.evaluate(&u).map(|_| ()))? {
