@@ -8,7 +8,8 @@
    the draw's mean over its seeds, over their sd. A seed's mean residual over the draws is its
    packing's effect; the spread of those means, less their own noise, is the share of the seed
    scatter that a packing carries from one parameter set to the next.
-2. Selected: in each rock's ledger, the candidates run on the held-out seeds: the mean on the
+2. The same draws, where run on both: the search seeds' mean less the held-out seeds'.
+3. Selected: in each rock's ledger, the candidates run on the held-out seeds: the mean on the
    search seeds less the mean on the held-out ones, over the sd of both.
 """
 
@@ -65,6 +66,21 @@ def unselected():
         print(f"  mean effect of search seeds 1-3: {group(range(1, 4)):+.2f}; of held-out 101-108: {group(range(101, 109)):+.2f}")
 
 
+def groups():
+    """Within the draws run on both, the search seeds' mean less the held-out seeds' mean."""
+    every = [d for p in sorted(HERE.glob("**/screen.jsonl")) for d in draws(p)]
+    print("\nHidden sets run on seeds 1-3 and 101-108: (mean 1-3 - mean 101-108) / sd, per draw")
+    for m in MEASURES:
+        gaps = []
+        for v in every:
+            a = [math.log(v[s][m]) for s in range(1, 4) if s in v]
+            b = [math.log(v[s][m]) for s in range(101, 109) if s in v]
+            if len(a) == 3 and len(b) == 8:
+                sd = st.stdev([math.log(x[m]) for x in v.values()])
+                gaps.append((st.mean(a) - st.mean(b)) / sd)
+        print(f"  {m}: {st.mean(gaps):+.2f} ± {st.stdev(gaps) / math.sqrt(len(gaps)):.2f} SE over {len(gaps)} draws")
+
+
 def selected():
     print("\nCandidates run on the held-out seeds: (search mean - held-out mean) / sd")
     gaps = collections.defaultdict(list)
@@ -93,4 +109,5 @@ def selected():
 
 if __name__ == "__main__":
     unselected()
+    groups()
     selected()
