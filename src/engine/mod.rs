@@ -1,7 +1,8 @@
 //! The time-stepping engine: the specimen (`packing`, `particles`, `bonds`), the force laws
 //! (`laws`) and where they act (`contacts`, `platens`), and the explicit step (`world`,
-//! `integrate`, `stability`, `grid`).
+//! `block_pass`, `integrate`, `stability`, `grid`).
 
+pub mod block_pass;
 pub mod bonds;
 pub mod contacts;
 pub mod grid;

@@ -14,6 +14,7 @@
 //!    with the new forces, and the check that the state is finite and bounded, else
 //!    `Error::Unstable`.
 
+use crate::engine::block_pass::{block_pass, BlockWork, Sink};
 use crate::engine::bonds::{self, Blocks, Bonds, Crack, Share};
 use crate::engine::contacts::Contacts;
 use crate::engine::integrate;
@@ -113,126 +114,6 @@ fn kinematics(
         w: p.ang_vel[j] - p.ang_vel[i],
         spin: 0.5 * (p.ang_vel[i] + p.ang_vel[j]).dot(&n) * dt,
         dt,
-    }
-}
-
-/// One block's part of the bond pass (see [`Blocks`]).
-struct BlockWork<'a> {
-    /// Index of its first bond group.
-    g0: usize,
-    groups: &'a [bond::CoreGroup],
-    states: &'a mut [bond::StateGroup],
-    /// Per group: its particles all lie in the block.
-    inner: &'a [bool],
-    /// Its particles.
-    sink: Sink<'a>,
-    /// Its share slots.
-    shares: &'a mut [Share],
-}
-
-/// Runs the bond groups of one block (of `total` bonds in all): forces on the block's
-/// particles added in bond order, the rest left as shares; returns the broken bonds.
-#[inline(never)]
-fn block_pass(
-    w: BlockWork,
-    motion: &bond::Motion,
-    dt: Real,
-    total: usize,
-) -> Vec<(usize, bond::Mode, Vec3)> {
-    let mut slot = w.shares.iter_mut();
-    let mut share = |to: usize, force: Vec3, torque: Vec3| {
-        *slot.next().expect("a slot per share") = Share {
-            to: to as u32,
-            force,
-            torque,
-        }
-    };
-    let mut gone = Vec::new();
-    let mut res = [bond::Forces::default(); bond::LANES];
-    let mut at = w.sink;
-    let groups = w.groups.iter().zip(w.states.iter_mut()).zip(w.inner);
-    for (g, ((c, s), &inner)) in groups.enumerate() {
-        let g = w.g0 + g;
-        let res = &mut res[..(total - g * bond::LANES).min(bond::LANES)];
-        let breaks = bond::update(c, s, motion, dt, res);
-        // Most groups lie inside their block: their lanes take no test of where they add.
-        if inner {
-            at.add::<true>(c, g, res, &breaks, (motion.pos, &mut gone), &mut share);
-        } else {
-            at.add::<false>(c, g, res, &breaks, (motion.pos, &mut gone), &mut share);
-        }
-    }
-    gone
-}
-
-/// Where one block's bond forces go: its particles from `first` on.
-struct Sink<'a> {
-    first: usize,
-    force: &'a mut [Vec3],
-    torque: &'a mut [Vec3],
-}
-
-impl Sink<'_> {
-    /// The block's index of particle `q`, if it holds it (`INNER`: it does).
-    #[inline(always)]
-    fn local<const INNER: bool>(&self, q: usize) -> Option<usize> {
-        if INNER {
-            Some(q - self.first)
-        } else {
-            q.checked_sub(self.first).filter(|&x| x < self.force.len())
-        }
-    }
-
-    /// Adds a share addressed to this block.
-    #[inline(always)]
-    fn take(&mut self, r: &Share) {
-        let x = r.to as usize - self.first;
-        self.force[x] += r.force;
-        self.torque[x] += r.torque;
-    }
-
-    /// Adds the forces `res` of group `c` (number `g`) to its particles in the block, the
-    /// others to shares; logs its broken bonds (bond, mode, bond point from `pos`) in `gone`.
-    /// A broken bond adds nothing here, and its (zero) shares change no bit of a non-zero sum.
-    #[inline(always)]
-    fn add<const INNER: bool>(
-        &mut self,
-        c: &bond::CoreGroup,
-        g: usize,
-        res: &[bond::Forces],
-        breaks: &[bond::Break; bond::LANES],
-        (pos, gone): (&[Vec3], &mut Vec<(usize, bond::Mode, Vec3)>),
-        share: &mut impl FnMut(usize, Vec3, Vec3),
-    ) {
-        for (l, r) in res.iter().enumerate() {
-            let (i, j) = (c.i[l] as usize, c.j[l] as usize);
-            if let Some((mode, arm)) = breaks[l] {
-                gone.push((g * bond::LANES + l, mode, pos[i] + arm));
-                if !INNER {
-                    if self.local::<false>(i).is_none() {
-                        share(i, r.force, r.torque[0]);
-                    }
-                    if self.local::<false>(j).is_none() {
-                        share(j, -r.force, -r.torque[1]);
-                    }
-                }
-                continue;
-            }
-            match self.local::<INNER>(i) {
-                Some(x) => {
-                    self.force[x] += r.force;
-                    self.torque[x] += r.torque[0];
-                }
-                None => share(i, r.force, r.torque[0]),
-            }
-            match self.local::<INNER>(j) {
-                Some(x) => {
-                    self.force[x] -= r.force;
-                    self.torque[x] -= r.torque[1];
-                }
-                None => share(j, -r.force, -r.torque[1]),
-            }
-        }
     }
 }
 
@@ -425,7 +306,7 @@ impl World {
     }
 
     /// Bond forces, by the blocks of [`Blocks`] (one block below `parallel_particles`
-    /// particles), the blocks in parallel.
+    /// particles), the blocks on several threads when [`World::parallel`].
     fn apply_bond_forces(&mut self, model: &Model) {
         let gone = self.bond_forces();
         if gone.is_empty() {
@@ -458,7 +339,7 @@ impl World {
     /// (index, mode, bond point).
     fn bond_forces(&mut self) -> Vec<(usize, bond::Mode, Vec3)> {
         use rayon::prelude::*;
-        let dt = self.dt;
+        let (dt, parallel) = (self.dt, self.parallel());
         let n = self.particles.len();
         let size = if n >= self.parallel_particles {
             self.block_particles
@@ -511,25 +392,38 @@ impl World {
             let w = work.pop().expect("one block");
             return block_pass(w, &motion, dt, total);
         }
-        let gone: Vec<Vec<(usize, bond::Mode, Vec3)>> = work
-            .into_par_iter()
-            .map(|w| block_pass(w, &motion, dt, total))
-            .collect();
+        // On one thread the blocks run here, in order: a rayon pass would run them on a
+        // pool thread, and the forces would move between cores every step.
+        let pass = |w| block_pass(w, &motion, dt, total);
+        let gone: Vec<Vec<(usize, bond::Mode, Vec3)>> = if parallel {
+            work.into_par_iter().map(pass).collect()
+        } else {
+            work.into_iter().map(pass).collect()
+        };
         let (shares, size) = (&self.shares, blocks.size);
-        p.force
-            .par_chunks_mut(size)
-            .zip(p.torque.par_chunks_mut(size))
-            .enumerate()
-            .for_each(|(k, (force, torque))| {
-                let mut sink = Sink {
-                    first: k * size,
-                    force,
-                    torque,
-                };
-                for &slot in blocks.inbox(k) {
-                    sink.take(&shares[slot as usize]);
-                }
-            });
+        let take = |(k, (force, torque)): (usize, (&mut [Vec3], &mut [Vec3]))| {
+            let mut sink = Sink {
+                first: k * size,
+                force,
+                torque,
+            };
+            for &slot in blocks.inbox(k) {
+                sink.take(&shares[slot as usize]);
+            }
+        };
+        if parallel {
+            p.force
+                .par_chunks_mut(size)
+                .zip(p.torque.par_chunks_mut(size))
+                .enumerate()
+                .for_each(take);
+        } else {
+            p.force
+                .chunks_mut(size)
+                .zip(p.torque.chunks_mut(size))
+                .enumerate()
+                .for_each(take);
+        }
         gone.into_iter().flatten().collect()
     }
 
