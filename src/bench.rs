@@ -8,8 +8,9 @@ use crate::engine::world::{World, STAGES};
 use crate::error::Result;
 use crate::io::config::Config;
 use crate::math::Real;
+use crate::measure::Test;
 use crate::model::Model;
-use crate::protocols::brazil;
+use crate::protocols::{brazil, ucs};
 use serde::Serialize;
 use std::fmt::Write;
 use std::time::Instant;
@@ -19,6 +20,8 @@ use std::time::Instant;
 pub struct BenchRun {
     /// Config label.
     pub name: String,
+    /// The lab test run: the config's Brazilian disc or its compression cylinder.
+    pub test: Test,
     /// Packing seed.
     pub seed: u64,
     /// Threads of the pool.
@@ -47,25 +50,35 @@ pub struct BenchRun {
     pub ns_per_particle_step: Real,
     /// Share of the stepping time in each stage, as in `world::STAGES` [%].
     pub stage_share_pct: Vec<(String, Real)>,
-    /// Tensile strength (0 for step-limited runs) [MPa].
-    pub tensile_strength_mpa: Real,
+    /// Tensile strength (Brazilian) or UCS (compression) of a whole test, 0 for
+    /// step-limited runs [MPa].
+    pub strength_mpa: Real,
     /// Peak resident memory of the process so far [MiB] (Linux; 0 elsewhere).
     pub peak_rss_mib: Real,
 }
 
-/// Runs `config` on `seed`: the whole test, or `steps` steps of loading when given (for
-/// throughput on large discs).
-pub fn run(name: &str, config: &Config, seed: u64, steps: Option<u64>) -> Result<BenchRun> {
+/// Runs `test` of `config` on `seed`: the whole test, or `steps` steps of loading when given
+/// (for throughput on large specimens).
+pub fn run(
+    name: &str,
+    config: &Config,
+    seed: u64,
+    steps: Option<u64>,
+    test: Test,
+) -> Result<BenchRun> {
     let mut cfg = config.clone();
     cfg.seed = seed;
     let m = Model::from_config(&cfg)?;
     let t0 = Instant::now();
-    let (w, packing) = crate::protocols::brazil::specimen(&m)?;
+    let (w, packing) = match test {
+        Test::Brazil => brazil::specimen(&m)?,
+        Test::Ucs => ucs::specimen(&m)?,
+    };
     let built = t0.elapsed().as_secs_f64();
-    measure(name, &cfg, &m, (w, packing), built, steps)
+    measure(name, &cfg, &m, (w, packing), built, steps, test)
 }
 
-/// Times `steps` steps (or the whole test) on a world built from `m` in `built` seconds.
+/// Times `steps` steps (or the whole `test`) on a world built from `m` in `built` seconds.
 fn measure(
     name: &str,
     cfg: &Config,
@@ -73,16 +86,21 @@ fn measure(
     (mut w, packing): (World, crate::engine::packing::PackingStats),
     built: Real,
     steps: Option<u64>,
+    test: Test,
 ) -> Result<BenchRun> {
     let packing_s = packing.seconds;
     w.stage_times = Some(Default::default());
     let t1 = Instant::now();
-    let (w, strength) = match steps {
-        None => {
+    let (w, strength) = match (steps, test) {
+        (None, Test::Brazil) => {
             let (r, w) = brazil::run_on(m, w, packing, t1, |_| {})?;
             (w, r.tensile_strength_mpa())
         }
-        Some(n) => {
+        (None, Test::Ucs) => {
+            let (r, w) = ucs::run_on(m, w, packing, t1, |_| {})?;
+            (w, r.ucs_mpa())
+        }
+        (Some(n), _) => {
             w.close_platens(m.loading.velocity, m.loading.moving);
             for _ in 0..n {
                 w.step(m)?;
@@ -96,6 +114,7 @@ fn measure(
     let ps = w.particles.len() as Real * w.step as Real;
     Ok(BenchRun {
         name: name.to_string(),
+        test,
         seed: cfg.seed,
         threads: rayon::current_num_threads(),
         r_max_mm: cfg.specimen.r_max_mm,
@@ -114,7 +133,7 @@ fn measure(
             .zip(times)
             .map(|((_, n), t)| (n.to_string(), 100.0 * t / total))
             .collect(),
-        tensile_strength_mpa: strength,
+        strength_mpa: strength,
         peak_rss_mib: peak_rss_mib(),
     })
 }
@@ -154,8 +173,17 @@ pub fn scaling(
                 .num_threads(t)
                 .build()
                 .map_err(|e| crate::error::Error::invalid("threads", e.to_string()))?;
-            let run =
-                pool.install(|| measure(name, &cfg, &m, built.clone(), built_s, Some(steps)))?;
+            let run = pool.install(|| {
+                measure(
+                    name,
+                    &cfg,
+                    &m,
+                    built.clone(),
+                    built_s,
+                    Some(steps),
+                    Test::Brazil,
+                )
+            })?;
             out.push(run);
         }
     }
@@ -191,10 +219,10 @@ pub fn scaling_svg(path: &std::path::Path, runs: &[BenchRun]) -> Result<()> {
 pub fn table(runs: &[BenchRun]) -> String {
     let stages: Vec<&str> = STAGES.iter().map(|s| s.1).collect();
     let mut s = format!(
-        "| config | seed | threads | particles | bonds | steps | dt (s) | packing + setup (s) | stepping (s) | total (s) | particle-steps/s | ns per particle-step | {} | strength (MPa) | peak RSS (MiB) |\n",
+        "| config | test | seed | threads | particles | bonds | steps | dt (s) | packing + setup (s) | stepping (s) | total (s) | particle-steps/s | ns per particle-step | {} | strength (MPa) | peak RSS (MiB) |\n",
         stages.join(" | ")
     );
-    s.push_str(&"|---".repeat(14 + stages.len()));
+    s.push_str(&"|---".repeat(15 + stages.len()));
     s.push_str("|\n");
     for r in runs {
         let shares: Vec<String> = r
@@ -204,8 +232,9 @@ pub fn table(runs: &[BenchRun]) -> String {
             .collect();
         let _ = writeln!(
             s,
-            "| {} | {} | {} | {} | {} | {} | {:.3e} | {:.3} | {:.3} | {:.3} | {:.3e} | {:.0} | {} | {:.3} | {:.0} |",
+            "| {} | {:?} | {} | {} | {} | {} | {} | {:.3e} | {:.3} | {:.3} | {:.3} | {:.3e} | {:.0} | {} | {:.3} | {:.0} |",
             r.name,
+            r.test,
             r.seed,
             r.threads,
             r.particles,
@@ -218,7 +247,7 @@ pub fn table(runs: &[BenchRun]) -> String {
             r.particle_steps_per_s,
             r.ns_per_particle_step,
             shares.join(" | "),
-            r.tensile_strength_mpa,
+            r.strength_mpa,
             r.peak_rss_mib
         );
     }

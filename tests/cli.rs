@@ -229,6 +229,32 @@ fn export_writes_the_specimen_that_bench_steps() {
 }
 
 #[test]
+fn bench_steps_the_compression_cylinder_with_test_ucs() {
+    let run = |test: &str| {
+        let (code, json, err) = bpmcal(&[
+            "bench",
+            "tests/data/small_disc.toml",
+            "--test",
+            test,
+            "--steps",
+            "20",
+            "--json",
+        ]);
+        assert_eq!(code, 0, "{err}");
+        let v: serde_json::Value = serde_json::from_str(&json).unwrap();
+        v["runs"][0].clone()
+    };
+    let (disc, cylinder) = (run("brazil"), run("ucs"));
+    assert_eq!(disc["test"], "brazil");
+    assert_eq!(cylinder["test"], "ucs");
+    assert_eq!(cylinder["steps"].as_u64(), Some(20));
+    // The cylinder, the disc's diameter across and `ucs_height_ratio` (2) diameters tall,
+    // holds more spheres than the disc.
+    let n = |r: &serde_json::Value| r["particles"].as_u64().unwrap();
+    assert!(n(&cylinder) > n(&disc), "{cylinder} against {disc}");
+}
+
+#[test]
 #[cfg_attr(
     not(feature = "physics"),
     ignore = "physics tier: cargo test --release --features physics"

@@ -8,6 +8,9 @@ pub struct Args {
     /// Simulation configs (default: the splitting configuration and trial 3).
     #[arg(default_values = ["calibration/bench/split10.toml", "calibration/trials/trial3.toml"])]
     pub configs: Vec<PathBuf>,
+    /// The lab test: the config's Brazilian disc, or its compression cylinder.
+    #[arg(long, value_enum, default_value_t = simulate::Test::Brazil)]
+    pub test: simulate::Test,
     /// Repetitions (seeds 1..=N).
     #[arg(long, default_value_t = 1)]
     pub runs: u64,
@@ -30,7 +33,14 @@ pub struct Args {
 /// Runs `bench` with its arguments.
 pub fn run(a: Args) -> Result<ExitCode> {
     if a.scaling.is_empty() {
-        bench(&a.configs, a.runs, a.r_max_mm, a.steps, a.json)
+        bench(
+            &a.configs,
+            a.runs,
+            a.r_max_mm,
+            a.steps,
+            a.test.into(),
+            a.json,
+        )
     } else {
         bench_scaling(&a.configs[0], &a.scaling, a.steps.unwrap_or(2000), a.json)
     }?;
@@ -42,6 +52,7 @@ fn bench(
     runs: u64,
     r_max_mm: Option<f64>,
     steps: Option<u64>,
+    test: bpmcal::measure::Test,
     json: bool,
 ) -> Result<()> {
     let mut out = Vec::new();
@@ -52,7 +63,8 @@ fn bench(
         }
         let name = stem(path);
         for seed in 1..=runs.max(1) {
-            let r = bpmcal::bench::run(&name, &c, seed, steps).map_err(|e| e.in_file(path))?;
+            let r =
+                bpmcal::bench::run(&name, &c, seed, steps, test).map_err(|e| e.in_file(path))?;
             if !json {
                 eprintln!(
                     "{name} seed {seed}: {:.2} s, {:.3e} particle-steps/s",

@@ -11,6 +11,15 @@ pub enum Test {
     Ucs,
 }
 
+impl From<Test> for bpmcal::measure::Test {
+    fn from(t: Test) -> Self {
+        match t {
+            Test::Brazil => bpmcal::measure::Test::Brazil,
+            Test::Ucs => bpmcal::measure::Test::Ucs,
+        }
+    }
+}
+
 /// Arguments of `simulate`.
 #[derive(clap::Args)]
 pub struct Args {

@@ -192,7 +192,19 @@ pub fn cylinder(model: &Model) -> Result<Particles> {
 /// Runs the compression test of `model`, reporting progress at every sample.
 pub fn run(model: &Model, progress: impl FnMut(Progress)) -> Result<(Compression, World)> {
     let start = Instant::now();
-    let (mut w, packing) = specimen(model)?;
+    let (w, packing) = specimen(model)?;
+    run_on(model, w, packing, start, progress)
+}
+
+/// Runs the compression test on a cylinder `w` already built from `model` (`specimen`);
+/// `wall_s` counts from `start`.
+pub fn run_on(
+    model: &Model,
+    mut w: World,
+    packing: PackingStats,
+    start: Instant,
+    progress: impl FnMut(Progress),
+) -> Result<(Compression, World)> {
     let (radius, height) = (model.disc_radius, model.ucs_height);
     let mut cylinder = Cylinder::new(&w, radius, height, model.r_max)?;
     let run = loading::drive(model, &mut w, &mut cylinder, progress)?;
