@@ -1,20 +1,21 @@
 //! The numerical check (`bpmcal check`): is the answer independent of the loading speed and
 //! the time step?
 //!
-//! The config is rerun at half the platen speed and at half the time step on the same seeds,
-//! and with each numerical device it uses turned off (the fast elastic branch, rotational
-//! inertia scaling, both platens moving).
-//! One brittle run is chaotic (the last bit of one force moves its peak by percents), so each
-//! change is measured *paired*: per seed, the relative change of the peak force and of the
-//! displacement at peak against the base case on that seed, then their mean and standard
-//! error over the seeds. A change is shown when its mean is outside about two standard
-//! errors; it is bounded by |mean| + 2 SE either way, and each is judged against the
-//! tolerances a numerical shortcut must meet ([`TOLERANCE_PCT`], [`Verdict`]).
+//! The config's test (the Brazilian disc, or the compression cylinder) is rerun at half the
+//! platen speed and at half the time step on the same seeds, and with each numerical device
+//! it uses turned off (the fast elastic branch, rotational inertia scaling, both platens
+//! moving). One brittle run is chaotic (the last bit of one force moves its peak by
+//! percents), so each change is measured *paired*: per seed, the relative change of each
+//! quantity the test gives ([`quantities`]) against the base case on that seed, then its
+//! mean and standard error over the seeds. A change is bounded by |mean| + 2 SE either way,
+//! and judged against the tolerance a numerical shortcut must meet ([`Verdict`]).
 
 use crate::error::{Error, Result};
 use crate::io::config::{Config, Moving};
 use crate::math::{mean_sd, mean_se};
-use crate::protocols::brazil::Measurements;
+use crate::measure::Test;
+use crate::model::Model;
+use crate::protocols::{brazil, ucs};
 use std::fmt::Write;
 
 /// One case of the check: a name and its config (before seeding).
@@ -73,9 +74,100 @@ pub fn jobs(cases: &[Case], seeds: &[u64]) -> Vec<(usize, Config)> {
     out
 }
 
-/// The tolerances a numerical shortcut must meet on a paired change: < 1 % for the mean peak
-/// force, < 2 % for the mean displacement at peak.
-pub const TOLERANCE_PCT: (f64, f64) = (1.0, 2.0);
+/// A quantity of a test that `check` reads, and the tolerance of a numerical shortcut on it.
+#[derive(Clone, Copy, Debug, serde::Serialize)]
+pub struct Quantity {
+    /// Name, with its unit.
+    pub name: &'static str,
+    /// Largest paired change a numerical shortcut may make to its mean [%]; `None`: shown,
+    /// not judged.
+    pub tolerance_pct: Option<f64>,
+}
+
+/// What `check` reads of each test: its strength (1 %), the deformation at its peak (2 %:
+/// the Brazilian displacement at peak; the cylinder's E and ν from its gauges) and, on the
+/// disc, the load at its first drop (shown only).
+pub fn quantities(test: Test) -> &'static [Quantity] {
+    match test {
+        Test::Brazil => &BRAZIL,
+        Test::Ucs => &COMPRESSION,
+    }
+}
+
+const fn judged(name: &'static str, tolerance_pct: Option<f64>) -> Quantity {
+    Quantity {
+        name,
+        tolerance_pct,
+    }
+}
+
+const BRAZIL: [Quantity; 3] = [
+    judged("peak force (kN)", Some(1.0)),
+    judged("displacement at peak (mm)", Some(2.0)),
+    judged("first drop (kN)", None),
+];
+
+const COMPRESSION: [Quantity; 4] = [
+    judged("UCS (MPa)", Some(1.0)),
+    judged("E (GPa)", Some(2.0)),
+    judged("ν", Some(2.0)),
+    judged("displacement at peak (mm)", None),
+];
+
+/// What `check` reads of one run: the values of [`quantities`] and how the run went.
+#[derive(Clone, Debug)]
+pub struct Reading {
+    /// The values, in the order of [`quantities`].
+    pub values: Vec<f64>,
+    /// Time step [s].
+    pub dt: f64,
+    /// Steps taken.
+    pub steps: f64,
+    /// Top/bottom platen force imbalance at the peak.
+    pub imbalance: f64,
+    /// Kinetic over strain energy at the peak.
+    pub kinetic_ratio: f64,
+    /// The Brazilian disc's failure mode.
+    pub mode: Option<&'static str>,
+}
+
+/// Runs `test` of `config` and reads it.
+pub fn read(test: Test, config: &Config) -> Result<Reading> {
+    let m = Model::from_config(config)?;
+    Ok(match test {
+        Test::Brazil => {
+            let (r, _) = brazil::run(&m, |_| {})?;
+            Reading {
+                values: vec![
+                    r.peak_force_kn(),
+                    r.peak_displacement_mm(),
+                    r.first_drop.map_or(r.peak_force, |d| d.0) / 1e3,
+                ],
+                dt: r.run.dt,
+                steps: r.run.steps as f64,
+                imbalance: r.force_imbalance_at_peak,
+                kinetic_ratio: r.kinetic_ratio_at_peak,
+                mode: Some(r.failure.mode.label()),
+            }
+        }
+        Test::Ucs => {
+            let (r, _) = ucs::run(&m, |_| {})?;
+            Reading {
+                values: vec![
+                    r.ucs_mpa(),
+                    r.youngs_modulus_gpa(),
+                    r.poisson_ratio,
+                    r.peak_displacement_mm(),
+                ],
+                dt: r.run.dt,
+                steps: r.run.steps as f64,
+                imbalance: r.force_imbalance_at_peak,
+                kinetic_ratio: r.kinetic_ratio_at_peak,
+                mode: None,
+            }
+        }
+    })
+}
 
 /// What a paired change (mean, standard error) [%] says against a tolerance [%], at two
 /// standard errors.
@@ -111,7 +203,23 @@ impl Verdict {
     }
 }
 
-/// What one case gave over the seeds, and its paired change against the base case.
+/// One quantity of one case over the seeds.
+#[derive(Clone, Debug, serde::Serialize)]
+pub struct Change {
+    /// The quantity.
+    #[serde(flatten)]
+    pub quantity: Quantity,
+    /// Mean and sd over the seeds.
+    pub value: (f64, f64),
+    /// Per seed, in the order of the seeds.
+    pub per_seed: Vec<f64>,
+    /// Paired relative change against the base case, mean and standard error [%].
+    pub change_pct: (f64, f64),
+    /// The change against the quantity's tolerance (`None` for the base case, or unjudged).
+    pub verdict: Option<Verdict>,
+}
+
+/// What one case gave over the seeds, and its paired changes against the base case.
 #[derive(Clone, Debug, serde::Serialize)]
 pub struct Row {
     /// Case name.
@@ -120,20 +228,8 @@ pub struct Row {
     pub velocity_m_s: f64,
     /// Time step [s].
     pub dt_s: f64,
-    /// Peak force, mean and sd over seeds [kN].
-    pub peak_force_kn: (f64, f64),
-    /// Displacement at peak, mean and sd [mm].
-    pub peak_displacement_mm: (f64, f64),
-    /// Paired relative change of the peak force, mean and standard error [%].
-    pub force_change_pct: (f64, f64),
-    /// Paired relative change of the displacement at peak, mean and standard error [%].
-    pub displacement_change_pct: (f64, f64),
-    /// Paired relative change of the load at the first drop of more than 5 % (the peak when
-    /// there is none), mean and standard error [%].
-    pub first_drop_change_pct: (f64, f64),
-    /// The peak-force and displacement changes against [`TOLERANCE_PCT`] (`None` for the
-    /// base case).
-    pub verdicts: Option<(Verdict, Verdict)>,
+    /// Each quantity of the test.
+    pub quantities: Vec<Change>,
     /// Top/bottom platen force imbalance at the peak, mean over seeds [%].
     pub imbalance_mean_pct: f64,
     /// Largest top/bottom platen force imbalance at the peak over seeds [%].
@@ -142,13 +238,13 @@ pub struct Row {
     pub kinetic_ratio: f64,
     /// Steps, mean over seeds.
     pub steps: f64,
-    /// Failure modes of the seeds.
+    /// Failure modes of the seeds (Brazilian disc).
     pub modes: Vec<String>,
 }
 
-/// Tabulates `results` (in the order of [`jobs`]) for `cases` with `n` seeds each.
-pub fn rows(cases: &[Case], n: usize, results: &[Result<Measurements>]) -> Result<Vec<Row>> {
-    let mut per: Vec<Vec<&Measurements>> = Vec::new();
+/// Tabulates `results` (in the order of [`jobs`]) of `test` for `cases` with `n` seeds each.
+pub fn rows(test: Test, cases: &[Case], n: usize, results: &[Result<Reading>]) -> Result<Vec<Row>> {
+    let mut per: Vec<Vec<&Reading>> = Vec::new();
     for (k, c) in cases.iter().enumerate() {
         let mut mine = Vec::new();
         for r in &results[k * n..(k + 1) * n] {
@@ -159,14 +255,14 @@ pub fn rows(cases: &[Case], n: usize, results: &[Result<Measurements>]) -> Resul
         }
         per.push(mine);
     }
-    let stat = |rs: &[&Measurements], f: &dyn Fn(&Measurements) -> f64| {
+    let stat = |rs: &[&Reading], f: &dyn Fn(&Reading) -> f64| {
         mean_sd(&rs.iter().map(|m| f(m)).collect::<Vec<_>>())
     };
-    let paired = |rs: &[&Measurements], f: &dyn Fn(&Measurements) -> f64| {
+    let paired = |rs: &[&Reading], q: usize| {
         let d: Vec<f64> = rs
             .iter()
             .zip(&per[0])
-            .map(|(a, b)| 100.0 * (f(a) / f(b) - 1.0))
+            .map(|(a, b)| 100.0 * (a.values[q] / b.values[q] - 1.0))
             .collect();
         mean_se(&d)
     };
@@ -174,42 +270,38 @@ pub fn rows(cases: &[Case], n: usize, results: &[Result<Measurements>]) -> Resul
         .iter()
         .zip(&per)
         .enumerate()
-        .map(|(k, (c, rs))| {
-            let force = paired(rs, &|m| m.peak_force_kn());
-            let displacement = paired(rs, &|m| m.peak_displacement_mm());
-            Row {
-                name: c.name.to_string(),
-                velocity_m_s: c.config.loading.velocity_m_s,
-                dt_s: rs[0].run.dt,
-                peak_force_kn: stat(rs, &|m| m.peak_force_kn()),
-                peak_displacement_mm: stat(rs, &|m| m.peak_displacement_mm()),
-                force_change_pct: force,
-                displacement_change_pct: displacement,
-                verdicts: (k > 0).then(|| {
-                    (
-                        Verdict::of(force, TOLERANCE_PCT.0),
-                        Verdict::of(displacement, TOLERANCE_PCT.1),
-                    )
-                }),
-                first_drop_change_pct: paired(rs, &|m| m.first_drop.map_or(m.peak_force, |d| d.0)),
-                imbalance_mean_pct: stat(rs, &|m| 100.0 * m.force_imbalance_at_peak).0,
-                imbalance_max_pct: rs
-                    .iter()
-                    .map(|m| 100.0 * m.force_imbalance_at_peak)
-                    .fold(0.0, f64::max),
-                kinetic_ratio: stat(rs, &|m| m.kinetic_ratio_at_peak).0,
-                steps: stat(rs, &|m| m.run.steps as f64).0,
-                modes: rs
-                    .iter()
-                    .map(|m| m.failure.mode.label().to_string())
-                    .collect(),
-            }
+        .map(|(k, (c, rs))| Row {
+            name: c.name.to_string(),
+            velocity_m_s: c.config.loading.velocity_m_s,
+            dt_s: rs[0].dt,
+            quantities: quantities(test)
+                .iter()
+                .enumerate()
+                .map(|(q, &quantity)| {
+                    let change_pct = paired(rs, q);
+                    Change {
+                        quantity,
+                        value: stat(rs, &|m| m.values[q]),
+                        per_seed: rs.iter().map(|m| m.values[q]).collect(),
+                        change_pct,
+                        verdict: quantity
+                            .tolerance_pct
+                            .filter(|_| k > 0)
+                            .map(|t| Verdict::of(change_pct, t)),
+                    }
+                })
+                .collect(),
+            imbalance_mean_pct: stat(rs, &|m| 100.0 * m.imbalance).0,
+            imbalance_max_pct: rs.iter().map(|m| 100.0 * m.imbalance).fold(0.0, f64::max),
+            kinetic_ratio: stat(rs, &|m| m.kinetic_ratio).0,
+            steps: stat(rs, &|m| m.steps).0,
+            modes: rs.iter().filter_map(|m| m.mode).map(String::from).collect(),
         })
         .collect())
 }
 
-/// The rows as a markdown table.
-pub fn table(rows: &[Row], seeds: &[u64]) -> String {
+/// The rows of `test` as a markdown table, then each change's verdict.
+pub fn table(test: Test, rows: &[Row], seeds: &[u64]) -> String {
     let named = match seeds {
         [a, .., b] if seeds.windows(2).all(|w| w[1] == w[0] + 1) => format!("seeds {a}-{b}"),
         _ => format!("seeds {seeds:?}"),
@@ -219,56 +311,73 @@ pub fn table(rows: &[Row], seeds: &[u64]) -> String {
          against the first case, mean ± standard error.\n\n",
         seeds.len()
     );
-    s.push_str("| case | speed (m/s) | dt (s) | steps | peak force (kN) | change | disp. at peak (mm) | change | first drop, change | imbalance at peak, mean (max) | KE/strain at peak | modes |\n");
-    s.push_str("|---|---|---|---|---|---|---|---|---|---|---|---|\n");
-    for r in rows {
-        let mut modes: Vec<(String, usize)> = Vec::new();
-        for m in &r.modes {
-            match modes.iter_mut().find(|(k, _)| k == m) {
-                Some(e) => e.1 += 1,
-                None => modes.push((m.clone(), 1)),
-            }
-        }
-        let modes: Vec<String> = modes.iter().map(|(k, n)| format!("{n} {k}")).collect();
-        let _ = writeln!(
+    let qs = quantities(test);
+    let names: Vec<String> = qs.iter().map(|q| format!("{} | change", q.name)).collect();
+    let modes = if test == Test::Brazil { " modes |" } else { "" };
+    let _ = writeln!(
+        s,
+        "| case | speed (m/s) | dt (s) | steps | {} | imbalance at peak, mean (max) | KE/strain at peak |{modes}",
+        names.join(" | ")
+    );
+    s.push_str(&"|---".repeat(6 + 2 * qs.len() + usize::from(test == Test::Brazil)));
+    s.push_str("|\n");
+    for (k, r) in rows.iter().enumerate() {
+        let values: Vec<String> = r
+            .quantities
+            .iter()
+            .map(|c| match k {
+                0 => format!("{:.4} ± {:.4} | –", c.value.0, c.value.1),
+                _ => format!(
+                    "{:.4} ± {:.4} | {:+.2} ± {:.2} %",
+                    c.value.0, c.value.1, c.change_pct.0, c.change_pct.1
+                ),
+            })
+            .collect();
+        let _ = write!(
             s,
-            "| {} | {} | {:.3e} | {:.0} | {:.3} ± {:.3} | {:+.2} ± {:.2} % | {:.3} ± {:.3} | {:+.2} ± {:.2} % | {:+.2} ± {:.2} % | {:.2} % ({:.2} %) | {:.2e} | {} |",
+            "| {} | {} | {:.3e} | {:.0} | {} | {:.2} % ({:.2} %) | {:.2e} |",
             r.name,
             r.velocity_m_s,
             r.dt_s,
             r.steps,
-            r.peak_force_kn.0,
-            r.peak_force_kn.1,
-            r.force_change_pct.0,
-            r.force_change_pct.1,
-            r.peak_displacement_mm.0,
-            r.peak_displacement_mm.1,
-            r.displacement_change_pct.0,
-            r.displacement_change_pct.1,
-            r.first_drop_change_pct.0,
-            r.first_drop_change_pct.1,
+            values.join(" | "),
             r.imbalance_mean_pct,
             r.imbalance_max_pct,
             r.kinetic_ratio,
-            modes.join(", ")
         );
+        if test == Test::Brazil {
+            let mut modes: Vec<(&str, usize)> = Vec::new();
+            for m in &r.modes {
+                match modes.iter_mut().find(|(k, _)| k == m) {
+                    Some(e) => e.1 += 1,
+                    None => modes.push((m, 1)),
+                }
+            }
+            let modes: Vec<String> = modes.iter().map(|(k, n)| format!("{n} {k}")).collect();
+            let _ = write!(s, " {} |", modes.join(", "));
+        }
+        s.push('\n');
     }
+    let bounds: Vec<String> = qs
+        .iter()
+        .filter_map(|q| q.tolerance_pct.map(|t| format!("< {t} % ({})", q.name)))
+        .collect();
     let _ = writeln!(
         s,
-        "\nAgainst |change| < {} % (peak force) and < {} % (displacement), at two standard \
-         errors (within: |mean| + 2 SE inside; beyond: |mean| - 2 SE outside; else unresolved):",
-        TOLERANCE_PCT.0, TOLERANCE_PCT.1
+        "\nAgainst |change| {}, at two standard errors (within: |mean| + 2 SE inside; \
+         beyond: |mean| - 2 SE outside; else unresolved):",
+        bounds.join(", ")
     );
-    for r in rows {
-        if let Some((f, d)) = r.verdicts {
-            let _ = writeln!(
-                s,
-                "- {}: peak force {}, displacement at peak {}",
-                r.name,
-                f.label(),
-                d.label()
-            );
-        }
+    for r in rows.iter().skip(1) {
+        let said: Vec<String> = r
+            .quantities
+            .iter()
+            .filter_map(|c| {
+                c.verdict
+                    .map(|v| format!("{} {}", c.quantity.name, v.label()))
+            })
+            .collect();
+        let _ = writeln!(s, "- {}: {}", r.name, said.join(", "));
     }
     s
 }

@@ -333,40 +333,54 @@ fn simulate_ucs_prints_the_moduli_and_the_strength() {
 
 #[test]
 fn check_judges_each_change_against_the_tolerances() {
-    let (code, out, err) = bpmcal(&[
-        "check",
-        "tests/data/tiny_disc.toml",
-        "--seeds",
-        "301-302",
-        "--json",
-    ]);
-    assert_eq!(code, 0, "{err}");
-    let j: serde_json::Value = serde_json::from_str(&out).expect("JSON");
-    assert_eq!(j["seeds"], serde_json::json!([301, 302]), "{j}");
-    let cases = j["cases"].as_array().expect("cases");
-    assert_eq!(cases.len(), 3, "{j}");
-    assert!(cases[0]["verdicts"].is_null(), "{j}");
-    for c in &cases[1..] {
-        let (f, d) = (&c["verdicts"][0], &c["verdicts"][1]);
-        for v in [f, d] {
-            assert!(
-                ["within", "beyond", "unresolved"].contains(&v.as_str().unwrap_or("")),
-                "{j}"
-            );
+    // The disc: peak force (1 %), displacement at peak (2 %), first drop (shown only); the
+    // cylinder: UCS (1 %), E and ν (2 %), displacement at peak (shown only).
+    for (test, judged) in [
+        ("brazil", vec![1.0, 2.0, 0.0]),
+        ("ucs", vec![1.0, 2.0, 2.0, 0.0]),
+    ] {
+        let (code, out, err) = bpmcal(&[
+            "check",
+            "tests/data/tiny_disc.toml",
+            "--test",
+            test,
+            "--seeds",
+            "301-302",
+            "--json",
+        ]);
+        assert_eq!(code, 0, "{test}: {err}");
+        let j: serde_json::Value = serde_json::from_str(&out).expect("JSON");
+        assert_eq!(j["test"], test, "{j}");
+        assert_eq!(j["seeds"], serde_json::json!([301, 302]), "{j}");
+        let cases = j["cases"].as_array().expect("cases");
+        assert_eq!(cases.len(), 3, "{j}");
+        for (k, c) in cases.iter().enumerate() {
+            let qs = c["quantities"].as_array().expect("quantities");
+            assert_eq!(qs.len(), judged.len(), "{test}: {j}");
+            for (q, &tolerance) in qs.iter().zip(&judged) {
+                let v = &q["verdict"];
+                if k == 0 || tolerance == 0.0 {
+                    assert!(v.is_null(), "{test}: {j}");
+                    continue;
+                }
+                assert_eq!(q["tolerance_pct"].as_f64(), Some(tolerance), "{test}: {j}");
+                // The verdict is the one its mean and standard error give.
+                let (m, se) = (
+                    q["change_pct"][0].as_f64().unwrap(),
+                    q["change_pct"][1].as_f64().unwrap(),
+                );
+                let expect = if m.abs() + 2.0 * se <= tolerance {
+                    "within"
+                } else if m.abs() - 2.0 * se > tolerance {
+                    "beyond"
+                } else {
+                    "unresolved"
+                };
+                assert_eq!(v, expect, "{test}: {j}");
+            }
         }
-        // The verdict is the one its mean and standard error give.
-        let (m, se) = (
-            c["force_change_pct"][0].as_f64().unwrap(),
-            c["force_change_pct"][1].as_f64().unwrap(),
-        );
-        let expect = if m.abs() + 2.0 * se <= 1.0 {
-            "within"
-        } else if m.abs() - 2.0 * se > 1.0 {
-            "beyond"
-        } else {
-            "unresolved"
-        };
-        assert_eq!(f, expect, "{j}");
+        let e = cases[0]["quantities"][1]["value"][0].as_f64().unwrap();
+        assert!(e.is_finite() && e > 0.0, "{test}: {j}");
     }
 }
 

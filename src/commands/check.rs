@@ -1,6 +1,6 @@
-//! Quasi-static and time-step checks: rerun at half the platen speed and half the step, and
-//! with each numerical device the config uses (fast elastic branch, inertia scaling, both
-//! platens moving) off.
+//! Quasi-static and time-step checks of a config's Brazilian or compression test: rerun at
+//! half the platen speed and half the step, and with each numerical device the config uses
+//! (fast elastic branch, inertia scaling, both platens moving) off.
 
 use super::*;
 
@@ -9,6 +9,9 @@ use super::*;
 pub struct Args {
     /// Simulation config (TOML).
     pub config: PathBuf,
+    /// The lab test judged: the config's Brazilian disc, or its compression cylinder.
+    #[arg(long, value_enum, default_value_t = simulate::Test::Brazil)]
+    pub test: simulate::Test,
     /// Seeds per case: N (seeds 1..=N), a range A-B, or a list a,b,c. The peak of one brittle
     /// run is chaotic, compare means; judge a protocol on seeds no choice used (e.g. 301-312).
     #[arg(long, default_value = "3", value_parser = seeds)]
@@ -20,7 +23,7 @@ pub struct Args {
 
 /// Runs `check` with its arguments.
 pub fn run(a: Args) -> Result<ExitCode> {
-    check(&a.config, &a.seeds.0, a.json)?;
+    check(&a.config, a.test.into(), &a.seeds.0, a.json)?;
     Ok(ExitCode::SUCCESS)
 }
 
@@ -50,17 +53,22 @@ fn seeds(text: &str) -> std::result::Result<Seeds, String> {
     }
 }
 
-fn check(path: &Path, seeds: &[u64], json: bool) -> Result<()> {
+fn check(path: &Path, test: bpmcal::measure::Test, seeds: &[u64], json: bool) -> Result<()> {
     use bpmcal::checks;
     let (c, _) = load(path, None)?;
     let cases = checks::cases(&c);
     let jobs = checks::jobs(&cases, seeds);
-    let results = run_all(jobs.iter().map(|(_, c)| c), "check: simulations");
-    let rows = checks::rows(&cases, seeds.len(), &results)?;
+    let results = run_all(jobs.iter().map(|(_, c)| c), "check: simulations", |c| {
+        checks::read(test, c)
+    });
+    let rows = checks::rows(test, &cases, seeds.len(), &results)?;
     if json {
-        println!("{}", serde_json::json!({ "seeds": seeds, "cases": rows }));
+        println!(
+            "{}",
+            serde_json::json!({ "test": test, "seeds": seeds, "cases": rows })
+        );
     } else {
-        print!("{}", checks::table(&rows, seeds));
+        print!("{}", checks::table(test, &rows, seeds));
     }
     Ok(())
 }

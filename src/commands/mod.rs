@@ -15,7 +15,7 @@ pub mod simulate;
 pub mod synthesize;
 
 pub(crate) use bpmcal::io::files as output;
-pub(crate) use bpmcal::protocols::brazil::{self, Measurements};
+pub(crate) use bpmcal::protocols::brazil;
 pub(crate) use bpmcal::protocols::ucs;
 pub(crate) use bpmcal::results;
 pub(crate) use bpmcal::{Config, Model, Result};

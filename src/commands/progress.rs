@@ -37,14 +37,23 @@ pub fn with_bar<T>(
     pb.finish_and_clear();
     r
 }
-/// Runs one Brazilian test per config, in parallel, with one progress bar over them all.
-pub fn run_all<'a>(
+/// Runs `job` on every config, in parallel, with one progress bar over them all.
+pub fn run_all<'a, T: Send>(
     configs: impl Iterator<Item = &'a Config>,
     what: &str,
-) -> Vec<Result<Measurements>> {
+    job: impl Fn(&Config) -> T + Sync,
+) -> Vec<T> {
+    use rayon::prelude::*;
     let configs: Vec<&Config> = configs.collect();
     let pb = bar(configs.len() as u64, what);
-    let results = brazil::run_configs(&configs, &|| pb.inc(1));
+    let results = configs
+        .par_iter()
+        .map(|c| {
+            let r = job(c);
+            pb.inc(1);
+            r
+        })
+        .collect();
     pb.finish_and_clear();
     results
 }
