@@ -12,7 +12,7 @@
 
 use crate::error::{Error, Result};
 use crate::io::config::{Config, Moving};
-use crate::math::{mean_sd, mean_se};
+use crate::math::{mean_sd, mean_se, KN};
 use crate::measure::Test;
 use crate::model::Model;
 use crate::protocols::{brazil, ucs};
@@ -94,7 +94,7 @@ pub fn quantities(test: Test) -> &'static [Quantity] {
     }
 }
 
-const fn judged(name: &'static str, tolerance_pct: Option<f64>) -> Quantity {
+const fn quantity(name: &'static str, tolerance_pct: Option<f64>) -> Quantity {
     Quantity {
         name,
         tolerance_pct,
@@ -102,16 +102,16 @@ const fn judged(name: &'static str, tolerance_pct: Option<f64>) -> Quantity {
 }
 
 const BRAZIL: [Quantity; 3] = [
-    judged("peak force (kN)", Some(1.0)),
-    judged("displacement at peak (mm)", Some(2.0)),
-    judged("first drop (kN)", None),
+    quantity("peak force (kN)", Some(1.0)),
+    quantity("displacement at peak (mm)", Some(2.0)),
+    quantity("first drop (kN)", None),
 ];
 
 const COMPRESSION: [Quantity; 4] = [
-    judged("UCS (MPa)", Some(1.0)),
-    judged("E (GPa)", Some(2.0)),
-    judged("ν", Some(2.0)),
-    judged("displacement at peak (mm)", None),
+    quantity("UCS (MPa)", Some(1.0)),
+    quantity("E (GPa)", Some(2.0)),
+    quantity("ν", Some(2.0)),
+    quantity("displacement at peak (mm)", None),
 ];
 
 /// What `check` reads of one run: the values of [`quantities`] and how the run went.
@@ -131,8 +131,24 @@ pub struct Reading {
     pub mode: Option<&'static str>,
 }
 
-/// Runs `test` of `config` and reads it.
+/// Runs `test` of `config` and reads it; a quantity the run did not give (zero or not
+/// finite: say, too few samples for E) is an error, as it has no relative change.
 pub fn read(test: Test, config: &Config) -> Result<Reading> {
+    let r = run(test, config)?;
+    match quantities(test)
+        .iter()
+        .zip(&r.values)
+        .find(|(_, v)| !(v.is_finite() && **v != 0.0))
+    {
+        Some((q, v)) => Err(Error::invalid(
+            q.name,
+            format!("the run on seed {} gave {v}", config.seed),
+        )),
+        None => Ok(r),
+    }
+}
+
+fn run(test: Test, config: &Config) -> Result<Reading> {
     let m = Model::from_config(config)?;
     Ok(match test {
         Test::Brazil => {
@@ -141,7 +157,7 @@ pub fn read(test: Test, config: &Config) -> Result<Reading> {
                 values: vec![
                     r.peak_force_kn(),
                     r.peak_displacement_mm(),
-                    r.first_drop.map_or(r.peak_force, |d| d.0) / 1e3,
+                    r.first_drop.map_or(r.peak_force, |d| d.0) / KN,
                 ],
                 dt: r.run.dt,
                 steps: r.run.steps as f64,
