@@ -131,10 +131,14 @@ pub struct Reading {
     pub mode: Option<&'static str>,
 }
 
-/// Runs `test` of `config` and reads it; a quantity the run did not give (zero or not
-/// finite: say, too few samples for E) is an error, as it has no relative change.
+/// Runs `test` of `config` and reads it ([`given`]).
 pub fn read(test: Test, config: &Config) -> Result<Reading> {
-    let r = run(test, config)?;
+    given(test, run(test, config)?, config.seed)
+}
+
+/// `r`, if it gives every quantity of `test`; a quantity the run on `seed` did not give (zero
+/// or not finite: say, too few samples for E) is an error, as it has no relative change.
+fn given(test: Test, r: Reading, seed: u64) -> Result<Reading> {
     match quantities(test)
         .iter()
         .zip(&r.values)
@@ -142,7 +146,7 @@ pub fn read(test: Test, config: &Config) -> Result<Reading> {
     {
         Some((q, v)) => Err(Error::invalid(
             q.name,
-            format!("the run on seed {} gave {v}", config.seed),
+            format!("the run on seed {seed} gave {v}"),
         )),
         None => Ok(r),
     }
@@ -412,6 +416,27 @@ mod tests {
         assert_eq!(Verdict::of((3.5, 1.0), 1.0), Verdict::Beyond);
         assert_eq!(Verdict::of((-3.5, 1.0), 1.0), Verdict::Beyond);
         assert_eq!(Verdict::of((2.5, 1.0), 1.0), Verdict::Unresolved);
+    }
+
+    #[test]
+    fn a_run_without_e_is_an_error_naming_e_not_a_nan_change() {
+        let reading = |values: Vec<f64>| Reading {
+            values,
+            dt: 1e-7,
+            steps: 1.0,
+            imbalance: 0.0,
+            kinetic_ratio: 0.0,
+            mode: None,
+        };
+        assert!(given(Test::Ucs, reading(vec![70.0, 20.0, 0.18, 1.1]), 7).is_ok());
+        let e = given(Test::Ucs, reading(vec![70.0, 0.0, 0.18, 1.1]), 7)
+            .unwrap_err()
+            .to_string();
+        assert!(e.contains("E (GPa)") && e.contains("seed 7"), "{e}");
+        let e = given(Test::Brazil, reading(vec![f64::NAN, 1.0, 1.0]), 3)
+            .unwrap_err()
+            .to_string();
+        assert!(e.contains("peak force (kN)"), "{e}");
     }
 
     #[test]
