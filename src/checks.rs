@@ -333,13 +333,15 @@ pub fn table(test: Test, rows: &[Row], seeds: &[u64]) -> String {
     );
     let qs = quantities(test);
     let names: Vec<String> = qs.iter().map(|q| format!("{} | change", q.name)).collect();
-    let modes = if test == Test::Brazil { " modes |" } else { "" };
+    // Only the disc has a failure mode.
+    let with_modes = test == Test::Brazil;
     let _ = writeln!(
         s,
-        "| case | speed (m/s) | dt (s) | steps | {} | imbalance at peak, mean (max) | KE/strain at peak |{modes}",
-        names.join(" | ")
+        "| case | speed (m/s) | dt (s) | steps | {} | imbalance at peak, mean (max) | KE/strain at peak |{}",
+        names.join(" | "),
+        if with_modes { " modes |" } else { "" }
     );
-    s.push_str(&"|---".repeat(6 + 2 * qs.len() + usize::from(test == Test::Brazil)));
+    s.push_str(&"|---".repeat(6 + 2 * qs.len() + usize::from(with_modes)));
     s.push_str("|\n");
     for (k, r) in rows.iter().enumerate() {
         let values: Vec<String> = r
@@ -365,7 +367,7 @@ pub fn table(test: Test, rows: &[Row], seeds: &[u64]) -> String {
             r.imbalance_max_pct,
             r.kinetic_ratio,
         );
-        if test == Test::Brazil {
+        if with_modes {
             let mut modes: Vec<(&str, usize)> = Vec::new();
             for m in &r.modes {
                 match modes.iter_mut().find(|(k, _)| k == m) {
