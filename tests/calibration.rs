@@ -502,6 +502,37 @@ fn a_modulus_target_runs_the_compression_test_and_pins_the_bond_stiffness() {
     assert!(calibration::report::history_csv(&o).starts_with("evaluation,bond.pbn,bond.pbn_s,tensile_strength_mpa,tensile_strength_mpa_sd,peak_displacement_mm,peak_displacement_mm_sd,youngs_modulus_gpa,"));
 }
 
+/// A UCS target beyond the model's UCS/BTS ratio: the stand-in's UCS is 6 times its strength,
+/// and a strength of 12-14 MPa with a UCS of 100 MPa ± 5 % asks for at least 95 / 14 = 6.79.
+/// The report names the ratio the search reached and what the UCS band cost the strength.
+#[test]
+fn a_ucs_beyond_the_models_ratio_is_reported_with_the_ratio_it_reached() {
+    let dir = scratch("ratio");
+    let ds = material_dataset(
+        &dir,
+        "ucs_mpa = 100.0\ntargets = [\"ucs_mpa\"]\ntolerance = 0.05",
+    )
+    .unwrap();
+    let mut campaign = two_free();
+    campaign.max_simulations = 60;
+    let o = calibrate(&ds, &campaign, standin(Arc::new(AtomicUsize::new(0))));
+    assert!(!o.best.meets);
+    let why = calibration::report::unmet(&o).join("\n");
+    let line = why
+        .lines()
+        .find(|l| l.starts_with("UCS and strength pulled against each other"))
+        .unwrap_or_else(|| panic!("{why}"));
+    assert!(line.contains("lay in 12-14 MPa"), "{line}");
+    assert!(line.contains("the bands ask for at least 6.79"), "{line}");
+    let ratio: f64 = line.split("UCS/BTS ").nth(1).unwrap()[..4].parse().unwrap();
+    assert!((ratio - 6.0).abs() < 0.01, "{line}");
+    let least: f64 = line.split("had a strength of ").nth(1).unwrap()[..5]
+        .parse()
+        .unwrap();
+    assert!(least >= 95.0 / 6.0 - 0.01, "{line}");
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
 #[test]
 fn the_real_simulator_runs_both_tests_on_one_config_as_the_protocols_do() {
     let c = Config::load(Path::new("tests/data/tiny_disc.toml")).unwrap();
@@ -1483,28 +1514,42 @@ fn the_shipped_variants_of_the_main_campaign_differ_from_it_only_where_they_say(
     assert_eq!(pooled_template, trial3);
 }
 
-/// The default campaign frees PBS where Poisson's ratio is a target, once, and not where it
-/// is informative (the shipped granite).
+/// The default campaign frees PBS where Poisson's ratio is a target and BENDSF where the UCS
+/// is, each once, and neither where they are informative (the shipped granite).
 #[test]
-fn the_default_campaign_frees_pbs_where_poisson_is_a_target() {
+fn the_default_campaign_frees_pbs_for_poisson_and_bendsf_for_ucs() {
     use bpmcal::calibration::job;
-    let pbs = |c: &Campaign| c.free.iter().filter(|f| f.key == Key::Pbs).count();
+    let count = |c: &Campaign, k: Key| c.free.iter().filter(|f| f.key == k).count();
     let granite_ds = Dataset::load(Path::new("lab_data/gemencheh_granite")).unwrap();
     let (granite, _) = job::campaign(None, &granite_ds).unwrap();
-    assert_eq!(pbs(&granite), 0);
+    assert_eq!(
+        (count(&granite, Key::Pbs), count(&granite, Key::Bendsf)),
+        (0, 0)
+    );
     let dir = scratch("nu-target");
     std::fs::create_dir_all(&dir).unwrap();
-    let toml = std::fs::read_to_string("lab_data/gemencheh_granite/dataset.toml")
-        .unwrap()
-        .replace(
-            "ucs_mpa = 87.96",
-            "ucs_mpa = 87.96\ntargets = [\"poisson_ratio\"]",
+    for (targets, pbs, bendsf) in [
+        ("[\"poisson_ratio\"]", 1, 0),
+        ("[\"ucs_mpa\"]", 0, 1),
+        ("[\"poisson_ratio\", \"ucs_mpa\"]", 1, 1),
+    ] {
+        let toml = std::fs::read_to_string("lab_data/gemencheh_granite/dataset.toml")
+            .unwrap()
+            .replace(
+                "ucs_mpa = 87.96",
+                &format!("ucs_mpa = 87.96\ntargets = {targets}"),
+            );
+        std::fs::write(dir.join("dataset.toml"), toml).unwrap();
+        let ds = Dataset::load(&dir).unwrap();
+        let (c, _) = job::campaign(None, &ds).unwrap();
+        assert_eq!(
+            (count(&c, Key::Pbs), count(&c, Key::Bendsf)),
+            (pbs, bendsf),
+            "{targets}"
         );
-    std::fs::write(dir.join("dataset.toml"), toml).unwrap();
-    let ds = Dataset::load(&dir).unwrap();
-    let (nu, _) = job::campaign(None, &ds).unwrap();
-    assert_eq!(pbs(&nu), 1);
-    assert_eq!(nu.free.len(), granite.free.len() + 1);
-    assert_eq!(pbs(&nu.clone().for_targets(&ds.targets)), 1);
+        assert_eq!(c.free.len(), granite.free.len() + pbs + bendsf);
+        let again = c.clone().for_targets(&ds.targets);
+        assert_eq!(again.free.len(), c.free.len(), "{targets}");
+    }
     let _ = std::fs::remove_dir_all(&dir);
 }

@@ -1,7 +1,7 @@
 //! A calibration campaign: which parameters are free, within which bounds and scale, on which
 //! seeds, with which budget and cost weights (`calibration/<rock>.toml`).
 
-use super::free::{default_free, FreeParam, Key, Scale, PBS_FREE};
+use super::free::{default_free, FreeParam, Key, Scale, BENDSF_FREE, PBS_FREE};
 use crate::error::{Error, Result};
 use crate::io::config::Config;
 use crate::io::lab::Targets;
@@ -234,11 +234,17 @@ impl Campaign {
 
     /// The campaign for targets `t`: where Poisson's ratio is one, PBS joins the free
     /// parameters (`PBS_FREE`), since in a parallel-bond network ν follows the bonds' shear to
-    /// normal stiffness ratio and a fixed PBS fixes it (`protocols::ucs::affine_poisson`).
+    /// normal stiffness ratio and a fixed PBS fixes it (`protocols::ucs::affine_poisson`);
+    /// where the UCS is one, BENDSF does (`BENDSF_FREE`), since the bond strengths alone
+    /// scale the UCS and the Brazilian strength together.
     pub fn for_targets(mut self, t: &Targets) -> Campaign {
-        let free = self.free.iter().any(|f| f.key == Key::Pbs);
-        if t.get(Measure::PoissonRatio).is_some() && !free {
-            self.free.push(PBS_FREE);
+        for (m, p) in [
+            (Measure::PoissonRatio, PBS_FREE),
+            (Measure::Ucs, BENDSF_FREE),
+        ] {
+            if t.get(m).is_some() && !self.free.iter().any(|f| f.key == p.key) {
+                self.free.push(p);
+            }
         }
         self
     }

@@ -25,6 +25,9 @@ pub enum Key {
     /// `bond.pbs`.
     #[serde(rename = "bond.pbs")]
     Pbs,
+    /// `bond.bendsf`: BENDSF, the weight of the moment terms in the bond's failure.
+    #[serde(rename = "bond.bendsf")]
+    Bendsf,
     /// `contact.normk`.
     #[serde(rename = "contact.normk")]
     Normk,
@@ -49,6 +52,7 @@ impl Key {
             Key::Sfa => "bond.sfa",
             Key::Maxgap => "bond.maxgap",
             Key::Pbs => "bond.pbs",
+            Key::Bendsf => "bond.bendsf",
             Key::Normk => "contact.normk",
             Key::Strengths => "bond.strengths",
             Key::Sfp => "platen.sfp",
@@ -65,6 +69,7 @@ impl Key {
             Key::Sfa => "SFA",
             Key::Maxgap => "MAXGAP",
             Key::Pbs => "PBS",
+            Key::Bendsf => "BENDSF",
             Key::Normk => "NORMK",
             Key::Strengths => "PBN_S (PBS_S / PBN_S held)",
             Key::Sfp => "SFP",
@@ -81,6 +86,7 @@ impl Key {
             Key::Sfa => c.bond.sfa,
             Key::Maxgap => c.bond.maxgap,
             Key::Pbs => c.bond.pbs,
+            Key::Bendsf => c.bond.bendsf,
             Key::Normk => c.contact.normk,
             Key::Strengths => c.bond.pbn_s,
             Key::Sfp => c.platen.sfp,
@@ -97,6 +103,7 @@ impl Key {
             Key::Sfa => c.bond.sfa = v,
             Key::Maxgap => c.bond.maxgap = v,
             Key::Pbs => c.bond.pbs = v,
+            Key::Bendsf => c.bond.bendsf = v,
             Key::Normk => c.contact.normk = v,
             Key::Strengths => {
                 if c.bond.pbn_s > 0.0 {
@@ -197,6 +204,16 @@ pub const PBS_FREE: FreeParam = FreeParam {
     key: Key::Pbs,
     min: 0.02,
     max: 0.5,
+    scale: Scale::Log,
+};
+
+/// BENDSF's bounds where the UCS is a target: from the manual's 1 down to a tenth. Like PFC's
+/// moment-contribution factor, it weighs the bending that breaks bonds under compression
+/// more than the tension that splits a disc, so it moves the UCS/BTS ratio.
+pub const BENDSF_FREE: FreeParam = FreeParam {
+    key: Key::Bendsf,
+    min: 0.1,
+    max: 1.0,
     scale: Scale::Log,
 };
 

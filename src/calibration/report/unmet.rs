@@ -4,6 +4,7 @@
 
 use super::short;
 use crate::calibration::met::Verdict;
+use crate::calibration::objective::Evaluation;
 use crate::calibration::Outcome;
 use crate::measure::Measure;
 use crate::protocols::failure::FailureMode;
@@ -51,6 +52,52 @@ fn pulled_apart(o: &Outcome) -> Option<String> {
         ));
     }
     None
+}
+
+/// Where the UCS and the Brazilian strength pull against each other, what the search saw: the
+/// largest UCS among candidates whose mean strength lay in its band, and the least strength
+/// among those whose mean UCS reached its band.
+fn ratio_bound(o: &Outcome) -> Option<String> {
+    let (Some([slo, shi]), Some([ulo, _])) = (
+        o.targets.range(Measure::TensileStrength),
+        o.targets.range(Measure::Ucs),
+    ) else {
+        return None;
+    };
+    let ucs = |c: &Evaluation| c.stat(Measure::Ucs).0;
+    let in_band: Vec<&Evaluation> = o
+        .history
+        .iter()
+        .filter(|c| (slo..=shi).contains(&c.strength().0))
+        .collect();
+    let best = in_band.iter().max_by(|a, b| ucs(a).total_cmp(&ucs(b)))?;
+    let (u, s) = (ucs(best), best.strength().0);
+    if u >= ulo {
+        return None;
+    }
+    let strong: Vec<f64> = o
+        .history
+        .iter()
+        .filter(|c| ucs(c) >= ulo)
+        .map(|c| c.strength().0)
+        .collect();
+    Some(format!(
+        "UCS and strength pulled against each other: of the {} candidates whose mean strength lay in {}-{} MPa, the largest UCS was {u:.1} MPa (UCS/BTS {:.2} at {s:.2} MPa; the bands ask for at least {:.2}), and {}",
+        in_band.len(),
+        short(slo),
+        short(shi),
+        u / s,
+        ulo / shi,
+        if strong.is_empty() {
+            format!("no candidate reached {} MPa", short(ulo))
+        } else {
+            format!(
+                "every candidate reaching {} MPa had a strength of {:.2} MPa or more",
+                short(ulo),
+                strong.iter().cloned().fold(f64::INFINITY, f64::min)
+            )
+        }
+    ))
 }
 
 /// The held-out seeds' misses of a set its own seeds met.
@@ -122,6 +169,7 @@ pub fn unmet(o: &Outcome) -> Vec<String> {
         }
     }
     out.extend(pulled_apart(o));
+    out.extend(ratio_bound(o));
     if let Some(m) = o.targets.failure_mode {
         if e.mode != m {
             let bad = e.runs.iter().filter(|r| r.failure_mode != m).count();
