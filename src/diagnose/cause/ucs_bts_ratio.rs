@@ -1,6 +1,6 @@
 //! UCS/BTS ratio: the lab's ratio of compressive to tensile strength against the model's. Its
-//! signature is one log-residual; no compact extension of the parallel-bond model is
-//! implemented (flat joints or clumps would be), so the gain is the fit's.
+//! signature is one log-residual. Nothing enters the model here, so the gain is the fit's; the
+//! model's own lever is BENDSF, which `calibrate` frees where the UCS is a target.
 
 use super::{Gauge, Law};
 use crate::diagnose::evidence::Evidence;
@@ -31,7 +31,7 @@ impl Law for UcsBtsRatio {
             ev.ctx.ucs_spread + bts_var + ev.ctx.ds.material.tolerance().powi(2),
         );
         let note = format!(
-            "UCS/BTS {:.2} in the lab, {:.2} in the model; no compact extension of the parallel-bond model is implemented (flat joints or clumps would be), so the gain is the fit's",
+            "UCS/BTS {:.2} in the lab, {:.2} in the model; nothing enters the model, so the gain is the fit's (BENDSF moves the ratio: name the UCS as a target and `calibrate` frees it)",
             lab, c.model_ratio
         );
         Ok((fit::ratio(d, FACTOR), note))
