@@ -1,11 +1,10 @@
 //! What a calibration misses, in plain statements: each target the best set's seeds do not
 //! meet, the mode, failed or unfinished runs, what the held-out seeds miss, and where the
-//! strength and displacement ranges pull against each other.
+//! strength pulls against the displacement or the UCS.
 
 use super::short;
 use crate::calibration::met::Verdict;
-use crate::calibration::objective::Evaluation;
-use crate::calibration::Outcome;
+use crate::calibration::{Evaluation, Outcome};
 use crate::measure::Measure;
 use crate::protocols::failure::FailureMode;
 
