@@ -208,9 +208,8 @@ pub const PBS_FREE: FreeParam = FreeParam {
 };
 
 /// BENDSF's bounds where the UCS is a target: from the manual's 1 down to a tenth. Like PFC's
-/// moment-contribution factor, it weighs the bond's moments in its failure test; bending
-/// breaks the bonds of a compressed cylinder more than those of a splitting disc, so it moves
-/// the UCS/BTS ratio.
+/// moment-contribution factor, it weighs the bond's moments in its failure test, and it
+/// moves the UCS more than the Brazilian strength (docs/calibration.md, "Why BENDSF").
 pub const BENDSF_FREE: FreeParam = FreeParam {
     key: Key::Bendsf,
     min: 0.1,
