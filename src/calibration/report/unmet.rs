@@ -74,12 +74,12 @@ fn ratio_bound(o: &Outcome) -> Option<String> {
     if u >= ulo {
         return None;
     }
-    let strong: Vec<f64> = o
+    let least = o
         .history
         .iter()
         .filter(|c| ucs(c) >= ulo)
         .map(|c| c.strength().0)
-        .collect();
+        .reduce(f64::min);
     Some(format!(
         "UCS and strength pulled against each other: of the {} candidates whose mean strength lay in {}-{} MPa, the largest UCS was {u:.1} MPa (UCS/BTS {:.2} at {s:.2} MPa; the bands ask for at least {:.2}), and {}",
         in_band.len(),
@@ -87,14 +87,12 @@ fn ratio_bound(o: &Outcome) -> Option<String> {
         short(shi),
         u / s,
         ulo / shi,
-        if strong.is_empty() {
-            format!("no candidate reached {} MPa", short(ulo))
-        } else {
-            format!(
-                "every candidate reaching {} MPa had a strength of {:.2} MPa or more",
-                short(ulo),
-                strong.iter().cloned().fold(f64::INFINITY, f64::min)
-            )
+        match least {
+            None => format!("no candidate reached {} MPa", short(ulo)),
+            Some(s) => format!(
+                "every candidate reaching {} MPa had a strength of {s:.2} MPa or more",
+                short(ulo)
+            ),
         }
     ))
 }
