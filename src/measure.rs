@@ -56,6 +56,17 @@ impl FailureMode {
             .copied()
     }
 
+    /// True where `self` is seen on more of `modes` than any other mode: the met rule's test
+    /// of a target mode, which a tie does not pass (whichever label [`most_frequent`] gives it).
+    ///
+    /// [`most_frequent`]: FailureMode::most_frequent
+    pub fn leads(self, modes: impl IntoIterator<Item = FailureMode>) -> bool {
+        let modes: Vec<FailureMode> = modes.into_iter().collect();
+        let count = |m: FailureMode| modes.iter().filter(|x| **x == m).count();
+        let own = count(self);
+        own > 0 && modes.iter().all(|&m| m == self || count(m) < own)
+    }
+
     /// True for the modes with a central crack.
     pub fn is_central(self) -> bool {
         matches!(

@@ -825,13 +825,14 @@ fn a_real_rock_made_on_the_tiny_disc_is_met_by_its_calibration() {
     // particles), one factor on both strengths free over 3-30 MPa, targets from seeds
     // 201-206, 2 search seeds (up to 4), 4 held out. The tiny disc scatters 12-16 % from seed
     // to seed, so bands as narrow as the granite's (±8.9 %) cannot hold the interval of 4
-    // seeds (every draw of seed 1 is passed over so); the reference bands here are ±25 %,
-    // with a mode target.
+    // seeds (every draw of seed 1 is passed over so); the reference bands here are ±25 %.
+    // No mode target: on the tiny disc `central` and `non-central` are a coin at every
+    // strength tried, so 4 held-out seeds would judge the coin (a 2-2 tie meets no mode).
     let dir = scratch("real-rock-reference");
     std::fs::create_dir_all(&dir).unwrap();
     std::fs::write(
         dir.join("dataset.toml"),
-        "version = 1\nname = \"wide\"\n[targets]\ntensile_strength_mpa = [7.5, 12.5]\npeak_displacement_mm = [0.75, 1.25]\nfailure_mode = \"central\"\n",
+        "version = 1\nname = \"wide\"\n[targets]\ntensile_strength_mpa = [7.5, 12.5]\npeak_displacement_mm = [0.75, 1.25]\n",
     )
     .unwrap();
     let reference = Dataset::load(&dir).unwrap();
@@ -1158,6 +1159,39 @@ fn a_target_mode_on_a_minority_of_the_first_seeds_gets_more_seeds_to_decide_it()
         .unwrap();
     assert_eq!(e.runs.len(), 3);
     assert!(!e.meets);
+}
+
+#[test]
+fn a_target_mode_that_only_ties_with_another_does_not_meet() {
+    // `central` on seeds 1, 4, 6 and 8: 1 of the first 3, then 3 of 6 and 4 of 8, each a tie
+    // with `central-multiple`. The label `most_frequent` gives a tie (`central`) is the
+    // target's, yet no seed count shows it more frequent: the seeds go to 8 and it does not meet.
+    let inner = standin(Arc::new(AtomicUsize::new(0)));
+    let sim: Simulator = Arc::new(move |c: &Config, tests: &[Test]| {
+        let mut r = inner(c, tests);
+        r.failure_mode = if [1, 4, 6, 8].contains(&c.seed) {
+            FailureMode::Central
+        } else {
+            FailureMode::CentralMultiple
+        };
+        r
+    });
+    let truth = template();
+    let mut one = truth.clone();
+    one.seed = 1;
+    let first = sim(&one, &[Test::Brazil]);
+    let (s, d) = (first.strength(), first.displacement());
+    let mut ds = dataset(&scratch("mode-tie"), [0.5 * s, 2.0 * s], [0.5 * d, 2.0 * d]);
+    ds.targets.failure_mode = Some(FailureMode::Central);
+    let mut campaign = two_free();
+    campaign.free.truncate(1);
+    let obj = objective(&truth, &campaign, &ds, sim);
+    let e = obj
+        .evaluate(&[campaign.free[0].coord(truth.bond.pbn)])
+        .unwrap();
+    assert_eq!(e.runs.len(), 8);
+    assert_eq!(e.mode, FailureMode::Central, "the tie's label");
+    assert!(!e.meets, "{e:?}");
 }
 
 #[test]

@@ -129,9 +129,7 @@ pub fn score(runs: &[RunSummary], targets: &Targets, w: &Weights) -> (f64, f64, 
         && judged(runs, targets)
             .iter()
             .all(|j| j.verdict == Verdict::Met)
-        && targets.failure_mode.is_none_or(|m| {
-            FailureMode::most_frequent(ok.iter().map(|r| r.failure_mode)) == Some(m)
-        });
+        && (targets.failure_mode).is_none_or(|m| m.leads(ok.iter().map(|r| r.failure_mode)));
     (cost, noise, meets)
 }
 
@@ -154,7 +152,7 @@ pub fn judged(runs: &[RunSummary], targets: &Targets) -> Vec<Judged> {
 }
 
 /// More seeds would decide: no range is missed, and some range is open or the target mode
-/// is seen on some seeds without being the most frequent (a mode near an even share is a
+/// is seen on some seeds without leading the others (a mode near an even share is a
 /// count of a few seeds: more of them decide it as they narrow an interval).
 fn undecided(runs: &[RunSummary], targets: &Targets) -> bool {
     let v = judged(runs, targets);
@@ -163,9 +161,9 @@ fn undecided(runs: &[RunSummary], targets: &Targets) -> bool {
         .filter(|r| r.error.is_none())
         .map(|r| r.failure_mode)
         .collect();
-    let mode_open = targets.failure_mode.is_some_and(|m| {
-        modes.contains(&m) && FailureMode::most_frequent(modes.iter().copied()) != Some(m)
-    });
+    let mode_open = targets
+        .failure_mode
+        .is_some_and(|m| modes.contains(&m) && !m.leads(modes.iter().copied()));
     v.iter().all(|x| x.verdict != Verdict::Missed)
         && (mode_open || v.iter().any(|x| x.verdict == Verdict::Open))
 }

@@ -6,7 +6,6 @@ use super::short;
 use crate::calibration::met::Verdict;
 use crate::calibration::{Evaluation, Outcome};
 use crate::measure::Measure;
-use crate::protocols::failure::FailureMode;
 
 /// Where the strength and displacement ranges pull against each other, what the search saw.
 fn pulled_apart(o: &Outcome) -> Option<String> {
@@ -123,9 +122,9 @@ fn unmet_held_out(o: &Outcome) -> Vec<String> {
             .filter(|r| r.error.is_none())
             .map(|r| r.failure_mode);
         let n = v.runs.iter().filter(|r| r.failure_mode == m).count();
-        if FailureMode::most_frequent(modes) != Some(m) {
+        if !m.leads(modes) {
             out.push(format!(
-                "on the {} held-out seeds, {} is not the most frequent mode ({n} of {})",
+                "on the {} held-out seeds, {} is not seen on more of them than any other mode ({n} of {})",
                 v.seeds.len(),
                 m.label(),
                 v.runs.len()
@@ -168,12 +167,20 @@ pub fn unmet(o: &Outcome) -> Vec<String> {
     out.extend(pulled_apart(o));
     out.extend(ratio_bound(o));
     if let Some(m) = o.targets.failure_mode {
-        if e.mode != m {
+        let ok = e.runs.iter().filter(|r| r.error.is_none());
+        if !m.leads(ok.map(|r| r.failure_mode)) {
             let bad = e.runs.iter().filter(|r| r.failure_mode != m).count();
+            let lead = if e.mode == m {
+                format!("{} only ties with another mode", m.label())
+            } else {
+                format!(
+                    "the most frequent mode is {}, not {}",
+                    e.mode.label(),
+                    m.label()
+                )
+            };
             out.push(format!(
-                "the most frequent mode is {}, not {}: {bad} of {} seeds failed in another mode",
-                e.mode.label(),
-                m.label(),
+                "{lead}: {bad} of {} seeds failed in another mode",
                 e.runs.len(),
             ));
         }

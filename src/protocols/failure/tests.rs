@@ -174,6 +174,20 @@ fn diameter() -> Set {
 }
 
 #[test]
+fn a_mode_leads_only_when_seen_more_often_than_each_other_mode() {
+    use FailureMode::*;
+    assert!(!Central.leads([]));
+    assert!(CentralMultiple.leads([CentralMultiple, Central, CentralMultiple]));
+    assert!(!Central.leads([CentralMultiple, Central, CentralMultiple]));
+    // A tie leads for neither, though `most_frequent` labels it `central`.
+    assert!(!Central.leads([CentralMultiple, Central]));
+    assert!(!CentralMultiple.leads([CentralMultiple, Central]));
+    // A plurality leads: 2 against 1 and 1.
+    assert!(Central.leads([Central, NonCentral, Central, CentralMultiple]));
+    assert!(!NonCentral.leads([Central, Central]));
+}
+
+#[test]
 fn the_most_frequent_mode_wins_and_a_tie_goes_to_the_first_label() {
     use FailureMode::*;
     assert_eq!(FailureMode::most_frequent([]), Option::None);
