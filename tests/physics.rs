@@ -312,6 +312,57 @@ fn cluster(seed: u64, n: usize) -> Particles {
 }
 
 #[test]
+fn broken_bonds_leave_the_rest_in_order_with_their_states_and_padded_lanes() {
+    use bpmcal::engine::laws::bond::{State, LANES};
+    let m = model(&config(|_| {}));
+    let mut w = World::free(&m, cluster(3, 40));
+    let n = w.bonds.len();
+    assert!(n > 20, "{n} bonds");
+    // A distinct carried state per bond, so a bond moved with another's state would show.
+    for k in 0..n {
+        let x = k as Real + 1.0;
+        let s = State {
+            fs: Vec3::new(x, 2.0 * x, 3.0 * x),
+            mb: Vec3::new(-x, 0.5 * x, x * x),
+            mt: 7.0 * x,
+        };
+        w.bonds.states[k / LANES].set(k % LANES, &s);
+    }
+    let before = w.bonds.clone();
+    let picks: [fn(usize) -> Vec<usize>; 3] =
+        [|_| vec![1, 2, 5], |_| vec![0], |len| vec![len - 3, len - 1]];
+    for pick in picks {
+        let gone = pick(w.bonds.len());
+        let kept_before: Vec<usize> = (0..w.bonds.len()).filter(|k| !gone.contains(k)).collect();
+        let old = w.bonds.clone();
+        w.bonds.remove(&gone);
+        assert_eq!(w.bonds.len(), kept_before.len());
+        assert_eq!(w.bonds.groups.len(), w.bonds.len().div_ceil(LANES));
+        assert_eq!(w.bonds.states.len(), w.bonds.groups.len());
+        for (to, &k) in kept_before.iter().enumerate() {
+            let (a, b) = (w.bonds.core(to), old.core(k));
+            assert_eq!((a.i, a.j, a.l0, a.k, a.fail), (b.i, b.j, b.l0, b.k, b.fail));
+            let (a, b) = (w.bonds.state(to), old.state(k));
+            assert_eq!((a.fs, a.mb, a.mt), (b.fs, b.mb, b.mt));
+            assert_eq!(w.bonds.info[to].l0, old.info[k].l0);
+        }
+        // The lanes past the last bond repeat its group's first one.
+        let last = w.bonds.groups.len() - 1;
+        let (g, s) = (&w.bonds.groups[last], &w.bonds.states[last]);
+        for l in w.bonds.len() - last * LANES..LANES {
+            assert_eq!((g.i[l], g.j[l], g.l0[l]), (g.i[0], g.j[0], g.l0[0]));
+            assert_eq!(s.get(l).fs, s.get(0).fs);
+            assert_eq!(s.get(l).mt, s.get(0).mt);
+        }
+    }
+    assert_eq!(w.bonds.len(), before.len() - 6);
+    // Nothing gone, nothing moved.
+    let old = w.bonds.clone();
+    w.bonds.remove(&[]);
+    assert_eq!(w.bonds.len(), old.len());
+}
+
+#[test]
 fn action_equals_reaction_in_forces_and_angular_momentum() {
     let m = model(&config(|c| {
         frictional(c);

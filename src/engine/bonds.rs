@@ -84,16 +84,36 @@ impl Bonds {
             .fold(0.0, Real::max)
     }
 
-    /// Drops the bonds at the increasing indices `gone`, keeping the order of the rest.
+    /// Drops the bonds at the increasing indices `gone`, keeping the order of the rest: the
+    /// bonds after the first one gone move down in place, and the lanes past the new last
+    /// bond repeat its group's first one, as [`Bonds::append`] leaves them.
     pub fn remove(&mut self, gone: &[usize]) {
+        let Some(&first) = gone.first() else {
+            return;
+        };
+        let n = self.len();
         let mut next = gone.iter().peekable();
-        let kept: Vec<(Core, State, Info)> = (0..self.len())
-            .filter(|k| next.next_if_eq(&k).is_none())
-            .map(|k| (self.core(k), self.state(k), self.info[k].clone()))
-            .collect();
-        *self = Bonds::default();
-        for (c, s, i) in kept {
-            self.append(c, s, i);
+        let mut to = first;
+        for k in first..n {
+            if next.next_if_eq(&&k).is_some() {
+                continue;
+            }
+            let (c, s) = (self.core(k), self.state(k));
+            self.groups[to / LANES].set(to % LANES, &c);
+            self.states[to / LANES].set(to % LANES, &s);
+            self.info.swap(to, k);
+            to += 1;
+        }
+        self.info.truncate(to);
+        self.groups.truncate(to.div_ceil(LANES));
+        self.states.truncate(to.div_ceil(LANES));
+        if to % LANES != 0 {
+            let g = to / LANES;
+            let (c, s) = (self.groups[g].get(0), self.states[g].get(0));
+            for l in to % LANES..LANES {
+                self.groups[g].set(l, &c);
+                self.states[g].set(l, &s);
+            }
         }
     }
 
