@@ -101,10 +101,13 @@ impl Bonds {
             let (c, s) = (self.core(k), self.state(k));
             self.groups[to / LANES].set(to % LANES, &c);
             self.states[to / LANES].set(to % LANES, &s);
-            self.info.swap(to, k);
             to += 1;
         }
-        self.info.truncate(to);
+        let (mut next, mut k) = (gone.iter().peekable(), 0);
+        self.info.retain(|_| {
+            k += 1;
+            next.next_if_eq(&&(k - 1)).is_none()
+        });
         self.groups.truncate(to.div_ceil(LANES));
         self.states.truncate(to.div_ceil(LANES));
         if to % LANES != 0 {
