@@ -931,6 +931,31 @@ fn pbn_is_held_to_the_lab_modulus_by_the_affine_modulus_of_each_candidate() {
         "a thinner, sparser network needs a stiffer bond: PBN {}",
         c.bond.pbn
     );
+    // Its compression tests (the template's for the tie, the best set's for E, ν and UCS) go
+    // to the ledger with the candidates' runs: a resumed calibration runs nothing again.
+    let path = dir.join("out/ledger.jsonl");
+    let run = |resume: bool, calls: &Arc<AtomicUsize>| {
+        calibration::calibrate(
+            &ds,
+            &two_free(),
+            &template(),
+            standin(calls.clone()),
+            Ledger::open(&path, resume).unwrap(),
+            Arc::new(|_| {}),
+        )
+        .unwrap()
+    };
+    let (first, again) = (Arc::new(AtomicUsize::new(0)), Arc::new(AtomicUsize::new(0)));
+    let o1 = run(false, &first);
+    let o2 = run(true, &again);
+    assert!(o1.compression.is_some() && first.load(Ordering::SeqCst) > 2);
+    assert_eq!(
+        again.load(Ordering::SeqCst),
+        0,
+        "a resumed run simulated again"
+    );
+    assert_eq!(o2.best_config.bond.pbn, o1.best_config.bond.pbn);
+    assert_eq!(o2.tie.unwrap().template_gpa, o1.tie.unwrap().template_gpa);
 }
 
 /// A stand-in with a platen coupling: strength ∝ PBN_S SFP^-0.27 (a stiffer coupling loads

@@ -90,6 +90,24 @@ impl Outcome {
     }
 }
 
+/// `config` run on `tests` by `simulator`, or replayed from the ledger of `book`, where a new
+/// run is recorded: the compression tests a calibration runs beside its candidates, which no
+/// budget counts, so that `--resume` does not redo them.
+fn recorded(
+    book: &Mutex<Book>,
+    simulator: &Simulator,
+    config: &Config,
+    tests: &[Test],
+) -> Result<RunSummary> {
+    let key = ledger::key(&config.to_toml(), tests);
+    if let Some(r) = book.lock().expect("book").ledger.get(&key) {
+        return Ok(r.clone());
+    }
+    let r = simulator(config, tests);
+    (book.lock().expect("book").ledger).record(&key, config.seed, &[], &r)?;
+    Ok(r)
+}
+
 /// PBN held to the lab's E (where the campaign asks it and frees PBN, and E is no target),
 /// from one compression test of the template on the first seed.
 fn modulus_tie(
@@ -97,6 +115,7 @@ fn modulus_tie(
     campaign: &Campaign,
     template: &Config,
     simulator: &Simulator,
+    book: &Mutex<Book>,
 ) -> Result<Option<ModulusTie>> {
     let lab_e = dataset.material.youngs_modulus_gpa;
     Ok(match lab_e {
@@ -107,7 +126,7 @@ fn modulus_tie(
         {
             let mut c = template.clone();
             c.seed = campaign.seeds[0];
-            let r = simulator(&c, &[Test::Ucs]);
+            let r = recorded(book, simulator, &c, &[Test::Ucs])?;
             match r.get(Measure::YoungsModulus) {
                 Some(e) if e > 0.0 && e.is_finite() => {
                     Some(ModulusTie::new(template, c.seed, e, lab)?)
@@ -138,12 +157,6 @@ pub fn calibrate(
 ) -> Result<Outcome> {
     campaign.check()?;
     let t0 = std::time::Instant::now();
-    let tie = modulus_tie(dataset, campaign, template, &simulator)?;
-    let mut campaign = campaign.clone();
-    if tie.is_some() {
-        campaign.free.retain(|f| f.key != Key::Pbn);
-    }
-    let campaign = &campaign;
     let book = Arc::new(Mutex::new(Book {
         ledger,
         history: Vec::new(),
@@ -153,6 +166,12 @@ pub fn calibrate(
         reserve: campaign.validation_seeds.len(),
         screened: Vec::new(),
     }));
+    let tie = modulus_tie(dataset, campaign, template, &simulator, &book)?;
+    let mut campaign = campaign.clone();
+    if tie.is_some() {
+        campaign.free.retain(|f| f.key != Key::Pbn);
+    }
+    let campaign = &campaign;
     let make = |book: Arc<Mutex<Book>>, held_out: bool| Objective {
         template: template.clone(),
         free: campaign.free.clone(),
@@ -217,9 +236,9 @@ pub fn calibrate(
                 &held_more,
             ),
         },
-        || compress.then(|| simulator(&best_config, &[Test::Ucs])),
+        || compress.then(|| recorded(&book, &simulator, &best_config, &[Test::Ucs])),
     );
-    let validation = validation?;
+    let (validation, compression) = (validation?, compression.transpose()?);
     let (simulations, replayed) = {
         let b = book.lock().expect("book");
         (b.used.len(), b.used.len() - b.fresh)

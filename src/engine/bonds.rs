@@ -86,7 +86,7 @@ impl Bonds {
 
     /// Drops the bonds at the increasing indices `gone`, keeping the order of the rest: the
     /// bonds after the first one gone move down in place, and the lanes past the new last
-    /// bond repeat its group's first one, as [`Bonds::append`] leaves them.
+    /// bond repeat its group's first one, as `append` leaves them.
     pub fn remove(&mut self, gone: &[usize]) {
         let Some(&first) = gone.first() else {
             return;
