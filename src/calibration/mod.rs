@@ -33,7 +33,7 @@ use crate::measure::{Measure, Test};
 pub use campaign::{Campaign, SeedScatter, Strategy, Weights};
 pub use free::{default_free, FreeParam, Key, Scale};
 use ledger::Ledger;
-pub use objective::{score, Book, Evaluation, Objective};
+pub use objective::{mode_leads, score, Book, Evaluation, Objective};
 pub use search::{search, StopReason};
 pub use simulator::{simulator, watched, Detail, RunSummary, Simulator, Watch};
 use std::sync::{Arc, Mutex};

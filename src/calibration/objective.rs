@@ -96,6 +96,16 @@ fn miss(t: &Target, x: f64) -> (f64, f64) {
     ((d.abs() - t.half()).max(0.0) / h, d / h)
 }
 
+/// The met rule's mode test: mode `m` leads ([`FailureMode::leads`]) over the successful
+/// `runs`.
+pub fn mode_leads(runs: &[RunSummary], m: FailureMode) -> bool {
+    m.leads(
+        runs.iter()
+            .filter(|r| r.error.is_none())
+            .map(|r| r.failure_mode),
+    )
+}
+
 /// Scores per-seed results against the targets: (cost, its seed noise, targets met).
 pub fn score(runs: &[RunSummary], targets: &Targets, w: &Weights) -> (f64, f64, bool) {
     let ok: Vec<&RunSummary> = runs.iter().filter(|r| r.error.is_none()).collect();
@@ -129,7 +139,7 @@ pub fn score(runs: &[RunSummary], targets: &Targets, w: &Weights) -> (f64, f64, 
         && judged(runs, targets)
             .iter()
             .all(|j| j.verdict == Verdict::Met)
-        && (targets.failure_mode).is_none_or(|m| m.leads(ok.iter().map(|r| r.failure_mode)));
+        && (targets.failure_mode).is_none_or(|m| mode_leads(runs, m));
     (cost, noise, meets)
 }
 
@@ -156,14 +166,11 @@ pub fn judged(runs: &[RunSummary], targets: &Targets) -> Vec<Judged> {
 /// count of a few seeds: more of them decide it as they narrow an interval).
 fn undecided(runs: &[RunSummary], targets: &Targets) -> bool {
     let v = judged(runs, targets);
-    let modes: Vec<FailureMode> = runs
-        .iter()
-        .filter(|r| r.error.is_none())
-        .map(|r| r.failure_mode)
-        .collect();
-    let mode_open = targets
-        .failure_mode
-        .is_some_and(|m| modes.contains(&m) && !m.leads(modes.iter().copied()));
+    let mode_open = targets.failure_mode.is_some_and(|m| {
+        runs.iter()
+            .any(|r| r.error.is_none() && r.failure_mode == m)
+            && !mode_leads(runs, m)
+    });
     v.iter().all(|x| x.verdict != Verdict::Missed)
         && (mode_open || v.iter().any(|x| x.verdict == Verdict::Open))
 }

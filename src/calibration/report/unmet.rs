@@ -4,7 +4,7 @@
 
 use super::short;
 use crate::calibration::met::Verdict;
-use crate::calibration::{Evaluation, Outcome};
+use crate::calibration::{mode_leads, Evaluation, Outcome};
 use crate::measure::Measure;
 
 /// Where the strength and displacement ranges pull against each other, what the search saw.
@@ -116,13 +116,8 @@ fn unmet_held_out(o: &Outcome) -> Vec<String> {
         }
     }
     if let Some(m) = o.targets.failure_mode {
-        let modes = v
-            .runs
-            .iter()
-            .filter(|r| r.error.is_none())
-            .map(|r| r.failure_mode);
         let n = v.runs.iter().filter(|r| r.failure_mode == m).count();
-        if !m.leads(modes) {
+        if !mode_leads(&v.runs, m) {
             out.push(format!(
                 "on the {} held-out seeds, {} is not seen on more of them than any other mode ({n} of {})",
                 v.seeds.len(),
@@ -167,8 +162,7 @@ pub fn unmet(o: &Outcome) -> Vec<String> {
     out.extend(pulled_apart(o));
     out.extend(ratio_bound(o));
     if let Some(m) = o.targets.failure_mode {
-        let ok = e.runs.iter().filter(|r| r.error.is_none());
-        if !m.leads(ok.map(|r| r.failure_mode)) {
+        if !mode_leads(&e.runs, m) {
             let bad = e.runs.iter().filter(|r| r.failure_mode != m).count();
             let lead = if e.mode == m {
                 format!("{} only ties with another mode", m.label())
