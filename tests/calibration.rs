@@ -216,23 +216,46 @@ fn an_interrupted_calibration_resumes_without_redoing_a_run_and_ends_the_same() 
         .count();
     assert!((9..=10).contains(&saved), "{saved} runs in the ledger");
 
-    let resumed_calls = Arc::new(AtomicUsize::new(0));
+    // The resumed run simulates no run the ledger holds, and none twice. (How many it runs
+    // ahead on an idle thread depends on which runs the ledger holds, so its count is not
+    // the full run's less the saved ones.)
+    let saved_keys: Vec<String> = std::fs::read_to_string(&ledger_path)
+        .unwrap()
+        .lines()
+        .map(|l| serde_json::from_str::<serde_json::Value>(l).unwrap()["key"].to_string())
+        .map(|k| k.trim_matches('"').to_string())
+        .collect();
+    let resumed = Arc::new(std::sync::Mutex::new(Vec::new()));
+    let recording: Simulator = {
+        let (resumed, inner) = (resumed.clone(), standin(Arc::new(AtomicUsize::new(0))));
+        Arc::new(move |c: &Config, t: &[Test]| {
+            let key = calibration::ledger::key(&c.to_toml(), t);
+            resumed.lock().unwrap().push(key);
+            inner(c, t)
+        })
+    };
     let ledger = Ledger::open(&ledger_path, true).unwrap();
     assert_eq!(ledger.len(), saved);
     let again = calibration::calibrate(
         &ds,
         &campaign,
         &template(),
-        standin(resumed_calls.clone()),
+        recording,
         ledger,
         Arc::new(|_| {}),
     )
     .unwrap();
-    assert_eq!(
-        resumed_calls.load(Ordering::SeqCst),
-        total - saved,
-        "no finished run is redone"
+    let mut resumed = resumed.lock().unwrap().clone();
+    assert!(!resumed.is_empty());
+    assert!(
+        resumed.iter().all(|k| !saved_keys.contains(k)),
+        "a finished run was redone"
     );
+    let n = resumed.len();
+    resumed.sort();
+    resumed.dedup();
+    assert_eq!(resumed.len(), n, "a run was made twice");
+    assert_eq!(again.simulations, full.simulations);
     assert_eq!(again.best.params, full.best.params);
     assert_eq!(again.history.len(), full.history.len());
     assert_eq!(again.stop, full.stop);
@@ -590,15 +613,7 @@ fn objective(
         seeds: campaign.seeds.clone(),
         more_seeds: campaign.more_seeds(),
         simulator: sim,
-        book: Arc::new(std::sync::Mutex::new(Book {
-            ledger: Ledger::memory(),
-            history: Vec::new(),
-            used: Default::default(),
-            fresh: 0,
-            budget: None,
-            reserve: 0,
-            screened: Vec::new(),
-        })),
+        book: Arc::new(std::sync::Mutex::new(Book::new(Ledger::memory(), None, 0))),
         on_eval: Arc::new(|_| {}),
         held_out: false,
         tie: None,
@@ -629,21 +644,27 @@ fn straddled(values: &[f64], below: f64, above: f64, name: &str) -> Dataset {
     )
 }
 
-#[test]
-fn seeds_are_added_where_the_verdict_is_open_and_nowhere_else() {
-    use bpmcal::calibration::met::{self, Verdict};
+/// PBN_S 30 on the 5 % noisy stand-in, and a band whose edge its three-seed interval
+/// straddles (its low edge at the 3-seed mean less 0.6 of the interval's half-width, its
+/// high edge far off), in `name`; the campaign frees PBN_S alone.
+fn open_band(name: &str) -> (Simulator, Config, Dataset, Campaign, Vec<f64>) {
     let sim = noisy(0.05);
     let mut truth = template();
     truth.bond.pbn_s = 30.0;
-    // A band whose edge the three-seed interval straddles: its low edge at the 3-seed mean
-    // less 0.6 of the interval's half-width, its high edge far off.
     let three = strengths(&sim, &truth, &[1, 2, 3]);
-    let ds = straddled(&three, 0.6, 3.0, "adaptive");
-    let t = ds.targets.get(Measure::TensileStrength).unwrap();
-    assert_eq!(met::verdict(t, &three), Verdict::Open);
+    let ds = straddled(&three, 0.6, 3.0, name);
     let mut campaign = two_free();
     campaign.free.truncate(1);
     campaign.free[0] = FreeParam::log(Key::PbnS, 5.0, 80.0);
+    (sim, truth, ds, campaign, three)
+}
+
+#[test]
+fn seeds_are_added_where_the_verdict_is_open_and_nowhere_else() {
+    use bpmcal::calibration::met::{self, Verdict};
+    let (sim, truth, ds, campaign, three) = open_band("adaptive");
+    let t = ds.targets.get(Measure::TensileStrength).unwrap();
+    assert_eq!(met::verdict(t, &three), Verdict::Open);
     let obj = objective(&truth, &campaign, &ds, sim.clone());
     assert_eq!(campaign.more_seeds(), vec![4, 5, 6, 7, 8]);
     let u = campaign.free[0].coord(30.0);
@@ -664,6 +685,71 @@ fn seeds_are_added_where_the_verdict_is_open_and_nowhere_else() {
     // A candidate far from the band runs its three seeds only.
     let far = obj.evaluate(&[campaign.free[0].coord(8.0)]).unwrap();
     assert_eq!(far.runs.len(), 3);
+}
+
+#[test]
+fn a_seed_run_ahead_on_an_idle_thread_is_replayed_when_asked_for_and_changes_no_result() {
+    // The open band of the test above: the candidate goes on to more seeds.
+    let (sim, truth, ds, campaign, _) = open_band("ahead");
+    let counting = |calls: &Arc<AtomicUsize>| -> Simulator {
+        let (calls, inner) = (calls.clone(), sim.clone());
+        Arc::new(move |c: &Config, t: &[Test]| {
+            calls.fetch_add(1, Ordering::SeqCst);
+            inner(c, t)
+        })
+    };
+    let pool = |n| {
+        rayon::ThreadPoolBuilder::new()
+            .num_threads(n)
+            .build()
+            .unwrap()
+    };
+    let calls = Arc::new(AtomicUsize::new(0));
+    let obj = objective(&truth, &campaign, &ds, counting(&calls));
+    let count = || {
+        let b = obj.book.lock().unwrap();
+        (
+            calls.load(Ordering::SeqCst),
+            b.fresh,
+            b.ahead.len(),
+            b.ledger.len(),
+        )
+    };
+    // Three seeds on two threads leave one idle at the end: seed 4 runs beside seed 3.
+    let first = pool(2)
+        .install(|| obj.runs(&truth, &[1, 2, 3], &[4, 5]))
+        .unwrap();
+    assert_eq!(count(), (4, 3, 1, 4));
+    // Asked for, seed 4 is replayed from the ledger and counts as run here; seed 5, the one
+    // left to run, would leave a thread idle, so seed 6 runs ahead beside it.
+    let next = pool(2).install(|| obj.runs(&truth, &[4, 5], &[6])).unwrap();
+    assert_eq!(count(), (6, 5, 1, 6));
+    // With every seed in the ledger nothing runs, so nothing runs ahead either.
+    pool(2)
+        .install(|| obj.runs(&truth, &[1, 2, 3], &[7]))
+        .unwrap();
+    assert_eq!(count(), (6, 5, 1, 6));
+    // The same values as on one thread, where nothing runs ahead.
+    let calls1 = Arc::new(AtomicUsize::new(0));
+    let alone = objective(&truth, &campaign, &ds, counting(&calls1));
+    let one = pool(1)
+        .install(|| alone.runs(&truth, &[1, 2, 3, 4, 5], &[6]))
+        .unwrap();
+    assert_eq!(calls1.load(Ordering::SeqCst), 5);
+    let values = |r: &[RunSummary]| r.iter().map(|x| x.strength()).collect::<Vec<_>>();
+    assert_eq!(values(&one), values(&[first, next].concat()));
+    // A candidate takes the same seeds to the same verdict on one thread and on two.
+    let u = [campaign.free[0].coord(30.0)];
+    let on = |n| {
+        let obj = objective(&truth, &campaign, &ds, sim.clone());
+        let e = pool(n).install(|| obj.evaluate(&u)).unwrap();
+        let ahead = obj.book.lock().unwrap().ahead.len();
+        (values(&e.runs), e.cost, e.meets, ahead)
+    };
+    let (two, single) = (on(2), on(1));
+    assert!(two.0.len() > 3, "{} seeds", two.0.len());
+    assert_eq!((&two.0, two.1, two.2), (&single.0, single.1, single.2));
+    assert_eq!(single.3, 0);
 }
 
 #[test]
@@ -784,7 +870,9 @@ fn the_recovery_study_meets_rocks_made_over_the_default_bounds_on_a_standin() {
     let screened = screening.load(Ordering::SeqCst);
     let calibrating = Arc::new(AtomicUsize::new(0));
     let study = recover(inputs, (5, 8), counted(&calibrating), &out, true);
-    let simulations: usize = study.rocks.iter().map(|r| r.outcome.simulations).sum();
+    let simulations: usize = (study.rocks.iter())
+        .map(|r| r.outcome.simulations + r.outcome.ahead)
+        .sum();
     assert_eq!(calibrating.load(Ordering::SeqCst), simulations);
     assert!(screened > 0);
     let table = std::fs::read_to_string(out.join("recovery.md")).unwrap();

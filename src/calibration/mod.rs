@@ -75,6 +75,9 @@ pub struct Outcome {
     pub simulations: usize,
     /// Of the search's simulations, those read back from the ledger instead of run.
     pub replayed: usize,
+    /// Simulations run ahead on a thread that would have idled and never needed: beside the
+    /// count, which they do not enter.
+    pub ahead: usize,
     /// Wall time [s].
     pub wall_s: f64,
     /// How the search chose its candidates.
@@ -157,15 +160,11 @@ pub fn calibrate(
 ) -> Result<Outcome> {
     campaign.check()?;
     let t0 = std::time::Instant::now();
-    let book = Arc::new(Mutex::new(Book {
+    let book = Arc::new(Mutex::new(Book::new(
         ledger,
-        history: Vec::new(),
-        used: Default::default(),
-        fresh: 0,
-        budget: Some(campaign.max_simulations),
-        reserve: campaign.validation_seeds.len(),
-        screened: Vec::new(),
-    }));
+        Some(campaign.max_simulations),
+        campaign.validation_seeds.len(),
+    )));
     let tie = modulus_tie(dataset, campaign, template, &simulator, &book)?;
     let mut campaign = campaign.clone();
     if tie.is_some() {
@@ -239,9 +238,9 @@ pub fn calibrate(
         || compress.then(|| recorded(&book, &simulator, &best_config, &[Test::Ucs])),
     );
     let (validation, compression) = (validation?, compression.transpose()?);
-    let (simulations, replayed) = {
+    let (simulations, replayed, ahead) = {
         let b = book.lock().expect("book");
-        (b.used.len(), b.used.len() - b.fresh)
+        (b.used.len(), b.used.len() - b.fresh, b.ahead.len())
     };
     let b = book.lock().expect("book");
     Ok(Outcome {
@@ -261,6 +260,7 @@ pub fn calibrate(
         validation,
         simulations,
         replayed,
+        ahead,
         wall_s: t0.elapsed().as_secs_f64(),
         strategy: campaign.strategy,
         region: found.region,

@@ -177,17 +177,18 @@ fn undecided(runs: &[RunSummary], targets: &Targets) -> bool {
 
 /// Seeds where they decide: `runs` extended by `run` on the next of `more`, their count
 /// doubled each time, while the verdict on `targets` is [`undecided`]; with the seeds added.
-/// A budget spent ends the extension, and the verdict is taken on the runs so far.
+/// `run` is given the seeds to run and the seeds after them. A budget spent ends the
+/// extension, and the verdict is taken on the runs so far.
 pub fn decide(
     mut runs: Vec<RunSummary>,
     mut more: &[u64],
     targets: &Targets,
-    run: impl Fn(&[u64]) -> Result<Vec<RunSummary>>,
+    run: impl Fn(&[u64], &[u64]) -> Result<Vec<RunSummary>>,
 ) -> Result<(Vec<RunSummary>, Vec<u64>)> {
     let mut added = Vec::new();
     while !more.is_empty() && undecided(&runs, targets) {
         let (now, rest) = more.split_at(runs.len().min(more.len()));
-        match run(now) {
+        match run(now, rest) {
             Ok(r) => runs.extend(r),
             Err(Error::BudgetSpent) => break,
             Err(e) => return Err(e),
@@ -214,6 +215,24 @@ pub struct Book {
     pub reserve: usize,
     /// The design points screened on one seed before the search, in order.
     pub screened: Vec<Evaluation>,
+    /// Runs made ahead in this process (see [`Objective::batch`]) and not yet used.
+    pub ahead: HashSet<String>,
+}
+
+impl Book {
+    /// An empty book on `ledger`, with its `budget` and the `reserve` kept for held-out seeds.
+    pub fn new(ledger: Ledger, budget: Option<usize>, reserve: usize) -> Book {
+        Book {
+            ledger,
+            history: Vec::new(),
+            used: HashSet::new(),
+            fresh: 0,
+            budget,
+            reserve,
+            screened: Vec::new(),
+            ahead: HashSet::new(),
+        }
+    }
 }
 
 /// The argmin cost function over normalised coordinates.
@@ -262,32 +281,65 @@ impl Objective {
         self.targets.tests()
     }
 
-    /// Runs (or replays) `config` on `seeds`, in parallel, recording new runs in the ledger.
-    pub fn runs(&self, config: &Config, seeds: &[u64]) -> Result<Vec<RunSummary>> {
-        Ok(self.batch(std::slice::from_ref(config), seeds)?.remove(0))
+    /// Runs (or replays) `config` on `seeds`, in parallel, recording new runs in the ledger;
+    /// where the runs leave a thread of the pool idle at the end, the first of `next` run
+    /// ahead beside them ([`Objective::batch`]).
+    pub fn runs(&self, config: &Config, seeds: &[u64], next: &[u64]) -> Result<Vec<RunSummary>> {
+        let seeded = |seed: u64| Config {
+            seed,
+            ..config.clone()
+        };
+        let to_run = {
+            let book = self.book.lock().expect("book");
+            (seeds.iter())
+                .filter(|&&s| book.ledger.get(&self.key(&seeded(s))).is_none())
+                .count()
+        };
+        let threads = rayon::current_num_threads();
+        let idle = (threads - to_run % threads) % threads;
+        let ahead: Vec<Config> = next.iter().take(idle).map(|&s| seeded(s)).collect();
+        Ok(self
+            .batch(std::slice::from_ref(config), seeds, &ahead)?
+            .remove(0))
+    }
+
+    /// The ledger key of the seeded `config`'s run.
+    fn key(&self, config: &Config) -> String {
+        ledger::key(&config.to_toml(), &self.tests())
     }
 
     /// Runs (or replays) every config on every seed in one parallel batch, recording new
-    /// runs in the ledger; one list of summaries per config, in seed order.
-    pub fn batch(&self, configs: &[Config], seeds: &[u64]) -> Result<Vec<Vec<RunSummary>>> {
+    /// runs in the ledger; one list of summaries per config, in seed order. The seeded
+    /// configs `ahead` run beside them, uncounted, where the budget leaves room for them and
+    /// the ledger lacks them: the seeds a later step may ask for, recorded so that it replays
+    /// them. They change no result and no count until used, and [`Book::ahead`] keeps those
+    /// never used.
+    pub fn batch(
+        &self,
+        configs: &[Config],
+        seeds: &[u64],
+        ahead: &[Config],
+    ) -> Result<Vec<Vec<RunSummary>>> {
         // (seed, seeded config, ledger key, free parameter values)
         type Job = (u64, Config, String, Vec<(String, f64)>);
         let tests = self.tests();
-        let mut jobs: Vec<Job> = Vec::new();
-        for config in configs {
-            let params: Vec<(String, f64)> = self
-                .free
-                .iter()
-                .map(|f| (f.key.name().to_string(), f.key.get(config)))
+        let job = |c: Config| -> Job {
+            let params: Vec<(String, f64)> = (self.free.iter())
+                .map(|f| (f.key.name().to_string(), f.key.get(&c)))
                 .collect();
-            for &s in seeds {
-                let mut c = config.clone();
-                c.seed = s;
-                let k = ledger::key(&c.to_toml(), &tests);
-                jobs.push((s, c, k, params.clone()));
-            }
-        }
-        let cached: Vec<Option<RunSummary>> = {
+            let k = self.key(&c);
+            (c.seed, c, k, params)
+        };
+        let jobs: Vec<Job> = (configs.iter())
+            .flat_map(|config| {
+                seeds.iter().map(|&s| Config {
+                    seed: s,
+                    ..config.clone()
+                })
+            })
+            .map(job)
+            .collect();
+        let (cached, early): (Vec<Option<RunSummary>>, Vec<Job>) = {
             let mut book = self.book.lock().expect("book");
             let mut new: Vec<&String> = jobs
                 .iter()
@@ -297,38 +349,60 @@ impl Objective {
             new.sort();
             new.dedup();
             let reserve = if self.held_out { 0 } else { book.reserve };
-            if book
-                .budget
-                .is_some_and(|b| book.used.len() + new.len() + reserve > b)
-            {
+            let room = |n: usize| {
+                book.budget
+                    .is_none_or(|b| book.used.len() + n + reserve <= b)
+            };
+            if !room(new.len()) {
                 return Err(Error::BudgetSpent);
+            }
+            let early: Vec<Job> = (ahead.iter().cloned().map(job))
+                .filter(|j| !book.used.contains(&j.2) && book.ledger.get(&j.2).is_none())
+                .collect();
+            let early = if room(new.len() + early.len()) {
+                early
+            } else {
+                Vec::new()
+            };
+            // A run made ahead, now used, was run in this process.
+            for k in new {
+                if book.ahead.remove(k) {
+                    book.fresh += 1;
+                }
             }
             if book.budget.is_some() {
                 book.used.extend(jobs.iter().map(|j| j.2.clone()));
             }
-            jobs.iter()
+            let cached = (jobs.iter())
                 .map(|j| book.ledger.get(&j.2).cloned())
-                .collect()
+                .collect();
+            (cached, early)
         };
-        let results: Vec<Result<RunSummary>> = jobs
-            .par_iter()
-            .zip(cached)
-            .map(|((seed, c, k, params), hit)| match hit {
-                Some(r) => Ok(r),
-                None => {
-                    let r = (self.simulator)(c, &tests);
-                    let mut book = self.book.lock().expect("book");
-                    book.ledger.record(k, *seed, params, &r)?;
-                    book.fresh += 1;
-                    Ok(r)
-                }
-            })
+        let run = |(seed, c, k, params): &Job, counted: bool| -> Result<RunSummary> {
+            let r = (self.simulator)(c, &tests);
+            let mut book = self.book.lock().expect("book");
+            book.ledger.record(k, *seed, params, &r)?;
+            if counted {
+                book.fresh += 1;
+            } else {
+                book.ahead.insert(k.clone());
+            }
+            Ok(r)
+        };
+        let counted = jobs.len();
+        let results: Vec<Result<RunSummary>> = (jobs.par_iter().zip(cached))
+            .map(|(j, hit)| hit.map_or_else(|| run(j, true), Ok))
+            .chain(early.par_iter().map(|j| run(j, false)))
             .collect();
-        let mut all = results.into_iter();
-        configs
+        let mut all = results
+            .into_iter()
+            .take(counted)
+            .collect::<Result<Vec<_>>>()?
+            .into_iter();
+        Ok(configs
             .iter()
             .map(|_| all.by_ref().take(seeds.len()).collect())
-            .collect()
+            .collect())
     }
 
     /// Seeds where they decide ([`decide`]) for `config`: the seeds it added.
@@ -338,14 +412,17 @@ impl Objective {
         runs: Vec<RunSummary>,
         more: &[u64],
     ) -> Result<(Vec<RunSummary>, Vec<u64>)> {
-        decide(runs, more, &self.targets, |seeds| self.runs(config, seeds))
+        decide(runs, more, &self.targets, |seeds, next| {
+            self.runs(config, seeds, next)
+        })
     }
 
-    /// Screens the normalised `points` on the first seed alone, in one parallel batch: their
-    /// evaluations, kept in `Book::screened`, not in the history.
-    pub fn screen(&self, points: &[Vec<f64>]) -> Result<Vec<Evaluation>> {
+    /// Screens the normalised `points` on the first seed alone, in one parallel batch, the
+    /// seeded configs `ahead` run beside them ([`Objective::batch`]): their evaluations, kept
+    /// in `Book::screened`, not in the history.
+    pub fn screen(&self, points: &[Vec<f64>], ahead: &[Config]) -> Result<Vec<Evaluation>> {
         let configs: Vec<Config> = points.iter().map(|u| self.config_at(u)).collect();
-        let all = self.batch(&configs, &self.seeds[..1])?;
+        let all = self.batch(&configs, &self.seeds[..1], ahead)?;
         let mut book = self.book.lock().expect("book");
         let mut out = Vec::new();
         for (config, runs) in configs.iter().zip(all) {
@@ -395,7 +472,7 @@ impl Objective {
         {
             return Ok(e.clone());
         }
-        let runs = self.runs(&config, &self.seeds)?;
+        let runs = self.runs(&config, &self.seeds, &self.more_seeds)?;
         let (mut cost, noise, _) = score(&runs, &self.targets, &self.weights);
         let (runs, _) = self.decide(&config, runs, &self.more_seeds)?;
         let (_, _, meets) = score(&runs, &self.targets, &self.weights);

@@ -198,7 +198,7 @@ fn meets_on(
     ledger: &Mutex<Ledger>,
 ) -> Result<bool> {
     let runs = brazil_runs(config, seeds, simulator, ledger)?;
-    let (runs, _) = decide(runs, more, targets, |s| {
+    let (runs, _) = decide(runs, more, targets, |s, _| {
         brazil_runs(config, s, simulator, ledger)
     })?;
     Ok(score(&runs, targets, &Weights::default()).2)

@@ -276,13 +276,8 @@ mod tests {
     #[test]
     fn the_gate_holds_out_only_the_candidates_worth_it() {
         let book = Arc::new(Mutex::new(Book {
-            ledger: Ledger::memory(),
             history: vec![met(0, 0.1), met(1, 0.2), met(2, 0.3)],
-            used: Default::default(),
-            fresh: 0,
-            budget: None,
-            reserve: 0,
-            screened: Vec::new(),
+            ..Book::new(Ledger::memory(), None, 0)
         }));
         let tried = RefCell::new(Vec::new());
         let accept = |e: &Evaluation| {

@@ -42,7 +42,7 @@ pub fn validate(
     seeds: &[u64],
     more: &[u64],
 ) -> Result<Validation> {
-    let runs = obj.runs(config, seeds)?;
+    let runs = obj.runs(config, seeds, more)?;
     let (runs, added) = obj.decide(config, runs, more)?;
     let (_, _, meets) = score(&runs, &obj.targets, &obj.weights);
     Ok(Validation {

@@ -80,6 +80,7 @@ pub fn outcome_json(o: &Outcome) -> serde_json::Value {
         "evaluations": o.history.len(),
         "simulations": o.simulations,
         "replayed_simulations": o.replayed,
+        "ahead_unused_simulations": o.ahead,
         "wall_s": o.wall_s,
         "stop_reason": o.stop,
         "strategy": o.strategy,
@@ -137,9 +138,9 @@ pub fn summary_md(o: &Outcome) -> String {
     let v = &o.validation;
     let met = o.meets();
     let mut s = format!("# Calibration of {}\n\n", o.dataset);
-    let _ = writeln!(s, "**{}** after {} candidates, {} simulations ({} replayed from the ledger), {:.0} s; stop: {:?}.\n",
+    let _ = writeln!(s, "**{}** after {} candidates, {} simulations ({} replayed from the ledger; {} more run ahead on an idle thread and not needed), {:.0} s; stop: {:?}.\n",
         if met { "Targets met, also on held-out seeds" } else if o.best.meets { "Targets met on the search seeds but not on the held-out seeds" } else { "Targets not met" },
-        o.history.len(), o.simulations, o.replayed, o.wall_s, o.stop);
+        o.history.len(), o.simulations, o.replayed, o.ahead, o.wall_s, o.stop);
     let _ = writeln!(s, "Met means: for each range, the 90 % interval of the seed mean, mean ± t(0.95, n - 1) sd / sqrt(n), lies inside the band, on the candidate's {} seeds and on the {} held-out seeds; the target mode is seen on more seeds than any other mode (a tie does not meet). The seed sd is the model's scatter from one specimen to the next, set beside the lab's below.\n",
         o.best.runs.len(), v.seeds.len());
     s.push_str(&targets_md(o));

@@ -15,6 +15,7 @@ use crate::calibration::objective::{Book, Evaluation, Objective};
 use crate::calibration::region::{Region, ACCEPT};
 use crate::calibration::surrogate::Surrogate;
 use crate::error::Result;
+use crate::io::config::Config;
 use argmin::core::{CostFunction, Executor};
 use argmin::solver::neldermead::NelderMead;
 use std::sync::{Arc, Mutex};
@@ -48,8 +49,14 @@ pub fn search(
     design.push(template.clone());
     let ended = |done: Search| finish(done, &obj, &book, campaign.scatter(), held);
     // The design on the first seed, in one batch; the template on the others, so the
-    // surrogate starts with the seeds' scatter.
-    if let Some(done) = gate.spent(&book, obj.screen(&design).map(|_| ()))? {
+    // surrogate starts with the seeds' scatter (run beside the design, used next).
+    let others: Vec<_> = (obj.seeds[1..].iter())
+        .map(|&seed| Config {
+            seed,
+            ..obj.config_at(&template)
+        })
+        .collect();
+    if let Some(done) = gate.spent(&book, obj.screen(&design, &others).map(|_| ()))? {
         return ended(done);
     }
     if let Some(done) = gate.spent(&book, obj.evaluate(&template).map(|_| ()))? {

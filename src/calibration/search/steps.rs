@@ -53,7 +53,7 @@ pub(super) fn search(
     // argmin's `init` cannot take a failed cost, so the vertices are evaluated here first (it
     // then gets them back unchanged); a budget spent on them ends the search.
     let vertices: Vec<Config> = simplex.iter().map(|u| obj.config_at(u)).collect();
-    if let Some(done) = gate.spent(&book, obj.batch(&vertices, &obj.seeds).map(|_| ()))? {
+    if let Some(done) = gate.spent(&book, obj.batch(&vertices, &obj.seeds, &[]).map(|_| ()))? {
         return Ok(done);
     }
     for u in &simplex {
@@ -111,7 +111,7 @@ pub(super) fn search(
 fn design(obj: &Objective, campaign: &Campaign, template: Vec<f64>) -> Result<Vec<f64>> {
     let mut points = latin_hypercube(campaign.design_points(), obj.free.len(), obj.seeds[0]);
     points.push(template);
-    let mut screened = obj.screen(&points)?;
+    let mut screened = obj.screen(&points, &[])?;
     let mut ranked: Vec<(f64, Vec<f64>)> = screened
         .iter()
         .zip(&points)
@@ -120,7 +120,7 @@ fn design(obj: &Objective, campaign: &Campaign, template: Vec<f64>) -> Result<Ve
     ranked.sort_by(|a, b| a.0.total_cmp(&b.0));
     let again: Vec<Vec<f64>> = ranked.into_iter().take(RESCREENED).map(|r| r.1).collect();
     if !again.is_empty() {
-        screened.extend(obj.screen(&again)?);
+        screened.extend(obj.screen(&again, &[])?);
         points.extend(again);
     }
     let best = (0..points.len())
