@@ -4,7 +4,8 @@
 use bpmcal::calibration::ledger::Ledger;
 use bpmcal::calibration::region::ACCEPT;
 use bpmcal::calibration::{
-    self, search, Campaign, FreeParam, Key, RunSummary, SeedScatter, Simulator, Strategy,
+    self, search, steps_in_parallel, Campaign, FreeParam, Key, RunSummary, SeedScatter, Simulator,
+    Strategy,
 };
 use bpmcal::diagnose::synthetic;
 use bpmcal::io::lab::Dataset;
@@ -738,6 +739,20 @@ fn a_seed_run_ahead_on_an_idle_thread_is_replayed_when_asked_for_and_changes_no_
     assert_eq!(calls1.load(Ordering::SeqCst), 5);
     let values = |r: &[RunSummary]| r.iter().map(|x| x.strength()).collect::<Vec<_>>();
     assert_eq!(values(&one), values(&[first, next].concat()));
+    // A run that steps on every thread leaves none idle: nothing runs ahead of a disc of
+    // 4096 particles or more (finer particles), nor of a test on the template's cylinder.
+    let mut fine = truth.clone();
+    (fine.specimen.r_min_mm, fine.specimen.r_max_mm) = (1.1, 1.2);
+    assert!(steps_in_parallel(&fine, &[Test::Brazil]));
+    assert!(steps_in_parallel(&truth, &[Test::Ucs]));
+    assert!(!steps_in_parallel(&truth, &[Test::Brazil]));
+    let calls_fine = Arc::new(AtomicUsize::new(0));
+    let obj_fine = objective(&fine, &campaign, &ds, counting(&calls_fine));
+    pool(2)
+        .install(|| obj_fine.runs(&fine, &[1, 2, 3], &[4, 5]))
+        .unwrap();
+    assert_eq!(calls_fine.load(Ordering::SeqCst), 3);
+    assert!(obj_fine.book.lock().unwrap().ahead.is_empty());
     // A candidate takes the same seeds to the same verdict on one thread and on two.
     let u = [campaign.free[0].coord(30.0)];
     let on = |n| {

@@ -75,6 +75,23 @@ fn a_small_cylinder_has_the_modulus_of_its_bond_network() {
 }
 
 #[test]
+fn a_specimens_particle_count_is_drawn_without_packing_it() {
+    for path in [
+        "tests/data/small_disc.toml",
+        "calibration/trials/trial3.toml",
+    ] {
+        let m = Model::from_config(&Config::load(Path::new(path)).unwrap()).unwrap();
+        let disc = brazil::specimen(&m).unwrap().0.particles.len();
+        assert_eq!(brazil::particles(&m), disc, "{path}");
+        assert_eq!(
+            ucs::particles(&m),
+            ucs::cylinder(&m).unwrap().len(),
+            "{path}"
+        );
+    }
+}
+
+#[test]
 fn the_affine_modulus_is_the_voigt_sum_of_the_bonds_and_scales_as_pbn_and_sfa_squared() {
     let c = Config::load(Path::new("tests/data/small_disc.toml")).unwrap();
     let m = Model::from_config(&c).unwrap();

@@ -35,7 +35,7 @@ pub use free::{default_free, FreeParam, Key, Scale};
 use ledger::Ledger;
 pub use objective::{mode_leads, score, Book, Evaluation, Objective};
 pub use search::{search, StopReason};
-pub use simulator::{simulator, watched, Detail, RunSummary, Simulator, Watch};
+pub use simulator::{simulator, steps_in_parallel, watched, Detail, RunSummary, Simulator, Watch};
 use std::sync::{Arc, Mutex};
 pub use tie::ModulusTie;
 pub use validation::{sensitivities, validate, Sensitivity, Validation};

@@ -18,7 +18,7 @@ use super::campaign::Weights;
 use super::free::FreeParam;
 use super::ledger::{self, Ledger};
 use super::met::{self, Judged, Verdict};
-use super::simulator::{RunSummary, Simulator};
+use super::simulator::{steps_in_parallel, RunSummary, Simulator};
 use super::tie::ModulusTie;
 use crate::error::{Error, Result};
 use crate::io::config::Config;
@@ -283,7 +283,8 @@ impl Objective {
 
     /// Runs (or replays) `config` on `seeds`, in parallel, recording new runs in the ledger;
     /// where the runs leave a thread of the pool idle at the end, the first of `next` run
-    /// ahead beside them ([`Objective::batch`]).
+    /// ahead beside them ([`Objective::batch`]). A run that steps on every thread
+    /// ([`steps_in_parallel`]) leaves none idle.
     pub fn runs(&self, config: &Config, seeds: &[u64], next: &[u64]) -> Result<Vec<RunSummary>> {
         let seeded = |seed: u64| Config {
             seed,
@@ -296,7 +297,11 @@ impl Objective {
                 .count()
         };
         let threads = rayon::current_num_threads();
-        let idle = (threads - to_run % threads) % threads;
+        let idle = if steps_in_parallel(config, &self.tests()) {
+            0
+        } else {
+            (threads - to_run % threads) % threads
+        };
         let ahead: Vec<Config> = next.iter().take(idle).map(|&s| seeded(s)).collect();
         Ok(self
             .batch(std::slice::from_ref(config), seeds, &ahead)?

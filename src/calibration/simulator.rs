@@ -1,6 +1,7 @@
 //! The simulator a calibration and a diagnosis call: a config and the tests its targets need
 //! in, one `RunSummary` of named measures out. Tests swap in a stand-in.
 
+use crate::engine::world::PARALLEL_PARTICLES;
 use crate::error::Error;
 use crate::io::config::Config;
 use crate::math::{GPA, MM};
@@ -81,6 +82,20 @@ pub type Simulator = Arc<dyn Fn(&Config, &[Test]) -> RunSummary + Send + Sync>;
 /// Travel of the simulations in flight, for a progress display: `watch(id, Some(mm))` as a
 /// run advances, `watch(id, None)` when it ends; ids are distinct per run.
 pub type Watch = Arc<dyn Fn(u64, Option<f64>) + Send + Sync>;
+
+/// Whether a run of `config` on `tests` steps on every thread of the pool: one of its
+/// specimens has [`PARALLEL_PARTICLES`] or more (a config that makes no model: no).
+pub fn steps_in_parallel(config: &Config, tests: &[Test]) -> bool {
+    Model::from_config(config).is_ok_and(|m| {
+        tests.iter().any(|t| {
+            let n = match t {
+                Test::Brazil => brazil::particles(&m),
+                Test::Ucs => ucs::particles(&m),
+            };
+            n >= PARALLEL_PARTICLES
+        })
+    })
+}
 
 /// The real simulator; an error becomes a summary with its reason.
 pub fn simulator() -> Simulator {

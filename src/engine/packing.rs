@@ -61,9 +61,15 @@ pub fn column(model: &Model, radius: Real, length: Real) -> Result<(Particles, P
     Ok((Particles::new(pos, radius, model.density), stats))
 }
 
-/// Packs a cylinder of radius `rd` and length `t` [m] with its axis along z.
-fn cylinder(model: &Model, rd: Real, t: Real) -> Result<(Particles, PackingStats)> {
-    let start = std::time::Instant::now();
+/// The number of particles in a cylinder of radius `rd` and length `t` [m] packed from
+/// `model.seed` (its radii alone are drawn).
+pub fn count(model: &Model, rd: Real, t: Real) -> usize {
+    radii(model, rd, t).0.len()
+}
+
+/// The radii of a cylinder of radius `rd` and length `t` [m] from `model.seed`, drawn until
+/// their volume is the nearest to the packing density's, and the generator after them.
+fn radii(model: &Model, rd: Real, t: Real) -> (Vec<Real>, Rng) {
     let target = model.packing_density * PI * rd * rd * t;
     let mut rng = Rng::new(model.seed);
     let mut radius = Vec::new();
@@ -78,6 +84,13 @@ fn cylinder(model: &Model, rd: Real, t: Real) -> Result<(Particles, PackingStats
         radius.push(r);
         vol += v;
     }
+    (radius, rng)
+}
+
+/// Packs a cylinder of radius `rd` and length `t` [m] with its axis along z.
+fn cylinder(model: &Model, rd: Real, t: Real) -> Result<(Particles, PackingStats)> {
+    let start = std::time::Instant::now();
+    let (radius, mut rng) = radii(model, rd, t);
     if radius.len() < 2 {
         return Err(Error::invalid("specimen.diameter_mm", "holds fewer than two particles at this packing density; enlarge the disc or shrink the particles"));
     }

@@ -99,6 +99,11 @@ impl Protocol for Disc {
     }
 }
 
+/// The number of particles of the disc of `model` (drawn, not packed).
+pub fn particles(model: &Model) -> usize {
+    packing::count(model, model.disc_radius, model.thickness)
+}
+
 /// Packs and bonds the disc of `model` between two platens touching it.
 pub fn specimen(model: &Model) -> Result<(World, PackingStats)> {
     let (particles, stats) = packing::pack(model)?;

@@ -151,6 +151,11 @@ impl Protocol for Cylinder {
 /// that a lower share would wait for to the end of the stroke.
 pub const UCS_STOP: Real = 0.5;
 
+/// The number of particles of the compression cylinder of `model` (drawn, not packed).
+pub fn particles(model: &Model) -> usize {
+    packing::count(model, model.disc_radius, model.ucs_height)
+}
+
 /// Packs and bonds the compression cylinder of `model` between two platens touching it.
 pub fn specimen(model: &Model) -> Result<(World, PackingStats)> {
     let (particles, stats) = packing::column(model, model.disc_radius, model.ucs_height)?;
