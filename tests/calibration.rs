@@ -1058,7 +1058,22 @@ fn pbn_is_held_to_the_lab_modulus_by_the_affine_modulus_of_each_candidate() {
         "a resumed run simulated again"
     );
     assert_eq!(o2.best_config.bond.pbn, o1.best_config.bond.pbn);
-    assert_eq!(o2.tie.unwrap().template_gpa, o1.tie.unwrap().template_gpa);
+    assert_eq!(
+        o2.tie.unwrap().template_gpa,
+        o1.tie.as_ref().unwrap().template_gpa
+    );
+    // The summary says where the time went, the tie's test first.
+    let md = calibration::report::summary_md(&o1);
+    assert!(md.contains("s for PBN's tie to E"), "{md}");
+    let p = &o1.phases;
+    assert!((p.tie_s + p.search_s + p.after_s - o1.wall_s).abs() < 1e-6);
+    assert!(p.tie_s > 0.0 && p.search_s > 0.0);
+    let untied = calibrate(
+        &dataset(&scratch("untied"), [11.0, 12.0], [0.3, 0.36]),
+        &two_free(),
+        standin(Arc::new(AtomicUsize::new(0))),
+    );
+    assert!(!calibration::report::summary_md(&untied).contains("tie to E"));
 }
 
 /// A stand-in with a platen coupling: strength ∝ PBN_S SFP^-0.27 (a stiffer coupling loads

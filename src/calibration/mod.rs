@@ -35,6 +35,7 @@ pub use free::{default_free, FreeParam, Key, Scale};
 use ledger::Ledger;
 pub use objective::{mode_leads, score, Book, Evaluation, Objective};
 pub use search::{search, StopReason};
+use serde::Serialize;
 pub use simulator::{simulator, steps_in_parallel, watched, Detail, RunSummary, Simulator, Watch};
 use std::sync::{Arc, Mutex};
 pub use tie::ModulusTie;
@@ -80,10 +81,25 @@ pub struct Outcome {
     pub ahead: usize,
     /// Wall time [s].
     pub wall_s: f64,
+    /// Where it went.
+    pub phases: Phases,
     /// How the search chose its candidates.
     pub strategy: Strategy,
     /// The sets the search's surrogate accepts, where it has one.
     pub region: Option<region::Region>,
+}
+
+/// Where a calibration's wall time went [s].
+#[derive(Clone, Debug, Default, Serialize)]
+pub struct Phases {
+    /// PBN's tie to E: the template's compression test (0 without a tie).
+    pub tie_s: f64,
+    /// The search, with its held-out runs and its region.
+    pub search_s: f64,
+    /// After the search: the best set's held-out runs if still due, and its compression test.
+    pub after_s: f64,
+    /// One core's seconds in the simulations run in this process (runs ahead included).
+    pub run_s: f64,
 }
 
 impl Outcome {
@@ -107,7 +123,9 @@ fn recorded(
         return Ok(r.clone());
     }
     let r = simulator(config, tests);
-    (book.lock().expect("book").ledger).record(&key, config.seed, &[], &r)?;
+    let mut b = book.lock().expect("book");
+    b.ledger.record(&key, config.seed, &[], &r)?;
+    b.run_s += r.wall_s;
     Ok(r)
 }
 
@@ -166,6 +184,7 @@ pub fn calibrate(
         campaign.validation_seeds.len(),
     )));
     let tie = modulus_tie(dataset, campaign, template, &simulator, &book)?;
+    let tie_s = t0.elapsed().as_secs_f64();
     let mut campaign = campaign.clone();
     if tie.is_some() {
         campaign.free.retain(|f| f.key != Key::Pbn);
@@ -211,6 +230,7 @@ pub fn calibrate(
         Ok(ok)
     };
     let found = search(make(book.clone(), false), campaign, &accept)?;
+    let searched_s = t0.elapsed().as_secs_f64();
     let best_config = config_of(&found.best.params);
     let done = validations
         .lock()
@@ -243,6 +263,7 @@ pub fn calibrate(
         (b.used.len(), b.used.len() - b.fresh, b.ahead.len())
     };
     let b = book.lock().expect("book");
+    let wall_s = t0.elapsed().as_secs_f64();
     Ok(Outcome {
         dataset: dataset.name.clone(),
         targets: dataset.targets.clone(),
@@ -261,7 +282,13 @@ pub fn calibrate(
         simulations,
         replayed,
         ahead,
-        wall_s: t0.elapsed().as_secs_f64(),
+        wall_s,
+        phases: Phases {
+            tie_s,
+            search_s: searched_s - tie_s,
+            after_s: wall_s - searched_s,
+            run_s: b.run_s,
+        },
         strategy: campaign.strategy,
         region: found.region,
     })

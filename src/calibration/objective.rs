@@ -217,6 +217,8 @@ pub struct Book {
     pub screened: Vec<Evaluation>,
     /// Runs made ahead in this process (see [`Objective::batch`]) and not yet used.
     pub ahead: HashSet<String>,
+    /// One core's seconds in the simulations run in this process.
+    pub run_s: f64,
 }
 
 impl Book {
@@ -231,6 +233,7 @@ impl Book {
             reserve,
             screened: Vec::new(),
             ahead: HashSet::new(),
+            run_s: 0.0,
         }
     }
 }
@@ -387,6 +390,7 @@ impl Objective {
             let r = (self.simulator)(c, &tests);
             let mut book = self.book.lock().expect("book");
             book.ledger.record(k, *seed, params, &r)?;
+            book.run_s += r.wall_s;
             if counted {
                 book.fresh += 1;
             } else {

@@ -82,6 +82,7 @@ pub fn outcome_json(o: &Outcome) -> serde_json::Value {
         "replayed_simulations": o.replayed,
         "ahead_unused_simulations": o.ahead,
         "wall_s": o.wall_s,
+        "phases_s": o.phases,
         "stop_reason": o.stop,
         "strategy": o.strategy,
         "region": o.region.as_ref().map(|r| json!({"ranked": r.ranked, "inside": r.inside, "best_p": r.best_p, "names": r.names, "accepted": r.accepted.len(), "spread_5_50_95": r.spread_or_none(), "axes": r.axes()})),
@@ -133,14 +134,34 @@ pub fn history_csv(o: &Outcome) -> String {
     s
 }
 
+/// Where the wall time went, and the simulations' time on one core.
+fn phases_md(o: &Outcome) -> String {
+    let p = &o.phases;
+    let tie = if o.tie.is_some() {
+        format!(
+            "{:.0} s for PBN's tie to E (the template's compression test), ",
+            p.tie_s
+        )
+    } else {
+        String::new()
+    };
+    format!("Wall time: {tie}{:.0} s for the search (its held-out runs and region included), {:.0} s after it (the best set's compression test, and its held-out runs if still due); the simulations run took {:.0} s of one core.\n\n",
+        p.search_s, p.after_s, p.run_s)
+}
+
 /// `summary.md`.
 pub fn summary_md(o: &Outcome) -> String {
     let v = &o.validation;
     let met = o.meets();
     let mut s = format!("# Calibration of {}\n\n", o.dataset);
-    let _ = writeln!(s, "**{}** after {} candidates, {} simulations ({} replayed from the ledger; {} more run ahead on an idle thread and not needed), {:.0} s; stop: {:?}.\n",
+    let ahead = match o.ahead {
+        0 => String::new(),
+        n => format!("; {n} more run ahead on an idle thread and not needed"),
+    };
+    let _ = writeln!(s, "**{}** after {} candidates, {} simulations ({} replayed from the ledger{ahead}), {:.0} s; stop: {:?}.\n",
         if met { "Targets met, also on held-out seeds" } else if o.best.meets { "Targets met on the search seeds but not on the held-out seeds" } else { "Targets not met" },
-        o.history.len(), o.simulations, o.replayed, o.ahead, o.wall_s, o.stop);
+        o.history.len(), o.simulations, o.replayed, o.wall_s, o.stop);
+    s.push_str(&phases_md(o));
     let _ = writeln!(s, "Met means: for each range, the 90 % interval of the seed mean, mean ± t(0.95, n - 1) sd / sqrt(n), lies inside the band, on the candidate's {} seeds and on the {} held-out seeds; the target mode is seen on more seeds than any other mode (a tie does not meet). The seed sd is the model's scatter from one specimen to the next, set beside the lab's below.\n",
         o.best.runs.len(), v.seeds.len());
     s.push_str(&targets_md(o));
