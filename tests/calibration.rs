@@ -154,6 +154,24 @@ fn recovers_known_parameters_from_targets_the_standin_produced() {
         o.best.params[1]
     );
     assert!(o.simulations <= campaign.max_simulations);
+    // On one thread, where nothing runs ahead, on two and on four (a thread idle beside the
+    // three seeds: their next seed runs ahead) the path is the same run for run.
+    let path = |threads: usize| {
+        let pool = rayon::ThreadPoolBuilder::new()
+            .num_threads(threads)
+            .build()
+            .unwrap();
+        let o = pool.install(|| calibrate(&ds, &campaign, standin(Arc::new(AtomicUsize::new(0)))));
+        let runs: Vec<Vec<f64>> = (o.history.iter())
+            .map(|e| e.runs.iter().map(|r| r.strength()).collect())
+            .collect();
+        (runs, o.simulations, o.best.params, o.ahead)
+    };
+    let one = path(1);
+    assert_eq!(one.3, 0);
+    for other in [path(2), path(4)] {
+        assert_eq!((&one.0, one.1, &one.2), (&other.0, other.1, &other.2));
+    }
 }
 
 #[test]
