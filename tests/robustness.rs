@@ -886,7 +886,13 @@ fn an_unwritable_output_folder_is_a_clear_error_and_writes_nothing_half() {
 fn outcome(dir: &Path) -> serde_json::Value {
     let text = std::fs::read_to_string(dir.join("outcome.json")).unwrap();
     let mut j: serde_json::Value = serde_json::from_str(&text).unwrap();
-    for k in ["wall_s", "replayed_simulations"] {
+    // The times, and what this process replayed or ran ahead, depend on the run, not the result.
+    for k in [
+        "wall_s",
+        "phases_s",
+        "replayed_simulations",
+        "ahead_unused_simulations",
+    ] {
         j.as_object_mut().unwrap().remove(k);
     }
     j
