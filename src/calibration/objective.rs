@@ -289,10 +289,22 @@ impl Objective {
     /// ahead beside them ([`Objective::batch`]). A run that steps on every thread
     /// ([`steps_in_parallel`]) leaves none idle.
     pub fn runs(&self, config: &Config, seeds: &[u64], next: &[u64]) -> Result<Vec<RunSummary>> {
+        let ahead = self.ahead_of(config, seeds, next);
+        Ok(self
+            .batch(std::slice::from_ref(config), seeds, &ahead)?
+            .remove(0))
+    }
+
+    /// The first of `next` that fill the threads the runs of `config` on `seeds` not yet in
+    /// the ledger leave idle at the end; none beside a run that steps on every thread.
+    fn ahead_of(&self, config: &Config, seeds: &[u64], next: &[u64]) -> Vec<Config> {
         let seeded = |seed: u64| Config {
             seed,
             ..config.clone()
         };
+        if next.is_empty() {
+            return Vec::new();
+        }
         let to_run = {
             let book = self.book.lock().expect("book");
             (seeds.iter())
@@ -300,15 +312,11 @@ impl Objective {
                 .count()
         };
         let threads = rayon::current_num_threads();
-        let idle = if steps_in_parallel(config, &self.tests()) {
-            0
-        } else {
-            (threads - to_run % threads) % threads
-        };
-        let ahead: Vec<Config> = next.iter().take(idle).map(|&s| seeded(s)).collect();
-        Ok(self
-            .batch(std::slice::from_ref(config), seeds, &ahead)?
-            .remove(0))
+        let idle = (threads - to_run % threads) % threads;
+        if idle == 0 || steps_in_parallel(config, &self.tests()) {
+            return Vec::new();
+        }
+        next.iter().take(idle).map(|&s| seeded(s)).collect()
     }
 
     /// The ledger key of the seeded `config`'s run.
