@@ -1040,7 +1040,17 @@ fn pbn_is_held_to_the_lab_modulus_by_the_affine_modulus_of_each_candidate() {
     assert!((noise - 1.0).abs() <= 0.01, "stand-in noise {noise}");
     let pbn = o.best_config.bond.pbn;
     assert!((pbn * noise / 12.0 - 1.0).abs() < 1e-9, "PBN {pbn}");
-    assert!(calibration::report::summary_md(&o).contains("PBN is held to the lab's E 27.60 GPa"));
+    let summary = calibration::report::summary_md(&o);
+    assert!(summary.contains("PBN is held to the lab's E 27.60 GPa"));
+    // The report sets the best set's own E beside the lab's: what the tie missed by.
+    let e = (o.compression.as_ref())
+        .and_then(|r| r.get(Measure::YoungsModulus))
+        .expect("the best set's compression test");
+    let missed = format!(
+        "gives E {e:.2} GPa, {:+.1} % from the lab's",
+        100.0 * (e / 27.6 - 1.0)
+    );
+    assert!(summary.contains(&missed), "{missed}\n{summary}");
     // Away from the template, PBN moves so that the expected E stays the lab's.
     let mut c = template();
     c.bond.sfa = 1.0;

@@ -151,14 +151,21 @@ impl Protocol for Cylinder {
 /// that a lower share would wait for to the end of the stroke.
 pub const UCS_STOP: Real = 0.5;
 
+/// The compression cylinder of `model`: its radius is the disc's, its height `ucs_height` [m].
+fn shape(model: &Model) -> (Real, Real) {
+    (model.disc_radius, model.ucs_height)
+}
+
 /// The number of particles of the compression cylinder of `model` (drawn, not packed).
 pub fn particles(model: &Model) -> usize {
-    packing::count(model, model.disc_radius, model.ucs_height)
+    let (radius, height) = shape(model);
+    packing::count(model, radius, height)
 }
 
 /// Packs and bonds the compression cylinder of `model` between two platens touching it.
 pub fn specimen(model: &Model) -> Result<(World, PackingStats)> {
-    let (particles, stats) = packing::column(model, model.disc_radius, model.ucs_height)?;
+    let (radius, height) = shape(model);
+    let (particles, stats) = packing::column(model, radius, height)?;
     Ok((World::loaded(model, particles), stats))
 }
 
@@ -172,12 +179,12 @@ pub fn specimen(model: &Model) -> Result<(World, PackingStats)> {
 pub fn affine_modulus(model: &Model, particles: &Particles) -> Real {
     let mut p = particles.clone();
     let bonds = bonds::create(model, &mut p);
-    let c0: Real = bonds
-        .info
-        .iter()
+    let (radius, height) = shape(model);
+    let volume = PI * radius * radius * height;
+    let c0: Real = (bonds.info.iter())
         .map(|b| b.section.kn * b.l0 * b.l0)
         .sum::<Real>()
-        / (PI * model.disc_radius * model.disc_radius * model.ucs_height);
+        / volume;
     let a = model.bond.pbs;
     c0 * (2.0 + 3.0 * a) / (3.0 * (4.0 + a))
 }
@@ -191,7 +198,8 @@ pub fn affine_poisson(pbs: Real) -> Real {
 
 /// The unbonded compression cylinder of `model` (its seed).
 pub fn cylinder(model: &Model) -> Result<Particles> {
-    Ok(packing::column(model, model.disc_radius, model.ucs_height)?.0)
+    let (radius, height) = shape(model);
+    Ok(packing::column(model, radius, height)?.0)
 }
 
 /// Runs the compression test of `model`, reporting progress at every sample.
@@ -210,7 +218,7 @@ pub fn run_on(
     start: Instant,
     progress: impl FnMut(Progress),
 ) -> Result<(Compression, World)> {
-    let (radius, height) = (model.disc_radius, model.ucs_height);
+    let (radius, height) = shape(model);
     let mut cylinder = Cylinder::new(&w, radius, height, model.r_max)?;
     let run = loading::drive(model, &mut w, &mut cylinder, progress)?;
     let area = PI * radius * radius;

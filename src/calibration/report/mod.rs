@@ -311,6 +311,10 @@ fn parameters_md(o: &Outcome) -> String {
     if let Some(t) = &o.tie {
         let _ = writeln!(s, "\nPBN is held to the lab's E {:.2} GPa (not searched): each candidate's PBN is scaled until its bond network's affine modulus, times {:.3} (the template's compression test on seed {}, {:.2} GPa, over its affine modulus {:.2} GPa), is the lab's E; the best set's PBN is {:.3} GPa.",
             t.lab_gpa, t.template_gpa / t.template_affine_gpa, t.seed, t.template_gpa, t.template_affine_gpa, o.best_config.bond.pbn);
+        if let Some(e) = (o.compression.as_ref()).and_then(|r| r.get(Measure::YoungsModulus)) {
+            let _ = writeln!(s, "The best set's own compression test gives E {e:.2} GPa, {:+.1} % from the lab's: the ratio is the template's network's, and a network unlike it (another MAXGAP or SFA) relaxes otherwise; with E among `[material] targets` the search holds E itself, on the held-out seeds.",
+                100.0 * (e / t.lab_gpa - 1.0));
+        }
     }
     let _ = match o.strategy {
         Strategy::Steps => writeln!(s, "\nThe search: {} screenings on the first search seed (a Latin hypercube over the bounds and the template, then the best {} of them again with their strengths scaled to the target strength), then {} candidates.",
