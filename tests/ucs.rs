@@ -2,6 +2,7 @@
 //! the affine estimate of its own bond network, its platen modulus below the gauge modulus
 //! (the platen contacts are a series spring), and a compressive strength above the tensile.
 
+use bpmcal::engine::packing;
 use bpmcal::math::{Real, MPA};
 use bpmcal::protocols::{brazil, ucs};
 use bpmcal::{Config, Model};
@@ -89,6 +90,46 @@ fn a_specimens_particle_count_is_drawn_without_packing_it() {
             "{path}"
         );
     }
+}
+
+#[test]
+fn a_packing_made_again_is_the_fresh_one_to_the_bit_with_its_own_models_masses() {
+    let m = Model::from_config(&Config::load(Path::new("tests/data/small_disc.toml")).unwrap())
+        .unwrap();
+    let (pos, radius, _) = packing::fresh(&m, m.disc_radius, m.thickness).unwrap();
+    let (first, _) = packing::pack(&m).unwrap();
+    let (again, _) = packing::pack(&m).unwrap();
+    for p in [&first, &again] {
+        assert!(p.pos == pos && p.radius == radius);
+    }
+    // The density sets the masses, not the packing.
+    let mut dense = m.clone();
+    dense.density *= 2.0;
+    let (heavy, _) = packing::pack(&dense).unwrap();
+    assert!(heavy.pos == pos);
+    assert!((heavy.mass.iter().zip(&first.mass)).all(|(a, b)| (a / b - 2.0).abs() < 1e-12));
+    // Another seed or another radius range is another packing.
+    for other in [
+        Model {
+            seed: m.seed + 1,
+            ..m.clone()
+        },
+        Model {
+            r_max: 0.95 * m.r_max,
+            ..m.clone()
+        },
+    ] {
+        let (p, _) = packing::pack(&other).unwrap();
+        let (q, r, _) = packing::fresh(&other, m.disc_radius, m.thickness).unwrap();
+        assert!(p.pos != pos && p.pos == q && p.radius == r);
+    }
+    // The compression cylinder of the same seed is a packing of its own.
+    let cylinder = ucs::cylinder(&m).unwrap().len();
+    let fresh = packing::fresh(&m, m.disc_radius, m.ucs_height)
+        .unwrap()
+        .0
+        .len();
+    assert!(cylinder == fresh && cylinder != first.len());
 }
 
 #[test]

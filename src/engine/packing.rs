@@ -16,6 +16,7 @@ use crate::model::Model;
 use crate::rng::Rng;
 use serde::Serialize;
 use std::f64::consts::PI;
+use std::sync::{Arc, Mutex};
 
 /// Quality figures of a packing.
 #[derive(Clone, Debug, Serialize)]
@@ -87,9 +88,62 @@ fn radii(model: &Model, rd: Real, t: Real) -> (Vec<Real>, Rng) {
     (radius, rng)
 }
 
-/// Packs a cylinder of radius `rd` and length `t` [m] with its axis along z.
+/// What a packing depends on: the seed, the radii's range, the packing density and the
+/// cylinder's radius and length, as bits (the density sets only the masses).
+type Key = [u64; 6];
+
+/// A packing: centres, radii and its figures.
+type Packed = (Vec<Vec3>, Vec<Real>, PackingStats);
+
+/// The packings made in this process, the latest [`KEPT`]: a calibration packs the same few
+/// seeds for every candidate, and a packing costs about 4 % of a disc's test and 1.4 s of a
+/// compression cylinder's.
+static MADE: Mutex<Vec<(Key, Arc<Packed>)>> = Mutex::new(Vec::new());
+
+/// Packings kept in [`MADE`].
+const KEPT: usize = 64;
+
+/// Packs a cylinder of radius `rd` and length `t` [m] with its axis along z, or takes the
+/// same packing made before in this process (the same bits: packing draws on nothing else).
 fn cylinder(model: &Model, rd: Real, t: Real) -> Result<(Particles, PackingStats)> {
     let start = std::time::Instant::now();
+    let key: Key = [
+        model.seed,
+        model.r_min.to_bits(),
+        model.r_max.to_bits(),
+        model.packing_density.to_bits(),
+        rd.to_bits(),
+        t.to_bits(),
+    ];
+    let made = |m: &Vec<(Key, Arc<Packed>)>| m.iter().find(|e| e.0 == key).map(|e| e.1.clone());
+    let kept = made(&MADE.lock().unwrap_or_else(|e| e.into_inner()));
+    let packed = match kept {
+        Some(p) => p,
+        None => {
+            let p = Arc::new(fresh(model, rd, t)?);
+            let mut m = MADE.lock().unwrap_or_else(|e| e.into_inner());
+            if made(&m).is_none() {
+                if m.len() == KEPT {
+                    m.remove(0);
+                }
+                m.push((key, p.clone()));
+            }
+            p
+        }
+    };
+    let (pos, radius, stats) = &*packed;
+    let stats = PackingStats {
+        seconds: start.elapsed().as_secs_f64(),
+        ..stats.clone()
+    };
+    Ok((
+        Particles::new(pos.clone(), radius.clone(), model.density),
+        stats,
+    ))
+}
+
+/// Packs a cylinder of radius `rd` and length `t` [m] with its axis along z, from nothing.
+pub fn fresh(model: &Model, rd: Real, t: Real) -> Result<Packed> {
     let (radius, mut rng) = radii(model, rd, t);
     if radius.len() < 2 {
         return Err(Error::invalid("specimen.diameter_mm", "holds fewer than two particles at this packing density; enlarge the disc or shrink the particles"));
@@ -152,9 +206,8 @@ fn cylinder(model: &Model, rd: Real, t: Real) -> Result<(Particles, PackingStats
     }
     sweeps += final_sweeps;
     let (pos, radius) = in_space_order(pos, radius, 2.0 * model.r_max);
-    let mut stats = measure(&pos, &radius, model, (rd, t), sweeps);
-    stats.seconds = start.elapsed().as_secs_f64();
-    Ok((Particles::new(pos, radius, model.density), stats))
+    let stats = measure(&pos, &radius, model, (rd, t), sweeps);
+    Ok((pos, radius, stats))
 }
 
 /// The particles renumbered along a Morton (Z-order) curve over cells of edge `cell`, so that
