@@ -95,13 +95,16 @@ type Key = [u64; 6];
 /// A packing: centres, radii and its figures.
 type Packed = (Vec<Vec3>, Vec<Real>, PackingStats);
 
-/// The packings made in this process, the latest [`KEPT`]: a calibration packs the same few
-/// seeds for every candidate, and a packing costs about 4 % of a disc's test and 1.4 s of a
-/// compression cylinder's.
+/// The packings made in this process, the latest ones up to [`KEPT`] and [`KEPT_PARTICLES`]:
+/// a calibration packs the same few seeds for every candidate, and a packing costs about 4 %
+/// of a disc's test and 1.8 s of a compression cylinder's.
 static MADE: Mutex<Vec<(Key, Arc<Packed>)>> = Mutex::new(Vec::new());
 
-/// Packings kept in [`MADE`].
+/// Packings kept in [`MADE`] at most.
 const KEPT: usize = 64;
+
+/// Particles kept in [`MADE`] at most (32 bytes each: 32 MiB).
+const KEPT_PARTICLES: usize = 1 << 20;
 
 /// Packs a cylinder of radius `rd` and length `t` [m] with its axis along z, or takes the
 /// same packing made before in this process (the same bits: packing draws on nothing else).
@@ -122,11 +125,13 @@ fn cylinder(model: &Model, rd: Real, t: Real) -> Result<(Particles, PackingStats
         None => {
             let p = Arc::new(fresh(model, rd, t)?);
             let mut m = MADE.lock().unwrap_or_else(|e| e.into_inner());
-            if made(&m).is_none() {
-                if m.len() == KEPT {
+            if made(&m).is_none() && p.0.len() <= KEPT_PARTICLES {
+                m.push((key, p.clone()));
+                let size =
+                    |m: &Vec<(Key, Arc<Packed>)>| m.iter().map(|e| e.1 .0.len()).sum::<usize>();
+                while m.len() > KEPT || size(&m) > KEPT_PARTICLES {
                     m.remove(0);
                 }
-                m.push((key, p.clone()));
             }
             p
         }
