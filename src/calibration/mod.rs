@@ -123,9 +123,7 @@ fn recorded(
         return Ok(r.clone());
     }
     let r = simulator(config, tests);
-    let mut b = book.lock().expect("book");
-    b.ledger.record(&key, config.seed, &[], &r)?;
-    b.run_s += r.wall_s;
+    (book.lock().expect("book")).record(&key, config.seed, &[], &r)?;
     Ok(r)
 }
 

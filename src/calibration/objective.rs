@@ -236,6 +236,20 @@ impl Book {
             run_s: 0.0,
         }
     }
+
+    /// Records the run `r` of `seed` (free parameter values `params`) under `key` in the
+    /// ledger, and counts its time as run in this process.
+    pub fn record(
+        &mut self,
+        key: &str,
+        seed: u64,
+        params: &[(String, f64)],
+        r: &RunSummary,
+    ) -> Result<()> {
+        self.ledger.record(key, seed, params, r)?;
+        self.run_s += r.wall_s;
+        Ok(())
+    }
 }
 
 /// The argmin cost function over normalised coordinates.
@@ -397,8 +411,7 @@ impl Objective {
         let run = |(seed, c, k, params): &Job, counted: bool| -> Result<RunSummary> {
             let r = (self.simulator)(c, &tests);
             let mut book = self.book.lock().expect("book");
-            book.ledger.record(k, *seed, params, &r)?;
-            book.run_s += r.wall_s;
+            book.record(k, *seed, params, &r)?;
             if counted {
                 book.fresh += 1;
             } else {
