@@ -4,8 +4,8 @@
 use bpmcal::calibration::ledger::Ledger;
 use bpmcal::calibration::region::ACCEPT;
 use bpmcal::calibration::{
-    self, search, steps_in_parallel, Campaign, FreeParam, Key, RunSummary, SeedScatter, Simulator,
-    Strategy,
+    self, search, steps_in_parallel, Acquisition, Campaign, FreeParam, Key, RunSummary,
+    SeedScatter, Simulator, Strategy,
 };
 use bpmcal::diagnose::synthetic;
 use bpmcal::io::lab::Dataset;
@@ -1536,12 +1536,9 @@ fn records_without_e_calibrate_the_strength_and_the_ramp() {
     let _ = std::fs::remove_dir_all(&dir);
 }
 
-/// The surrogate's sequential design over the six default parameters meets a stand-in rock
-/// within sixty simulations, the same on one thread; the sets its region accepts meet the bands
-/// on the stand-in itself at least as often as the region's threshold says, and MAXGAP, which
-/// the stand-in ignores, stays free in the region.
-#[test]
-fn the_surrogate_meets_a_standin_rock_in_sixty_simulations_and_its_region_holds() {
+/// The stand-in, and a rock made on it at PBN 12, PBN_S 40, PBS_S 30 and SFA 1.2 with bands of
+/// ±5 % (its lab data in the scratch folder `name`): the rock's strength and displacement.
+fn standin_rock(name: &str) -> (Simulator, Dataset, (f64, f64)) {
     let sim = standin(Arc::new(AtomicUsize::new(0)));
     let mut truth = template();
     (
@@ -1553,7 +1550,18 @@ fn the_surrogate_meets_a_standin_rock_in_sixty_simulations_and_its_region_holds(
     let r = sim(&truth, &[Test::Brazil]);
     let (s, d) = (r.strength(), r.displacement());
     let band = |x: f64| [0.95 * x, 1.05 * x];
-    let ds = dataset(&scratch("surrogate"), band(s), band(d));
+    let ds = dataset(&scratch(name), band(s), band(d));
+    (sim, ds, (s, d))
+}
+
+/// The surrogate's sequential design over the six default parameters meets a stand-in rock
+/// within sixty simulations, the same on one thread; the sets its region accepts meet the bands
+/// on the stand-in itself at least as often as the region's threshold says, and MAXGAP, which
+/// the stand-in ignores, stays free in the region.
+#[test]
+fn the_surrogate_meets_a_standin_rock_in_sixty_simulations_and_its_region_holds() {
+    let (sim, ds, (s, d)) = standin_rock("surrogate");
+    let band = |x: f64| [0.95 * x, 1.05 * x];
     let mut c = Campaign::default_for(PathBuf::from("calibration/trials/trial3.toml"));
     c.max_simulations = 60;
     let o = calibrate(&ds, &c, sim.clone());
@@ -1585,6 +1593,31 @@ fn the_surrogate_meets_a_standin_rock_in_sixty_simulations_and_its_region_holds(
     let k = o.free.iter().position(|f| f.key == Key::Maxgap).unwrap();
     let q = region.spread()[k];
     assert!(q[2] - q[0] > 0.6 * 1.55, "MAXGAP's 5-95 % {q:?}");
+}
+
+/// The optimistic acquisition meets the same stand-in rock within sixty simulations, its search
+/// differs from the default's (the next candidates go elsewhere), and the report says which
+/// acquisition placed them.
+#[test]
+fn the_optimistic_acquisition_meets_the_standin_rock_in_sixty_simulations_by_another_path() {
+    let (sim, ds, _) = standin_rock("optimistic");
+    let mut c = Campaign::default_for(PathBuf::from("calibration/trials/trial3.toml"));
+    c.max_simulations = 60;
+    let greedy = calibrate(&ds, &c, sim.clone());
+    c.acquisition = Some(Acquisition::Optimistic);
+    let o = calibrate(&ds, &c, sim.clone());
+    assert!(o.meets(), "stop {:?}, best {:?}", o.stop, o.best);
+    assert!(o.simulations <= 60, "{} simulations", o.simulations);
+    let path = |o: &calibration::Outcome| {
+        (o.history.iter())
+            .map(|e| e.params.clone())
+            .collect::<Vec<_>>()
+    };
+    assert_ne!(path(&o), path(&greedy));
+    let says = |o: &calibration::Outcome| {
+        calibration::report::summary_md(o).contains("(the optimistic acquisition)")
+    };
+    assert!(says(&o) && !says(&greedy));
 }
 
 /// A stand-in whose displacement at peak scatters over the seeds by 1 % at MAXGAP = -0.05 mm
@@ -1679,7 +1712,7 @@ fn holds(region: &calibration::region::Region, meets: impl Fn(&[f64]) -> bool) {
 /// The shipped variants of the main job's campaign are the documented one
 /// (`calibration/gemencheh_granite.toml`, itself the default campaign) but for what they say
 /// they change: the quasi-static one its template's platen speed (0.125 m/s), the
-/// pooled-scatter one its reading of the seed scatter.
+/// pooled-scatter one its reading of the seed scatter, the optimistic one its acquisition.
 #[test]
 fn the_shipped_variants_of_the_main_campaign_differ_from_it_only_where_they_say() {
     use bpmcal::calibration::job;
@@ -1717,6 +1750,15 @@ fn the_shipped_variants_of_the_main_campaign_differ_from_it_only_where_they_say(
     assert_eq!(json(&pooled), json(&expected));
     assert_eq!(design(&pooled), design(&main));
     assert_eq!(pooled_template, trial3);
+
+    assert_eq!(main.acquisition(), Acquisition::MetProbability);
+    let (optimistic, optimistic_template) = load("calibration/gemencheh_granite_optimistic.toml");
+    assert_eq!(optimistic.acquisition(), Acquisition::Optimistic);
+    let mut expected = main.clone();
+    expected.acquisition = Some(Acquisition::Optimistic);
+    assert_eq!(json(&optimistic), json(&expected));
+    assert_eq!(design(&optimistic), design(&main));
+    assert_eq!(optimistic_template, trial3);
 }
 
 /// The default campaign frees PBS where Poisson's ratio is a target and BENDSF where the UCS

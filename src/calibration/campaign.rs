@@ -110,6 +110,30 @@ pub enum SeedScatter {
     Local,
 }
 
+/// Where the surrogate's sequential design places its next candidate.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum Acquisition {
+    /// At the set where the met rule most probably holds.
+    #[default]
+    MetProbability,
+    /// At the set where it most probably holds were each target's surrogate one standard
+    /// deviation of its own uncertainty nearer the target than it predicts: a set the runs
+    /// say little about can then outrank a known near miss.
+    Optimistic,
+}
+
+impl Acquisition {
+    /// How far, in the surrogate's standard deviations, each prediction is moved toward its
+    /// target when ranking sets.
+    pub fn lift(self) -> f64 {
+        match self {
+            Acquisition::MetProbability => 0.0,
+            Acquisition::Optimistic => 1.0,
+        }
+    }
+}
+
 /// A calibration campaign: model template, free parameters, seeds, budget, weights.
 #[derive(Clone, Debug, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
@@ -142,6 +166,10 @@ pub struct Campaign {
     /// [`Campaign::scatter`].
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub scatter: Option<SeedScatter>,
+    /// `surrogate` only: where its next candidate goes (default: `met-probability`); read it
+    /// through [`Campaign::acquisition`].
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub acquisition: Option<Acquisition>,
     /// Points of the space-filling design (a Latin hypercube over the bounds, on the first
     /// seed): with `surrogate`, its first samples beside the template on every search seed
     /// (default: 2 (free + 1), two per coefficient of its linear trend); with `steps`, those
@@ -222,6 +250,7 @@ impl Campaign {
             max_simulations: d_budget(),
             strategy: Strategy::default(),
             scatter: None,
+            acquisition: None,
             design: None,
             stall_evaluations: d_stall(),
             warm_start: true,
@@ -281,6 +310,11 @@ impl Campaign {
     /// How the surrogate reads the seed scatter: as set, else `local`.
     pub fn scatter(&self) -> SeedScatter {
         self.scatter.unwrap_or_default()
+    }
+
+    /// Where the surrogate's next candidate goes: as set, else `met-probability`.
+    pub fn acquisition(&self) -> Acquisition {
+        self.acquisition.unwrap_or_default()
     }
 
     /// The search's own budget: the whole budget less the held-out seeds' share.
@@ -372,6 +406,12 @@ impl Campaign {
             return Err(Error::invalid(
                 "scatter",
                 "\"local\" is the surrogate's reading; strategy = \"steps\" has none (use \"pooled\")",
+            ));
+        }
+        if self.strategy == Strategy::Steps && self.acquisition.is_some() {
+            return Err(Error::invalid(
+                "acquisition",
+                "is the surrogate's choice; strategy = \"steps\" has none (remove it)",
             ));
         }
         if !(self.simplex_step > 0.0 && self.simplex_step <= 0.5) {

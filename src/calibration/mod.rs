@@ -30,7 +30,7 @@ use crate::error::{Error, Result};
 use crate::io::config::Config;
 use crate::io::lab::{Dataset, Targets};
 use crate::measure::{Measure, Test};
-pub use campaign::{Campaign, SeedScatter, Strategy, Weights};
+pub use campaign::{Acquisition, Campaign, SeedScatter, Strategy, Weights};
 pub use free::{default_free, FreeParam, Key, Scale};
 use ledger::Ledger;
 pub use objective::{mode_leads, score, Book, Evaluation, Objective};
@@ -85,6 +85,8 @@ pub struct Outcome {
     pub phases: Phases,
     /// How the search chose its candidates.
     pub strategy: Strategy,
+    /// Where the surrogate placed its candidates (`None`: the strategy has no surrogate).
+    pub acquisition: Option<Acquisition>,
     /// The sets the search's surrogate accepts, where it has one.
     pub region: Option<region::Region>,
 }
@@ -288,6 +290,7 @@ pub fn calibrate(
             run_s: b.run_s,
         },
         strategy: campaign.strategy,
+        acquisition: (campaign.strategy == Strategy::Surrogate).then(|| campaign.acquisition()),
         region: found.region,
     })
 }

@@ -124,6 +124,13 @@ impl Surrogate {
     /// mean of the held-out seeds lies inside the band less its own 90 % interval; for the
     /// mode, that its share on them is above one half; the features taken as independent.
     pub fn log_p(&self, points: &[Vec<f64>]) -> Result<Vec<f64>> {
+        self.log_p_lifted(points, 0.0)
+    }
+
+    /// [`Surrogate::log_p`] with each latent mean first moved toward its target by `lift` of
+    /// its own standard deviation (no further than the band's centre): the optimistic
+    /// ranking of [`Acquisition::Optimistic`](super::campaign::Acquisition::Optimistic).
+    pub fn log_p_lifted(&self, points: &[Vec<f64>], lift: f64) -> Result<Vec<f64>> {
         let noise = self.noise(points)?;
         Ok(self
             .predict(points)?
@@ -131,7 +138,7 @@ impl Surrogate {
             .enumerate()
             .map(|(i, p)| {
                 (self.features.iter().zip(p).zip(&noise))
-                    .map(|((f, &x), v)| f.log_p(x, v[i], self.held))
+                    .map(|((f, &x), v)| f.log_p(x, v[i], self.held, lift))
                     .sum()
             })
             .collect())
@@ -162,13 +169,14 @@ impl Surrogate {
 
 impl Feature {
     /// ln P(met) of this feature at a latent mean and sd and a seed scatter's variance
-    /// `noise`, on `n` held-out seeds.
-    fn log_p(&self, (mu, sd): (f64, f64), noise: f64, n: usize) -> f64 {
+    /// `noise`, on `n` held-out seeds, the mean first moved `lift` sd toward the target.
+    fn log_p(&self, (mu, sd): (f64, f64), noise: f64, n: usize, lift: f64) -> f64 {
         // The held-out mean scatters about the latent one by the seeds' standard error, and
         // the latent one, read off the search's seeds, may sit off by their mean effect.
         let s = (sd * sd + self.anchor + noise / n as f64).sqrt().max(1e-12);
         match self.goal {
             Goal::Band(_, lo, hi) => {
+                let mu = toward(mu, 0.5 * (lo + hi), lift * sd);
                 let h = t95(n - 1) * (noise / n as f64).sqrt();
                 if hi - lo > 2.0 * h {
                     ln_between((lo + h - mu) / s, (hi - h - mu) / s)
@@ -178,9 +186,14 @@ impl Feature {
                     -0.5 * z * z - 0.5 * (2.0 * std::f64::consts::PI).ln()
                 }
             }
-            Goal::Mode(_) => ln_phi((mu - 0.5) / s),
+            Goal::Mode(_) => ln_phi((mu + lift * sd - 0.5) / s),
         }
     }
+}
+
+/// `mu` moved toward `target` by `by`, no further than `target`.
+fn toward(mu: f64, target: f64, by: f64) -> f64 {
+    mu + (target - mu).clamp(-by, by)
 }
 
 /// One feature's process on every run of `evaluated`, and its scatter's.
@@ -397,6 +410,14 @@ mod tests {
         assert!((ln_between(-1.0, 1.0) - 0.682_689f64.ln()).abs() < 1e-6);
         assert!((ln_between(10.0, 11.0) - 7.619_853e-24f64.ln()).abs() < 1e-4);
         assert_eq!(ln_between(1.0, 1.0), f64::NEG_INFINITY);
+    }
+
+    #[test]
+    fn the_optimistic_ranking_moves_a_prediction_one_sd_toward_its_target_and_not_past_it() {
+        // A prediction 3 sd below the centre rises by 1 sd; one 0.4 sd above it falls onto it.
+        assert_eq!(toward(1.0, 4.0, 1.0), 2.0);
+        assert_eq!(toward(4.4, 4.0, 1.0), 4.0);
+        assert_eq!(toward(4.4, 4.0, 0.0), 4.4);
     }
 
     #[test]

@@ -2,7 +2,7 @@
 //! and the public JSON object of `calibrate --json`.
 
 use crate::calibration::free::coords;
-use crate::calibration::{Key, Outcome, Strategy};
+use crate::calibration::{Acquisition, Key, Outcome, Strategy};
 use crate::error::Result;
 use crate::io::files::{self, write_atomic, write_json_atomic};
 use crate::io::lab::Source;
@@ -85,6 +85,7 @@ pub fn outcome_json(o: &Outcome) -> serde_json::Value {
         "phases_s": o.phases,
         "stop_reason": o.stop,
         "strategy": o.strategy,
+        "acquisition": o.acquisition,
         "region": o.region.as_ref().map(|r| json!({"ranked": r.ranked, "inside": r.inside, "best_p": r.best_p, "names": r.names, "accepted": r.accepted.len(), "spread_5_50_95": r.spread_or_none(), "axes": r.axes()})),
         "targets": o.targets,
         "informative": o.informative.iter().map(|(m, x)| (m.name(), *x)).collect::<BTreeMap<_, _>>(),
@@ -319,8 +320,10 @@ fn parameters_md(o: &Outcome) -> String {
     let _ = match o.strategy {
         Strategy::Steps => writeln!(s, "\nThe search: {} screenings on the first search seed (a Latin hypercube over the bounds and the template, then the best {} of them again with their strengths scaled to the target strength), then {} candidates.",
             o.screened.len(), super::search::RESCREENED, o.history.len()),
-        Strategy::Surrogate => writeln!(s, "\nThe search: {} screenings on the first search seed (a Latin hypercube over the bounds and the template), the template on every search seed (candidate 0), then {} each placed where a Gaussian-process surrogate of every target, refitted on every run so far (each less its seed's own effect), gives the met rule its highest probability; a candidate met on its seeds went on to the held-out seeds where that surrogate gave it a probability of {} or more (at the stall, the best one regardless).",
-            o.screened.len(), match o.history.len().saturating_sub(1) { 1 => "1 candidate".to_string(), n => format!("{n} candidates") }, crate::calibration::region::ACCEPT),
+        Strategy::Surrogate => writeln!(s, "\nThe search: {} screenings on the first search seed (a Latin hypercube over the bounds and the template), the template on every search seed (candidate 0), then {} each placed where a Gaussian-process surrogate of every target, refitted on every run so far (each less its seed's own effect), gives the met rule its highest probability{}; a candidate met on its seeds went on to the held-out seeds where that surrogate gave it a probability of {} or more (at the stall, the best one regardless).",
+            o.screened.len(), match o.history.len().saturating_sub(1) { 1 => "1 candidate".to_string(), n => format!("{n} candidates") },
+            if o.acquisition == Some(Acquisition::Optimistic) { " with each target's prediction first moved one of its own standard deviations toward the target (the optimistic acquisition)" } else { "" },
+            crate::calibration::region::ACCEPT),
     };
     s
 }

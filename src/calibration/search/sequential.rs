@@ -1,6 +1,8 @@
 //! The surrogate's sequential design: the template on every search seed and a Latin hypercube
 //! on the first, then one candidate at a time where the surrogate ([`Surrogate`]), refitted
-//! on every run so far, gives the met rule its highest probability. That point is found on the
+//! on every run so far, gives the met rule its highest probability, or its highest were each
+//! prediction one of its own standard deviations nearer the target (the campaign's
+//! [`Acquisition`](crate::calibration::campaign::Acquisition)). That point is found on the
 //! surrogate: a seeded cloud of points ranked by it, the best few polished by argmin's
 //! Nelder-Mead. A candidate met on its seeds goes on to the held-out seeds only where the
 //! surrogate, fitted on its runs too, puts it in the region (p ≥ [`ACCEPT`]); at the stall the
@@ -63,6 +65,7 @@ pub fn search(
         return ended(done);
     }
     let mut stall = Stall::new(campaign.stall_evaluations);
+    let lift = campaign.acquisition().lift();
     for round in 1u64.. {
         let s = Surrogate::fit(
             &obj.free,
@@ -93,7 +96,7 @@ pub fn search(
             });
         }
         let cloud = latin_hypercube(CLOUD, d, obj.seeds[0].wrapping_add(round));
-        let u = next(&s, &cloud, &candidates(&obj, &book))?;
+        let u = next(&s, &cloud, &candidates(&obj, &book), lift)?;
         if let Some(done) = gate.spent(&book, obj.evaluate(&u).map(|_| ()))? {
             return ended(done);
         }
@@ -113,7 +116,7 @@ fn finish(
     let s = Surrogate::fit(&obj.free, &obj.targets, &samples(book), scatter, held)?;
     let seed = obj.seeds[0].wrapping_add(u64::MAX / 2);
     let mut ranked = latin_hypercube(REGION_CLOUD, obj.free.len(), seed);
-    ranked.push(next(&s, &ranked, &[])?);
+    ranked.push(next(&s, &ranked, &[], 0.0)?);
     ranked.extend(candidates(obj, book));
     done.region = Some(Region::of(&s, &obj.free, &ranked, seed)?);
     Ok(done)
@@ -140,9 +143,9 @@ fn candidates(obj: &Objective, book: &Arc<Mutex<Book>>) -> Vec<Vec<f64>> {
 }
 
 /// The point of `cloud`, polished on the surrogate, where the met rule most probably holds,
-/// other than the candidates `run`.
-fn next(s: &Surrogate, cloud: &[Vec<f64>], run: &[Vec<f64>]) -> Result<Vec<f64>> {
-    let lp = s.log_p(cloud)?;
+/// each prediction moved `lift` sd toward its target, other than the candidates `run`.
+fn next(s: &Surrogate, cloud: &[Vec<f64>], run: &[Vec<f64>], lift: f64) -> Result<Vec<f64>> {
+    let lp = s.log_p_lifted(cloud, lift)?;
     let mut order: Vec<usize> = (0..cloud.len()).collect();
     order.sort_by(|&a, &b| lp[b].total_cmp(&lp[a]));
     let fresh = |u: &[f64]| {
@@ -151,7 +154,7 @@ fn next(s: &Surrogate, cloud: &[Vec<f64>], run: &[Vec<f64>]) -> Result<Vec<f64>>
     };
     let mut best: Option<(f64, Vec<f64>)> = None;
     for &i in order.iter().take(STARTS) {
-        let (u, v) = polish(s, &cloud[i])?;
+        let (u, v) = polish(s, &cloud[i], lift)?;
         if fresh(&u) && best.as_ref().is_none_or(|b| v > b.0) {
             best = Some((v, u));
         }
@@ -165,8 +168,9 @@ fn next(s: &Surrogate, cloud: &[Vec<f64>], run: &[Vec<f64>]) -> Result<Vec<f64>>
     })
 }
 
-/// Nelder-Mead from `u0` on −ln P(met), inside the unit box: the point and its ln P.
-fn polish(s: &Surrogate, u0: &[f64]) -> Result<(Vec<f64>, f64)> {
+/// Nelder-Mead from `u0` on −ln P(met) (lifted by `lift`), inside the unit box: the point and
+/// its ln P.
+fn polish(s: &Surrogate, u0: &[f64], lift: f64) -> Result<(Vec<f64>, f64)> {
     let mut simplex = vec![u0.to_vec()];
     for k in 0..u0.len() {
         let mut v = u0.to_vec();
@@ -180,7 +184,7 @@ fn polish(s: &Surrogate, u0: &[f64]) -> Result<(Vec<f64>, f64)> {
     let solver = NelderMead::new(simplex)
         .with_sd_tolerance(1e-9)
         .map_err(super::argmin_err)?;
-    let r = Executor::new(OnSurrogate(s), solver)
+    let r = Executor::new(OnSurrogate(s, lift), solver)
         .configure(|st| st.max_iters(POLISH_ITERS))
         .run()
         .map_err(super::argmin_err)?;
@@ -189,13 +193,13 @@ fn polish(s: &Surrogate, u0: &[f64]) -> Result<(Vec<f64>, f64)> {
         .iter()
         .map(|x| x.clamp(0.0, 1.0))
         .collect();
-    let v = s.log_p(std::slice::from_ref(&u))?[0];
+    let v = s.log_p_lifted(std::slice::from_ref(&u), lift)?[0];
     Ok((u, v))
 }
 
-/// −ln P(met) on the surrogate, the point clamped into the box and its distance outside
-/// added, so the simplex turns back.
-struct OnSurrogate<'a>(&'a Surrogate);
+/// −ln P(met) on the surrogate, lifted by the second field, the point clamped into the box
+/// and its distance outside added, so the simplex turns back.
+struct OnSurrogate<'a>(&'a Surrogate, f64);
 
 impl CostFunction for OnSurrogate<'_> {
     type Param = Vec<f64>;
@@ -204,7 +208,7 @@ impl CostFunction for OnSurrogate<'_> {
     fn cost(&self, u: &Vec<f64>) -> std::result::Result<f64, argmin::core::Error> {
         let inside: Vec<f64> = u.iter().map(|x| x.clamp(0.0, 1.0)).collect();
         let outside: f64 = u.iter().zip(&inside).map(|(a, b)| (a - b).powi(2)).sum();
-        let lp = self.0.log_p(&[inside])?[0];
+        let lp = self.0.log_p_lifted(&[inside], self.1)?[0];
         Ok(-lp.max(-1e300) + 1e3 * outside)
     }
 }
