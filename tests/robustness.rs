@@ -686,6 +686,8 @@ fn campaign_cases() -> Vec<Case> {
         ("camp-free-sfp", free("[[free]]\nkey = \"platen.sfpp\"\nmin = 1.0\nmax = 2.0\n"), "camp.toml", vec!["unknown variant", "platen.sfpp", "platen.sfp"]),
         ("camp-step-zero", CAMPAIGN.replace("[[free]]", "simplex_step = 0.0\n[[free]]"), "camp.toml", vec!["simplex_step", "(0, 0.5]"]),
         ("camp-scatter-steps", CAMPAIGN.replace("[[free]]", "scatter = \"local\"\n[[free]]"), "camp.toml", vec!["scatter", "surrogate", "pooled"]),
+        ("camp-acquisition-steps", CAMPAIGN.replace("[[free]]", "acquisition = \"optimistic\"\n[[free]]"), "camp.toml", vec!["acquisition", "surrogate", "steps"]),
+        ("camp-acquisition-unknown", CAMPAIGN.replace("strategy = \"steps\"\n", "").replace("[[free]]", "acquisition = \"greedy\"\n[[free]]"), "camp.toml", vec!["acquisition", "met-probability", "optimistic"]),
         ("camp-scatter-unknown", CAMPAIGN.replace("[[free]]", "scatter = \"wide\"\n[[free]]"), "camp.toml", vec!["unknown variant", "wide", "local"]),
         ("camp-weight-negative", format!("{CAMPAIGN}[weights]\ntensile_strength_mpa = -1.0\n"), "camp.toml", vec!["weights.tensile_strength_mpa", ">= 0"]),
         ("camp-weight-nan", format!("{CAMPAIGN}[weights]\nfailure_mode = nan\n"), "camp.toml", vec!["weights.failure_mode", ">= 0"]),
