@@ -1718,13 +1718,17 @@ fn the_shipped_variants_of_the_main_campaign_differ_from_it_only_where_they_say(
     use bpmcal::calibration::job;
     let load = |p: &str| Campaign::load(Path::new(p)).unwrap();
     // Campaigns compared as JSON, the template's path and the design's size left out, the
-    // seed scatter as read.
+    // seed scatter and the acquisition as read.
     let json = |c: &Campaign| {
         let mut v = serde_json::to_value(c).unwrap();
         let o = v.as_object_mut().unwrap();
         o.remove("template");
         o.remove("design_points");
         o.insert("scatter".into(), serde_json::to_value(c.scatter()).unwrap());
+        o.insert(
+            "acquisition".into(),
+            serde_json::to_value(c.acquisition()).unwrap(),
+        );
         v
     };
     let (default, trial3) = job::default_campaign().unwrap();
