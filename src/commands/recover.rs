@@ -71,7 +71,7 @@ pub fn run(a: Args) -> Result<ExitCode> {
                 r.outcome.wall_s
             ),
             (None, Some(p)) => eprintln!("draw {}: passed over, {}", k + 1, p.show()),
-            (None, None) => {}
+            (None, None) => eprintln!("draw {}: a rock, not calibrated (--screen-only)", k + 1),
         },
     )?;
     print!("{}", recovery::table(&campaign, &study));
