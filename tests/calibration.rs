@@ -1746,23 +1746,26 @@ fn the_shipped_variants_of_the_main_campaign_differ_from_it_only_where_they_say(
     expected.loading.velocity_m_s = 0.125;
     assert_eq!(slow_template, expected);
 
+    // A variant that differs from the main campaign by `edit` alone, on its template.
+    let variant = |path: &str, edit: &dyn Fn(&mut Campaign)| {
+        let (variant, variant_template) = load(path);
+        let mut expected = main.clone();
+        edit(&mut expected);
+        assert_eq!(json(&variant), json(&expected), "{path}");
+        assert_eq!(design(&variant), design(&main), "{path}");
+        assert_eq!(variant_template, trial3, "{path}");
+        variant
+    };
     assert_eq!(main.scatter(), SeedScatter::Local);
-    let (pooled, pooled_template) = load("calibration/gemencheh_granite_pooled_scatter.toml");
+    let pooled = variant("calibration/gemencheh_granite_pooled_scatter.toml", &|c| {
+        c.scatter = Some(SeedScatter::Pooled)
+    });
     assert_eq!(pooled.scatter(), SeedScatter::Pooled);
-    let mut expected = main.clone();
-    expected.scatter = Some(SeedScatter::Pooled);
-    assert_eq!(json(&pooled), json(&expected));
-    assert_eq!(design(&pooled), design(&main));
-    assert_eq!(pooled_template, trial3);
-
     assert_eq!(main.acquisition(), Acquisition::MetProbability);
-    let (optimistic, optimistic_template) = load("calibration/gemencheh_granite_optimistic.toml");
+    let optimistic = variant("calibration/gemencheh_granite_optimistic.toml", &|c| {
+        c.acquisition = Some(Acquisition::Optimistic)
+    });
     assert_eq!(optimistic.acquisition(), Acquisition::Optimistic);
-    let mut expected = main.clone();
-    expected.acquisition = Some(Acquisition::Optimistic);
-    assert_eq!(json(&optimistic), json(&expected));
-    assert_eq!(design(&optimistic), design(&main));
-    assert_eq!(optimistic_template, trial3);
 }
 
 /// The default campaign frees PBS where Poisson's ratio is a target and BENDSF where the UCS
